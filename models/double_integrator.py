@@ -1,0 +1,29 @@
+"""Double integrator m x'' = u: a 1-D point mass pushed by a force (lecture 2)."""
+
+from __future__ import annotations
+
+from symdyn import ForceInput, Model, OperatingPoint, Parameter, point_mass
+
+CONVENTIONS = """\
+One inertial axis x; v = x'. The input u is a two-sided force along +x."""
+
+PARAMS = (Parameter("m", 1.0, "kg", "mass", positive=True),)
+
+
+def build() -> Model:
+    """The lecture's double integrator (states x, v; input u; parameter m)."""
+    (m,) = (p.symbol for p in PARAMS)
+    eom = point_mass(m, [ForceInput("u", description="force along +x")], axes="x",
+                     velocity_names=["v"])  # fmt: skip
+    return Model(
+        name="double_integrator",
+        states=eom.states,
+        inputs=eom.inputs,
+        params=PARAMS,
+        f=eom.f,
+        conventions=CONVENTIONS,
+        operating_points=(
+            OperatingPoint("rest", x={"x": 0, "v": 0}, u={"u": 0}, description="at rest"),
+        ),
+        constraints=eom.constraints,
+    )

@@ -1,0 +1,76 @@
+"""symdyn: symbolic-to-numeric modelling of vehicle motion.
+
+Data flows one way: a vehicle described by its physics (rotations, rigid-body laws, actuators)
+-> a :class:`Model` with ``f(t, x, u, p)`` -> linearisation, discretisation, simulation and
+generated code.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .actuators import AbstractLoad as AbstractLoad
+from .actuators import BodyKinematics as BodyKinematics
+from .actuators import ForceInput as ForceInput
+from .actuators import Gravity as Gravity
+from .actuators import LinearDrag as LinearDrag
+from .actuators import Rotor as Rotor
+from .actuators import Thruster as Thruster
+from .actuators import Wrench as Wrench
+from .actuators import rotor_orientation as rotor_orientation
+from .actuators import total_wrench as total_wrench
+from .constraints import Constraint as Constraint
+from .constraints import Singularity as Singularity
+from .eom import EquationsOfMotion as EquationsOfMotion
+from .eom import point_mass as point_mass
+from .eom import rigid_body_6dof as rigid_body_6dof
+from .errors import GimbalLockError as GimbalLockError
+from .errors import ModelError as ModelError
+from .errors import NonFiniteError as NonFiniteError
+from .errors import ParameterError as ParameterError
+from .errors import ShapeError as ShapeError
+from .errors import SingularityError as SingularityError
+from .errors import SymdynError as SymdynError
+from .errors import UndeclaredSymbolError as UndeclaredSymbolError
+from .errors import UnknownModelError as UnknownModelError
+from .model import TIME as TIME
+from .model import Model as Model
+from .model import OperatingPoint as OperatingPoint
+from .registry import list_models as list_models
+from .registry import load_model as load_model
+from .rigid_body import RigidBody as RigidBody
+from .rigid_body import inertia_tensor as inertia_tensor
+from .rigid_body import transport_theorem as transport_theorem
+from .rotations import R1 as R1
+from .rotations import R2 as R2
+from .rotations import R3 as R3
+from .rotations import dcm_321 as dcm_321
+from .rotations import euler_rate_matrix as euler_rate_matrix
+from .steering import curvature_to_steering as curvature_to_steering
+from .steering import curvature_to_turn_rate as curvature_to_turn_rate
+from .steering import planar_velocity as planar_velocity
+from .steering import steering_to_curvature as steering_to_curvature
+from .steering import steering_to_turn_rate as steering_to_turn_rate
+from .steering import turn_rate_to_curvature as turn_rate_to_curvature
+from .steering import turn_rate_to_steering as turn_rate_to_steering
+from .variables import Input as Input
+from .variables import Parameter as Parameter
+from .variables import State as State
+
+try:
+    __version__ = version("symdyn")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0.0.0+unknown"
+
+__all__ = [
+    "AbstractLoad", "BodyKinematics", "Constraint", "EquationsOfMotion", "ForceInput",
+    "GimbalLockError", "Gravity", "Input", "LinearDrag", "Model", "ModelError",
+    "NonFiniteError", "OperatingPoint", "Parameter", "ParameterError", "R1", "R2", "R3",
+    "RigidBody", "Rotor", "ShapeError", "Singularity", "SingularityError", "State",
+    "SymdynError", "TIME", "Thruster", "UndeclaredSymbolError", "UnknownModelError", "Wrench",
+    "curvature_to_steering", "curvature_to_turn_rate", "dcm_321", "euler_rate_matrix",
+    "inertia_tensor", "list_models", "load_model", "planar_velocity", "point_mass",
+    "rigid_body_6dof", "rotor_orientation", "steering_to_curvature", "steering_to_turn_rate",
+    "total_wrench", "transport_theorem", "turn_rate_to_curvature", "turn_rate_to_steering",
+    "__version__",
+]  # fmt: skip

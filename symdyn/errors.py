@@ -1,0 +1,67 @@
+"""The exceptions symdyn raises.
+
+Every error symdyn raises on bad input derives from :class:`SymdynError`, and also from the
+built-in exception a Python user would expect (``ValueError``, ``LookupError``,
+``ArithmeticError``), so ``except ValueError`` keeps working.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "SymdynError",
+    "ModelError",
+    "UndeclaredSymbolError",
+    "ParameterError",
+    "ShapeError",
+    "NonFiniteError",
+    "UnknownModelError",
+    "SingularityError",
+    "GimbalLockError",
+]
+
+
+class SymdynError(Exception):
+    """Base class of every error symdyn raises."""
+
+
+class ModelError(SymdynError, ValueError):
+    """A model definition is inconsistent (names, shapes, symbols, options)."""
+
+
+class UndeclaredSymbolError(ModelError):
+    """An expression holds a symbol that is not a state, an input, a parameter or ``t``."""
+
+
+class ParameterError(ModelError):
+    """A parameter value is unknown, non-numeric, non-finite or violates a model constraint."""
+
+
+class ShapeError(SymdynError, ValueError):
+    """An array or vector has the wrong shape or length."""
+
+
+class NonFiniteError(SymdynError, ValueError):
+    """A numeric argument holds NaN or infinity."""
+
+
+class UnknownModelError(SymdynError, LookupError):
+    """No built-in model has this name and no model file exists at this path."""
+
+    def __init__(self, name: str, available: tuple[str, ...]) -> None:
+        self.name = name
+        self.available = available
+        super().__init__(
+            f"unknown model {name!r}; built-in models are: {', '.join(available)}. "
+            "A path to a model file (a .py file defining build()) is accepted too."
+        )
+
+    def __str__(self) -> str:  # KeyError-style quoting would hide the message
+        return str(self.args[0])
+
+
+class SingularityError(SymdynError, ArithmeticError):
+    """The equations were evaluated at (or too near) a declared singularity."""
+
+
+class GimbalLockError(SingularityError):
+    """Euler-rate kinematics evaluated where cos(theta) = 0 (pitch at +-90 degrees)."""

@@ -1,0 +1,565 @@
+"""The Model: named states, inputs and parameters and the right-hand side f(t, x, u, p).
+
+A :class:`Model` is the one canonical intermediate of symdyn: every later stage
+(linearisation, discretisation, simulation, code generation) reads it and nothing else. It is
+immutable and checks itself when built:
+
+- names are identifiers, unique across states, inputs and parameters, and not ``t``;
+- ``f`` has one entry per state, holds no undefined functions, infinities or NaN, and every
+  free symbol is a state, an input, a parameter or ``t``;
+- input bounds, operating points, constraints and singularities mention only declared names;
+- the default parameter values satisfy the declared constraints (``m > 0``, a physical
+  inertia tensor, ...).
+
+Symbols are created from names with ``sympy.Symbol``, never by parsing, and :meth:`Model.parse`
+reads strings with the model's own namespace, so parameter names that collide with sympy's
+built-ins (``I``, ``E``, ``S``, ``N``, ``O``, ``Q``, ``gamma``, ...) stay ordinary symbols.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import sympy as sp
+from sympy.core.function import AppliedUndef
+from sympy.parsing.sympy_parser import parse_expr
+
+from .constraints import Constraint, Singularity
+from .errors import (
+    ModelError,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+    UndeclaredSymbolError,
+)
+from .variables import Input, Parameter, State
+
+__all__ = ["Model", "OperatingPoint", "TIME"]
+
+#: The time symbol ``t`` of every model.
+TIME: sp.Symbol = sp.Symbol("t")
+
+Numeric = float | int | np.floating | np.integer
+VectorLike = Sequence[float] | np.ndarray | Mapping[str, float]
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """A named point (x0, u0), e.g. ``"hover"``; values may depend on parameters.
+
+    Parameters
+    ----------
+    name : str
+        Identifier of the point.
+    x, u : mapping of str to float or sympy expression
+        A value for every state and every input, as numbers or expressions of parameters
+        (``{"T1": m * g / 4, ...}``).
+    description : str
+        One line.
+    """
+
+    name: str
+    x: Mapping[str, sp.Expr | float]
+    u: Mapping[str, sp.Expr | float]
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "x", MappingProxyType({k: sp.sympify(v) for k, v in dict(self.x).items()})
+        )
+        object.__setattr__(
+            self, "u", MappingProxyType({k: sp.sympify(v) for k, v in dict(self.u).items()})
+        )
+
+
+def _real_number(value: Any, what: str, error: type[Exception]) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise error(f"{what} must be a real number, not {value!r}")
+    if isinstance(value, sp.Basic):
+        if not value.is_number or not value.is_real:
+            raise error(f"{what} must be a real number, not the expression {value}")
+        value = float(value)
+    if not isinstance(value, numbers.Real):
+        raise error(f"{what} must be a real number, not {value!r} ({type(value).__name__})")
+    out = float(value)
+    if not math.isfinite(out):
+        raise (NonFiniteError if error is not ParameterError else error)(
+            f"{what} must be finite, got {out!r}"
+        )
+    return out
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Model:
+    """A vehicle model ``x' = f(t, x, u, p)`` with named, documented quantities.
+
+    Parameters
+    ----------
+    name : str
+        Short identifier, e.g. ``"quadrotor"``.
+    states, inputs, params : sequences of State, Input, Parameter
+        In order; ``x``, ``u`` and ``p`` vectors follow this order.
+    f : sympy.Matrix, shape (n, 1), or sequence of n expressions
+        Right-hand side; may depend on the states, inputs, parameters and ``t``.
+    description : str
+        One line.
+    conventions : str
+        Frames, angle sequences, layouts: what a user must know to read the states.
+    operating_points : sequence of OperatingPoint
+        Named points such as ``"hover"``.
+    constraints : sequence of Constraint
+        Conditions on parameter values, checked by :meth:`param_values`.
+    singularities : sequence of Singularity
+        Where ``f`` is singular, checked by :meth:`evaluate`.
+    options : mapping
+        The build options the model was made with (for the record).
+    source : str, optional
+        Where the model was defined (a file path).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from symdyn import Model, State, Input, Parameter
+    >>> x, v, u, m = sp.symbols("x v u m")
+    >>> model = Model("di", [State("x"), State("v")], [Input("u")],
+    ...               [Parameter("m", 2.0, positive=True)], [v, u / m])
+    >>> model.evaluate([0.0, 1.0], [4.0]).tolist()
+    [1.0, 2.0]
+    """
+
+    name: str
+    states: tuple[State, ...]
+    inputs: tuple[Input, ...]
+    params: tuple[Parameter, ...]
+    f: sp.ImmutableMatrix
+    description: str = ""
+    conventions: str = ""
+    operating_points: tuple[OperatingPoint, ...] = ()
+    constraints: tuple[Constraint, ...] = ()
+    singularities: tuple[Singularity, ...] = ()
+    options: Mapping[str, Any] = field(default_factory=dict)
+    source: str | None = None
+
+    # ------------------------------------------------------------------ construction
+    def __post_init__(self) -> None:
+        for attr in ("states", "inputs", "params", "operating_points", "constraints",
+                     "singularities"):  # fmt: skip
+            object.__setattr__(self, attr, tuple(getattr(self, attr)))
+        object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+        self._check_declarations()
+        f = self.f if isinstance(self.f, sp.MatrixBase) else sp.Matrix(list(self.f))
+        if f.shape == (1, len(self.states)) and len(self.states) != 1:
+            f = f.T
+        if f.shape != (len(self.states), 1):
+            raise ShapeError(
+                f"model {self.name!r}: f must have one entry per state "
+                f"({len(self.states)}x1), got shape {f.shape}"
+            )
+        object.__setattr__(self, "f", sp.ImmutableMatrix(f))
+        self._check_expression(self.f, "f", allowed=self._all_symbols)
+        allowed_p = frozenset(self.p)
+        for inp in self.inputs:
+            for bound in (inp.lower, inp.upper):
+                if bound is not None:
+                    self._check_expression(sp.sympify(bound), f"bound of {inp.name}", allowed_p)
+        for c in self.constraints:
+            self._check_expression(sp.sympify(c.expr), f"constraint {c.description!r}", allowed_p)
+        xup = frozenset(self.x) | frozenset(self.u) | allowed_p
+        for s in self.singularities:
+            self._check_expression(s.expr, f"singularity {s.description!r}", xup)
+        self._check_operating_points()
+        self.param_values()  # the defaults must satisfy the constraints
+
+    def _check_declarations(self) -> None:
+        seen: dict[str, str] = {}
+        for kind, decls, cls in (
+            ("state", self.states, State),
+            ("input", self.inputs, Input),
+            ("parameter", self.params, Parameter),
+        ):
+            for d in decls:
+                if not isinstance(d, cls):
+                    raise ModelError(
+                        f"model {self.name!r}: {kind}s must be {cls.__name__} objects, "
+                        f"got {d!r}"
+                    )
+                if d.name in seen:
+                    raise ModelError(
+                        f"model {self.name!r}: name {d.name!r} is declared twice "
+                        f"(as {seen[d.name]} and as {kind})"
+                    )
+                seen[d.name] = kind
+        if not self.states:
+            raise ModelError(f"model {self.name!r} has no states")
+
+    def _check_expression(self, expr: sp.Basic, what: str, allowed: frozenset[sp.Symbol]) -> None:
+        if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
+            raise ModelError(f"model {self.name!r}: {what} contains an infinity or NaN")
+        undefined = expr.atoms(AppliedUndef)
+        if undefined:
+            shown = ", ".join(sorted(map(str, undefined)))
+            raise UndeclaredSymbolError(
+                f"model {self.name!r}: {what} contains undefined functions {shown}; "
+                "replace them by states, inputs or parameters"
+            )
+        extra = expr.free_symbols - allowed
+        if extra:
+            shown = ", ".join(sorted(map(str, extra)))
+            raise UndeclaredSymbolError(
+                f"model {self.name!r}: {what} contains symbols that are not declared: {shown}. "
+                f"Allowed here: {', '.join(sorted(map(str, allowed))) or 'none'}. Declare them "
+                "(e.g. as parameters with default values) or substitute them."
+            )
+
+    def _check_operating_points(self) -> None:
+        names: set[str] = set()
+        allowed_p = frozenset(self.p)
+        for op in self.operating_points:
+            if op.name in names:
+                raise ModelError(f"model {self.name!r}: operating point {op.name!r} twice")
+            names.add(op.name)
+            for part, decl in (("x", self.state_names), ("u", self.input_names)):
+                given = getattr(op, part)
+                unknown = set(given) - set(decl)
+                missing = [n for n in decl if n not in given]
+                if unknown or missing:
+                    raise ModelError(
+                        f"model {self.name!r}, operating point {op.name!r}: {part} must give "
+                        f"exactly {list(decl)}; unknown {sorted(unknown)}, missing {missing}"
+                    )
+                for key, value in given.items():
+                    self._check_expression(value, f"operating point {op.name}.{key}", allowed_p)
+
+    # ------------------------------------------------------------------ names and symbols
+    t: sp.Symbol = field(default=TIME, init=False)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the states, in order."""
+        return tuple(s.name for s in self.states)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        """Names of the inputs, in order."""
+        return tuple(i.name for i in self.inputs)
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """Names of the parameters, in order."""
+        return tuple(p.name for p in self.params)
+
+    @property
+    def n_states(self) -> int:
+        """Number of states ``n``."""
+        return len(self.states)
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs ``m``."""
+        return len(self.inputs)
+
+    @property
+    def x(self) -> tuple[sp.Symbol, ...]:
+        """State symbols, in order."""
+        return tuple(s.symbol for s in self.states)
+
+    @property
+    def u(self) -> tuple[sp.Symbol, ...]:
+        """Input symbols, in order."""
+        return tuple(i.symbol for i in self.inputs)
+
+    @property
+    def p(self) -> tuple[sp.Symbol, ...]:
+        """Parameter symbols, in order."""
+        return tuple(p.symbol for p in self.params)
+
+    @property
+    def _all_symbols(self) -> frozenset[sp.Symbol]:
+        return frozenset(self.x) | frozenset(self.u) | frozenset(self.p) | {TIME}
+
+    @cached_property
+    def namespace(self) -> Mapping[str, sp.Symbol]:
+        """Name -> symbol for every state, input and parameter, and ``t``."""
+        table = {s.name: s for s in self._all_symbols}
+        return MappingProxyType(table)
+
+    def symbol(self, name: str) -> sp.Symbol:
+        """The symbol of a state, input or parameter (or ``t``) by name."""
+        try:
+            return self.namespace[name]
+        except KeyError:
+            raise ModelError(
+                f"model {self.name!r} has no state, input or parameter {name!r}; names are "
+                f"{', '.join(self.state_names + self.input_names + self.param_names)}"
+            ) from None
+
+    @property
+    def defaults(self) -> dict[str, float]:
+        """Default parameter values by name."""
+        return {p.name: float(p.default) for p in self.params}
+
+    @property
+    def latex_names(self) -> dict[sp.Symbol, str]:
+        """Symbol -> LaTeX name, for ``sympy.latex(..., symbol_names=...)``."""
+        decls = (*self.states, *self.inputs, *self.params)
+        return {d.symbol: d.latex for d in decls if d.latex}
+
+    def parse(self, text: str) -> sp.Expr:
+        """Read an expression written with this model's names (safe for ``I``, ``E``, ...).
+
+        Parameters
+        ----------
+        text : str
+            In sympy syntax, e.g. ``"m*g/4"``.
+
+        Raises
+        ------
+        UndeclaredSymbolError
+            If the text uses a name the model does not declare.
+        """
+        expr = parse_expr(text, local_dict=dict(self.namespace))
+        self._check_expression(expr, f"expression {text!r}", self._all_symbols)
+        return expr
+
+    # ------------------------------------------------------------------ parameters
+    def param_values(self, overrides: Mapping[str, Any] | None = None) -> dict[str, float]:
+        """Numeric parameter values: the defaults, with ``overrides`` applied and checked.
+
+        Parameters
+        ----------
+        overrides : mapping of str to float, optional
+            New values for some parameters, by name.
+
+        Returns
+        -------
+        dict of str to float
+            A value for every parameter, in declaration order.
+
+        Raises
+        ------
+        ParameterError
+            For an unknown name, a non-numeric or non-finite value, a non-positive value of a
+            positive parameter, or a violated model constraint (e.g. an inertia tensor that
+            is not positive definite).
+        """
+        values = self.defaults
+        overrides = dict(overrides or {})
+        unknown = [k for k in overrides if k not in values]
+        if unknown:
+            raise ParameterError(
+                f"model {self.name!r} has no parameter {', '.join(map(repr, unknown))}; "
+                f"parameters are {', '.join(self.param_names) or 'none'}"
+            )
+        for key, value in overrides.items():
+            values[key] = _real_number(value, f"parameter {key!r}", ParameterError)
+        for p in self.params:
+            if p.positive and values[p.name] <= 0.0:
+                raise ParameterError(
+                    f"parameter {p.name!r} ({p.description or p.unit}) must be positive, "
+                    f"got {values[p.name]!r}"
+                )
+        by_symbol = {sp.Symbol(k): v for k, v in values.items()}
+        for c in self.constraints:
+            c.check(by_symbol)
+        return values
+
+    def with_defaults(self, **values: float) -> Model:
+        """A copy of the model with new default parameter values (checked).
+
+        Examples
+        --------
+        >>> from symdyn import load_model
+        >>> load_model("double_integrator").with_defaults(m=2.0).defaults
+        {'m': 2.0}
+        """
+        new = self.param_values(values)
+        params = tuple(
+            Parameter(p.name, new[p.name], p.unit, p.description, p.latex, p.positive)
+            for p in self.params
+        )
+        return Model(
+            self.name, self.states, self.inputs, params, self.f, self.description,
+            self.conventions, self.operating_points, self.constraints, self.singularities,
+            self.options, self.source,
+        )  # fmt: skip
+
+    def f_with_params(self, params: Mapping[str, Any] | None = None) -> sp.Matrix:
+        """``f`` with every parameter replaced by its (checked) numeric value.
+
+        Parameters
+        ----------
+        params : mapping of str to float, optional
+            Overrides of the default values.
+
+        Returns
+        -------
+        sympy.Matrix, shape (n, 1)
+            In the states, inputs and ``t`` only.
+        """
+        values = self.param_values(params)
+        return sp.Matrix(self.f.xreplace({sp.Symbol(k): sp.Float(v) for k, v in values.items()}))
+
+    # ------------------------------------------------------------------ operating points
+    def operating_point(self, name: str) -> OperatingPoint:
+        """The operating point called ``name``."""
+        for op in self.operating_points:
+            if op.name == name:
+                return op
+        known = ", ".join(op.name for op in self.operating_points) or "none"
+        raise ModelError(
+            f"model {self.name!r} has no operating point {name!r}; it has: {known}"
+        )
+
+    def operating_point_values(
+        self, name: str, params: Mapping[str, Any] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Numeric ``(x0, u0)`` of an operating point at the given parameter values."""
+        op = self.operating_point(name)
+        subs = {sp.Symbol(k): v for k, v in self.param_values(params).items()}
+        x0 = np.array([float(op.x[n].xreplace(subs)) for n in self.state_names])
+        u0 = np.array([float(op.u[n].xreplace(subs)) for n in self.input_names])
+        return x0, u0
+
+    def input_bounds(
+        self, params: Mapping[str, Any] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Numeric lower and upper input bounds (``-inf``/``inf`` where unbounded)."""
+        subs = {sp.Symbol(k): v for k, v in self.param_values(params).items()}
+
+        def num(bound: float | sp.Expr | None, default: float) -> float:
+            return default if bound is None else float(sp.sympify(bound).xreplace(subs))
+
+        lower = np.array([num(i.lower, -np.inf) for i in self.inputs])
+        upper = np.array([num(i.upper, np.inf) for i in self.inputs])
+        return lower, upper
+
+    # ------------------------------------------------------------------ numeric evaluation
+    def vector(self, value: VectorLike, kind: str) -> np.ndarray:
+        """A state (``kind="x"``) or input (``kind="u"``) vector as a float array, checked.
+
+        Accepts a sequence in declaration order or a mapping with every name.
+        """
+        names = {"x": self.state_names, "u": self.input_names}[kind]
+        what = {"x": "state", "u": "input"}[kind]
+        if isinstance(value, Mapping):
+            unknown = [k for k in value if k not in names]
+            missing = [n for n in names if n not in value]
+            if unknown or missing:
+                raise ShapeError(
+                    f"model {self.name!r}: {what} mapping must name exactly {list(names)}; "
+                    f"unknown {unknown}, missing {missing}"
+                )
+            value = [value[n] for n in names]
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ShapeError(f"model {self.name!r}: {what} vector is not numeric: {exc}") from None
+        if arr.ndim == 0 and len(names) == 1:
+            arr = arr.reshape(1)
+        if arr.shape != (len(names),):
+            raise ShapeError(
+                f"model {self.name!r} has {len(names)} {what}s {list(names)}, "
+                f"got an array of shape {arr.shape}"
+            )
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            shown = ", ".join(f"{n}={v}" for n, v, b in zip(names, arr, bad) if b)
+            raise NonFiniteError(f"model {self.name!r}: non-finite {what} values: {shown}")
+        return arr
+
+    @cached_property
+    def _f_numeric(self) -> Callable[..., list[float]]:
+        return sp.lambdify(
+            [TIME, list(self.x), list(self.u), list(self.p)],
+            list(self.f),
+            modules="numpy",
+            cse=True,
+            dummify=True,
+        )
+
+    @cached_property
+    def _singularity_numeric(self) -> Callable[..., list[float]]:
+        return sp.lambdify(
+            [list(self.x), list(self.u), list(self.p)],
+            [s.expr for s in self.singularities],
+            modules="numpy",
+            dummify=True,
+        )
+
+    def check_singularities(
+        self, x: np.ndarray, u: np.ndarray, p: Sequence[float]
+    ) -> None:
+        """Raise the declared error if ``(x, u, p)`` lies at a declared singularity."""
+        if not self.singularities:
+            return
+        values = self._singularity_numeric(list(x), list(u), list(p))
+        for sing, value in zip(self.singularities, values):
+            if abs(value) < sing.tolerance:
+                sing.check(
+                    {
+                        **dict(zip(self.x, map(float, x))),
+                        **dict(zip(self.u, map(float, u))),
+                        **dict(zip(self.p, map(float, p))),
+                    }
+                )
+
+    def evaluate(
+        self,
+        x: VectorLike,
+        u: VectorLike | None = None,
+        params: Mapping[str, Any] | None = None,
+        t: float = 0.0,
+    ) -> np.ndarray:
+        """Numeric ``f(t, x, u, p)``.
+
+        Parameters
+        ----------
+        x : array_like, shape (n,), or mapping of state names to values
+        u : array_like, shape (m,), or mapping of input names to values
+            May be omitted for a model without inputs.
+        params : mapping of str to float, optional
+            Overrides of the default parameter values.
+        t : float
+            Time.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+
+        Raises
+        ------
+        ShapeError
+            Wrong number of states or inputs.
+        NonFiniteError
+            NaN or infinity in ``x``, ``u`` or ``t``.
+        SingularityError
+            At a declared singularity (e.g. :class:`~symdyn.errors.GimbalLockError`).
+        ParameterError
+            Bad parameter values.
+        """
+        xv = self.vector(x, "x")
+        if u is None and self.inputs:
+            raise ShapeError(
+                f"model {self.name!r} has inputs {list(self.input_names)}: give u"
+            )
+        uv = self.vector([] if u is None else u, "u")
+        tv = _real_number(t, "t", ShapeError)
+        pv = list(self.param_values(params).values())
+        self.check_singularities(xv, uv, pv)
+        out = np.array(self._f_numeric(tv, list(xv), list(uv), pv), dtype=float)
+        return out
+
+    # ------------------------------------------------------------------ printing
+    def __repr__(self) -> str:
+        return (
+            f"Model({self.name!r}: {self.n_states} states {list(self.state_names)}, "
+            f"{self.n_inputs} inputs {list(self.input_names)}, "
+            f"{len(self.params)} parameters {list(self.param_names)})"
+        )
