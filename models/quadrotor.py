@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Sequence
 from typing import Literal
 
@@ -59,16 +61,20 @@ def _arms(layout: str, l: sp.Symbol) -> list[tuple[sp.Expr, sp.Expr, int]]:
 
 def _exact(angle: float | sp.Expr) -> sp.Expr:
     # Decimal angles become exact rationals (0.1 -> 1/10): the hover solve stays exact and fast.
-    return angle if isinstance(angle, sp.Basic) else sp.Rational(repr(float(angle)))
+    if isinstance(angle, sp.Basic) and angle.is_real is not False:
+        return angle
+    if isinstance(angle, bool) or not isinstance(angle, numbers.Real) or not math.isfinite(angle):
+        raise ValueError(f"tilt angles must be finite real numbers in radians, not {angle!r}")
+    return sp.Rational(repr(float(angle)))
 
 
 def _tilts(tilt: Sequence[float] | Sequence[Sequence[float]] | None) -> list[tuple[float, float]]:
     if tilt is None:
         return [(0, 0)] * 4
-    items = list(tilt)
-    if len(items) == 2 and all(isinstance(v, (int, float, sp.Basic)) for v in items):
+    items = list(tilt) if isinstance(tilt, (list, tuple)) else []
+    if len(items) == 2 and not any(isinstance(v, (list, tuple)) for v in items):
         return [(_exact(items[0]), _exact(items[1]))] * 4
-    if len(items) == 4 and all(len(pair) == 2 for pair in items):
+    if len(items) == 4 and all(isinstance(p, (list, tuple)) and len(p) == 2 for p in items):
         return [(_exact(pair[0]), _exact(pair[1])) for pair in items]
     raise ValueError(
         "tilt must be one (tilt_roll, tilt_pitch) pair in radians for all rotors, "

@@ -81,8 +81,10 @@ class Constraint:
         if self.kind == "positive" and not value > 0.0:
             raise ParameterError(f"{self.description} must be positive, got {value!r}")
         if self.kind == "nonnegative":
-            scale_expr = self.scale if self.scale is not None else sp.Add(
-                *[abs(term) for term in sp.Add.make_args(self.expr)]
+            scale_expr = (
+                self.scale
+                if self.scale is not None
+                else sp.Add(*[abs(term) for term in sp.Add.make_args(self.expr)])
             )
             scale = abs(float(_numeric(scale_expr, values)))
             if value < -_NONNEGATIVE_RTOL * scale:
@@ -122,6 +124,5 @@ class Singularity:
                 if s in values
             )
             raise self.error(
-                f"{self.description} (|{self.expr}| = {value:.3g} < {self.tolerance:g} "
-                f"at {shown})"
+                f"{self.description} (|{self.expr}| = {value:.3g} < {self.tolerance:g} at {shown})"
             )

@@ -212,8 +212,7 @@ def rigid_body_6dof(
         singularities = (
             Singularity(
                 sp.cos(theta),
-                f"gimbal lock: the 3-2-1 Euler-rate kinematics are singular at "
-                f"{theta} = +-pi/2",
+                f"gimbal lock: the 3-2-1 Euler-rate kinematics are singular at {theta} = +-pi/2",
                 tolerance=GIMBAL_LOCK_TOLERANCE,
                 error=GimbalLockError,
             ),

@@ -46,6 +46,8 @@ __all__ = ["Model", "OperatingPoint", "TIME"]
 #: The time symbol ``t`` of every model.
 TIME: sp.Symbol = sp.Symbol("t")
 
+_PARAM_CACHE_SIZE = 1024
+
 Numeric = float | int | np.floating | np.integer
 VectorLike = Sequence[float] | np.ndarray | Mapping[str, float]
 
@@ -175,7 +177,15 @@ class Model:
         for s in self.singularities:
             self._check_expression(s.expr, f"singularity {s.description!r}", xup)
         self._check_operating_points()
+        self._check_name_clashes()
         self.param_values()  # the defaults must satisfy the constraints
+        lower, upper = self.input_bounds()
+        for inp, lo, hi in zip(self.inputs, lower, upper):
+            if not lo < hi:
+                raise ModelError(
+                    f"model {self.name!r}: input {inp.name!r} has lower bound {lo} >= upper "
+                    f"bound {hi} at the default parameters"
+                )
 
     def _check_declarations(self) -> None:
         seen: dict[str, str] = {}
@@ -187,8 +197,7 @@ class Model:
             for d in decls:
                 if not isinstance(d, cls):
                     raise ModelError(
-                        f"model {self.name!r}: {kind}s must be {cls.__name__} objects, "
-                        f"got {d!r}"
+                        f"model {self.name!r}: {kind}s must be {cls.__name__} objects, got {d!r}"
                     )
                 if d.name in seen:
                     raise ModelError(
@@ -216,6 +225,24 @@ class Model:
                 f"model {self.name!r}: {what} contains symbols that are not declared: {shown}. "
                 f"Allowed here: {', '.join(sorted(map(str, allowed))) or 'none'}. Declare them "
                 "(e.g. as parameters with default values) or substitute them."
+            )
+
+    def _check_name_clashes(self) -> None:
+        # A declared name that sympy also uses for a constant or function appearing in the
+        # model's expressions (a parameter "pi" next to a bound -pi/2) would print ambiguously.
+        exprs: list[sp.Basic] = [self.f, *(sp.sympify(c.expr) for c in self.constraints)]
+        exprs += [s.expr for s in self.singularities]
+        exprs += [sp.sympify(b) for i in self.inputs for b in (i.lower, i.upper) if b is not None]
+        exprs += [v for op in self.operating_points for v in (*op.x.values(), *op.u.values())]
+        used: set[str] = set()
+        for expr in exprs:
+            used |= {str(a) for a in expr.atoms(sp.NumberSymbol, type(sp.I))}
+            used |= {type(fn).__name__ for fn in expr.atoms(sp.Function)}
+        clashes = sorted(used & set(self.namespace))
+        if clashes:
+            raise ModelError(
+                f"model {self.name!r}: {', '.join(clashes)} names both a declared quantity and "
+                "a sympy constant or function used in the model; rename the quantity"
             )
 
     def _check_operating_points(self) -> None:
@@ -365,10 +392,21 @@ class Model:
                     f"parameter {p.name!r} ({p.description or p.unit}) must be positive, "
                     f"got {values[p.name]!r}"
                 )
-        by_symbol = {sp.Symbol(k): v for k, v in values.items()}
-        for c in self.constraints:
-            c.check(by_symbol)
+        key = tuple(values.values())
+        if key not in self._checked_params:
+            by_symbol = {sp.Symbol(k): v for k, v in values.items()}
+            for c in self.constraints:
+                c.check(by_symbol)
+            if len(self._checked_params) >= _PARAM_CACHE_SIZE:
+                self._checked_params.clear()
+            self._checked_params.add(key)
         return values
+
+    @cached_property
+    def _checked_params(self) -> set[tuple[float, ...]]:
+        # Parameter vectors that already passed the constraints: a simulation loop calls
+        # evaluate() with the same values thousands of times.
+        return set()
 
     def with_defaults(self, **values: float) -> Model:
         """A copy of the model with new default parameter values (checked).
@@ -413,9 +451,7 @@ class Model:
             if op.name == name:
                 return op
         known = ", ".join(op.name for op in self.operating_points) or "none"
-        raise ModelError(
-            f"model {self.name!r} has no operating point {name!r}; it has: {known}"
-        )
+        raise ModelError(f"model {self.name!r} has no operating point {name!r}; it has: {known}")
 
     def operating_point_values(
         self, name: str, params: Mapping[str, Any] | None = None
@@ -493,9 +529,7 @@ class Model:
             dummify=True,
         )
 
-    def check_singularities(
-        self, x: np.ndarray, u: np.ndarray, p: Sequence[float]
-    ) -> None:
+    def check_singularities(self, x: np.ndarray, u: np.ndarray, p: Sequence[float]) -> None:
         """Raise the declared error if ``(x, u, p)`` lies at a declared singularity."""
         if not self.singularities:
             return
@@ -546,9 +580,7 @@ class Model:
         """
         xv = self.vector(x, "x")
         if u is None and self.inputs:
-            raise ShapeError(
-                f"model {self.name!r} has inputs {list(self.input_names)}: give u"
-            )
+            raise ShapeError(f"model {self.name!r} has inputs {list(self.input_names)}: give u")
         uv = self.vector([] if u is None else u, "u")
         tv = _real_number(t, "t", ShapeError)
         pv = list(self.param_values(params).values())

@@ -87,7 +87,8 @@ def model_path(name_or_path: str | Path) -> Path:
 
 
 def _import_file(path: Path) -> ModuleType:
-    digest = hashlib.sha1(str(path).encode()).hexdigest()[:12]
+    # The name hashes path and content: an edited file is executed again, not served stale.
+    digest = hashlib.sha1(str(path).encode() + b"\0" + path.read_bytes()).hexdigest()[:16]
     module_name = f"symdyn._loaded_models.{path.stem}_{digest}"
     if module_name in sys.modules:
         return sys.modules[module_name]

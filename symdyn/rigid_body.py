@@ -143,8 +143,8 @@ class RigidBody:
         """``I omegadot + omega x I omega - N``: zero along any motion of the body."""
         inertia = self._require_inertia()
         w = _vector(omega, "omega")
-        return inertia * _vector(omegadot, "omegadot") + w.cross(inertia * w) - sp.Matrix(
-            moment_body
+        return (
+            inertia * _vector(omegadot, "omegadot") + w.cross(inertia * w) - sp.Matrix(moment_body)
         )
 
     def angular_momentum(self, omega: sp.Matrix) -> sp.Matrix:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import keyword
 import math
+import numbers
 from dataclasses import dataclass
 
 import sympy as sp
@@ -87,7 +88,18 @@ class Input:
     def __post_init__(self) -> None:
         _check_name(self.name, "input")
         for bound in (self.lower, self.upper):
-            if isinstance(bound, (int, float)) and not math.isfinite(bound):
+            # Strings are refused rather than parsed: sympify would run them as code.
+            ok = (
+                bound is None
+                or isinstance(bound, sp.Basic)
+                or (isinstance(bound, numbers.Real) and not isinstance(bound, bool))
+            )
+            if not ok:
+                raise ModelError(
+                    f"input {self.name!r}: a bound must be a number, a sympy expression of "
+                    f"parameters, or None (unbounded), not {bound!r}"
+                )
+            if isinstance(bound, numbers.Real) and not math.isfinite(bound):
                 raise ModelError(
                     f"input {self.name!r}: bounds must be finite numbers or None (unbounded)"
                 )
@@ -125,8 +137,7 @@ class Parameter:
         _check_name(self.name, "parameter")
         if isinstance(self.default, bool) or not isinstance(self.default, (int, float)):
             raise ModelError(
-                f"parameter {self.name!r}: default must be a real number, "
-                f"not {self.default!r}"
+                f"parameter {self.name!r}: default must be a real number, not {self.default!r}"
             )
         if not math.isfinite(self.default):
             raise ModelError(f"parameter {self.name!r}: default {self.default!r} is not finite")

@@ -36,9 +36,10 @@ def test_point_mass_spacecraft_equals_lecture():
     s = model.namespace
     xd, yd, zd, m, g = (s[n] for n in ("xdot", "ydot", "zdot", "m", "g"))
     fxp, fxm, fyp, fym, fzp, fzm = (s[n] for n in model.input_names)
-    lecture = sp.Matrix([xd, yd, zd, 0, 0, 0]) + sp.Matrix(
-        [0, 0, 0, fxp - fxm, fyp - fym, fzp - fzm - m * g]
-    ) / m
+    lecture = (
+        sp.Matrix([xd, yd, zd, 0, 0, 0])
+        + sp.Matrix([0, 0, 0, fxp - fxm, fyp - fym, fzp - fzm - m * g]) / m
+    )
     assert is_zero(model.f - lecture)
 
 

@@ -216,3 +216,34 @@ def test_names_colliding_with_sympy_builtins_are_ordinary_symbols():
     assert not parsed.has(sp.I) and not parsed.has(sp.E)
     with pytest.raises(UndeclaredSymbolError, match="not declared: w"):
         model.parse("w + I")
+
+
+@pytest.mark.parametrize("bound", ["10", "print('x')", True, [1.0]])
+def test_input_bounds_must_be_numbers_or_expressions(bound):
+    with pytest.raises(ModelError, match="a bound must be a number"):
+        Input("u", upper=bound)
+
+
+@pytest.mark.parametrize("max_thrust", [0.0, -1.0])
+def test_upper_bound_below_lower_bound(max_thrust):
+    with pytest.raises(ModelError, match="lower bound 0.0 >= upper bound"):
+        load_model("point_mass_spacecraft", max_thrust=max_thrust)
+
+
+def test_declared_name_shadowing_a_sympy_constant_used_in_the_model():
+    with pytest.raises(ModelError, match="pi names both a declared quantity"):
+        small_model(
+            inputs=[Input("u", lower=-sp.pi / 2)],
+            params=[Parameter("m", 2.0, positive=True), Parameter("pi", 3.0)],
+        )
+
+
+@pytest.mark.parametrize("tilt", [5, (0, math.nan), (0, "x"), (True, 0), [(0, 0)] * 3])
+def test_bad_rotor_tilt(tilt):
+    with pytest.raises(ValueError, match="tilt"):
+        load_model("quadrotor", tilt=tilt)
+
+
+def test_rotor_tilt_accepts_numpy_numbers():
+    model = load_model("quadrotor", tilt=(np.float64(0.0), np.int64(0)))
+    assert model.operating_point("hover").u["T1"] == model.symbol("m") * model.symbol("g") / 4

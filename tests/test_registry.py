@@ -55,6 +55,20 @@ def test_model_from_a_file_path(tmp_path):
     assert load_model(str(path)).evaluate([0.0, 1.0], [3.0]).tolist() == [1.0, 1.25]
 
 
+def test_edited_model_file_is_loaded_again(tmp_path):
+    path = tmp_path / "tweak.py"
+    body = (
+        '"""A tweakable model."""\n'
+        "from symdyn import Model, State\n"
+        "def build():\n"
+        "    return Model('tweak', [State('x')], [], [], [{rate}])\n"
+    )
+    path.write_text(body.format(rate=1))
+    assert load_model(path).evaluate([0.0]).tolist() == [1.0]
+    path.write_text(body.format(rate=2))
+    assert load_model(path).evaluate([0.0]).tolist() == [2.0]
+
+
 def test_model_file_without_build(tmp_path):
     path = tmp_path / "empty.py"
     path.write_text('"""Nothing here."""\n')

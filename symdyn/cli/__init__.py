@@ -1,1 +1,25 @@
-def main(): pass
+"""The ``symdyn`` command line: ``symdyn models`` and ``symdyn show MODEL``.
+
+Each command lives in its own module and only parses arguments and prints; the rendering is
+:mod:`symdyn.printing`.
+"""
+
+from __future__ import annotations
+
+import click
+
+from .. import __version__
+from .models_cmd import models
+from .show_cmd import show
+
+__all__ = ["main"]
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, "--version", "-V", prog_name="symdyn")
+def main() -> None:
+    """Symbolic vehicle models: list the built-in ones and show their equations."""
+
+
+main.add_command(models)
+main.add_command(show)
