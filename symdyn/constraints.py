@@ -55,6 +55,15 @@ class Constraint:
     kind: ConstraintKind = "positive"
     scale: sp.Basic | None = None
 
+    def __str__(self) -> str:
+        condition = {
+            "positive": f"{self.expr} > 0",
+            "nonnegative": f"{self.expr} >= 0",
+            "positive_definite": "positive definite",
+            "inertia": "positive definite, principal moments with I1 + I2 >= I3",
+        }[self.kind]
+        return f"{self.description}: {condition}"
+
     def check(self, values: Mapping[sp.Symbol, float]) -> None:
         """Raise :class:`ParameterError` unless the condition holds at ``values``."""
         expr = _numeric(self.expr, values)

@@ -121,7 +121,8 @@ def model_to_text(model: Model) -> str:
     -------
     str
         Name, description, build options and conventions; aligned tables of states, inputs
-        (with bounds) and parameters (with defaults); operating points and one line
+        (with bounds) and parameters (with defaults); operating points, parameter constraints,
+        declared singularities and one line
         ``d(x)/dt = ...`` per state, in sympy syntax so they can be copied back into Python.
     """
     lines = [model.name, "=" * len(model.name)]
@@ -148,6 +149,12 @@ def model_to_text(model: Model) -> str:
         points += _wrapped("x", [f"{n} = {op.x[n]}" for n in model.state_names])
         points += _wrapped("u", [f"{n} = {op.u[n]}" for n in model.input_names])
     lines += _section("Operating points", points)
+    checks = [f"{_INDENT}{c}" for c in model.constraints]
+    lines += _section("Parameter constraints", checks)
+    singular = [
+        f"{_INDENT}|{s.expr}| < {s.tolerance:g}: {s.description}" for s in model.singularities
+    ]
+    lines += _section("Singularities (evaluation raises)", singular)
     lhs = [f"d({name})/dt" for name in model.state_names]
     width = max(map(len, lhs))
     equations = [f"{_INDENT}{left.ljust(width)} = {expr}" for left, expr in zip(lhs, model.f)]

@@ -60,9 +60,9 @@ _DCM_321 = sp.lambdify((_PHI, _THETA, _PSI), symdyn.dcm_321(_PHI, _THETA, _PSI),
 def _numeric_rhs(model, params=None, inputs=None):
     """``f`` at the given parameter values (and inputs), lambdified in the states only.
 
-    ``model.evaluate`` re-checks the parameter constraints on every call (a sympy evaluation
-    of the inertia tensor, ~0.4 ms), which would make a 1e-12 integration take seconds; the
-    tests spot-check this function against ``model.evaluate`` along the trajectory."""
+    ``model.evaluate`` checks shapes, finiteness and singularities on every call; the
+    integrations here call the bare lambdified ``f`` instead, and the tests spot-check it
+    against ``model.evaluate`` along the trajectory."""
     f = model.f_with_params(params)
     if inputs is not None:
         f = f.xreplace({model.symbol(k): sp.Float(v) for k, v in inputs.items()})
