@@ -15,15 +15,12 @@ def build() -> Model:
     (m,) = (p.symbol for p in PARAMS)
     eom = point_mass(m, [ForceInput("u", description="force along +x")], axes="x",
                      velocity_names=["v"])  # fmt: skip
-    return Model(
-        name="double_integrator",
-        states=eom.states,
-        inputs=eom.inputs,
-        params=PARAMS,
-        f=eom.f,
+    return Model.from_eom(
+        "double_integrator",
+        eom,
+        PARAMS,
         conventions=CONVENTIONS,
         operating_points=(
             OperatingPoint("rest", x={"x": 0, "v": 0}, u={"u": 0}, description="at rest"),
         ),
-        constraints=eom.constraints,
     )

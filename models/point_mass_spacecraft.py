@@ -39,12 +39,10 @@ def build(max_thrust: float | None = None) -> Model:
     ]
     eom = point_mass(m, [*thrusters, Gravity(g, direction=(0, 0, -1))])
     hover = {t.name: 0 for t in thrusters} | {"f_zp": m * g}
-    return Model(
-        name="point_mass_spacecraft",
-        states=eom.states,
-        inputs=eom.inputs,
-        params=PARAMS,
-        f=eom.f,
+    return Model.from_eom(
+        "point_mass_spacecraft",
+        eom,
+        PARAMS,
         conventions=CONVENTIONS,
         operating_points=(
             OperatingPoint(
@@ -54,6 +52,5 @@ def build(max_thrust: float | None = None) -> Model:
                 description="at rest at the origin, +Z thruster balancing gravity",
             ),
         ),
-        constraints=eom.constraints,
         options={"max_thrust": max_thrust},
     )

@@ -145,15 +145,12 @@ def build(
                 description="level and at rest at the origin, thrusts balancing gravity",
             ),
         )
-    return Model(
-        name="quadrotor",
-        states=eom.states,
-        inputs=eom.inputs,
-        params=PARAMS,
-        f=eom.f,
+    return Model.from_eom(
+        "quadrotor",
+        eom,
+        PARAMS,
         conventions=CONVENTIONS,
         operating_points=operating_points,
-        constraints=(*eom.constraints, Constraint("drag coefficient D", D, "nonnegative")),
-        singularities=eom.singularities,
+        constraints=(Constraint("drag coefficient D", D, "nonnegative"),),
         options={"layout": layout, "tilt": tilt, "attitude": attitude, "max_thrust": max_thrust},
     )

@@ -32,6 +32,7 @@ from sympy.core.function import AppliedUndef
 from sympy.parsing.sympy_parser import parse_expr
 
 from .constraints import Constraint, Singularity
+from .eom import EquationsOfMotion
 from .errors import (
     ModelError,
     NonFiniteError,
@@ -263,6 +264,45 @@ class Model:
                     )
                 for key, value in given.items():
                     self._check_expression(value, f"operating point {op.name}.{key}", allowed_p)
+
+    @classmethod
+    def from_eom(
+        cls,
+        name: str,
+        eom: EquationsOfMotion,
+        params: Sequence[Parameter],
+        *,
+        description: str = "",
+        conventions: str = "",
+        operating_points: Sequence[OperatingPoint] = (),
+        constraints: Sequence[Constraint] = (),
+        singularities: Sequence[Singularity] = (),
+        options: Mapping[str, Any] | None = None,
+    ) -> Model:
+        """A model from assembled equations of motion, keeping their constraints and
+        singularities and adding the given ones.
+
+        Examples
+        --------
+        >>> import sympy as sp
+        >>> from symdyn import ForceInput, Parameter, point_mass
+        >>> eom = point_mass(sp.Symbol("m"), [ForceInput("u")], axes="x", velocity_names=["v"])
+        >>> Model.from_eom("di", eom, [Parameter("m", 1.0, positive=True)]).state_names
+        ('x', 'v')
+        """
+        return cls(
+            name=name,
+            states=eom.states,
+            inputs=eom.inputs,
+            params=tuple(params),
+            f=eom.f,
+            description=description,
+            conventions=conventions,
+            operating_points=tuple(operating_points),
+            constraints=(*eom.constraints, *constraints),
+            singularities=(*eom.singularities, *singularities),
+            options=dict(options or {}),
+        )
 
     # ------------------------------------------------------------------ names and symbols
     t: sp.Symbol = field(default=TIME, init=False)
