@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from types import MappingProxyType
 from typing import Any
@@ -49,7 +49,6 @@ TIME: sp.Symbol = sp.Symbol("t")
 
 _PARAM_CACHE_SIZE = 1024
 
-Numeric = float | int | np.floating | np.integer
 VectorLike = Sequence[float] | np.ndarray | Mapping[str, float]
 
 
@@ -462,11 +461,7 @@ class Model:
             Parameter(p.name, new[p.name], p.unit, p.description, p.latex, p.positive)
             for p in self.params
         )
-        return Model(
-            self.name, self.states, self.inputs, params, self.f, self.description,
-            self.conventions, self.operating_points, self.constraints, self.singularities,
-            self.options, self.source,
-        )  # fmt: skip
+        return replace(self, params=params)
 
     def f_with_params(self, params: Mapping[str, Any] | None = None) -> sp.Matrix:
         """``f`` with every parameter replaced by its (checked) numeric value.
