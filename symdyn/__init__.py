@@ -30,9 +30,15 @@ from .errors import NonFiniteError as NonFiniteError
 from .errors import ParameterError as ParameterError
 from .errors import ShapeError as ShapeError
 from .errors import SingularityError as SingularityError
+from .errors import SymbolicBudgetExceeded as SymbolicBudgetExceeded
 from .errors import SymdynError as SymdynError
+from .errors import TrimError as TrimError
 from .errors import UndeclaredSymbolError as UndeclaredSymbolError
 from .errors import UnknownModelError as UnknownModelError
+from .linearize import Linearization as Linearization
+from .linearize import NonEquilibriumWarning as NonEquilibriumWarning
+from .linearize import linearize as linearize
+from .linearize import linearize_symbolic as linearize_symbolic
 from .model import TIME as TIME
 from .model import Model as Model
 from .model import OperatingPoint as OperatingPoint
@@ -53,6 +59,8 @@ from .steering import steering_to_curvature as steering_to_curvature
 from .steering import steering_to_turn_rate as steering_to_turn_rate
 from .steering import turn_rate_to_curvature as turn_rate_to_curvature
 from .steering import turn_rate_to_steering as turn_rate_to_steering
+from .trim import Trim as Trim
+from .trim import trim as trim
 from .variables import Input as Input
 from .variables import Parameter as Parameter
 from .variables import State as State
@@ -67,7 +75,8 @@ __all__ = [
     "GimbalLockError", "Gravity", "Input", "LinearDrag", "Model", "ModelError",
     "NonFiniteError", "OperatingPoint", "Parameter", "ParameterError", "R1", "R2", "R3",
     "RigidBody", "Rotor", "ShapeError", "Singularity", "SingularityError", "State",
-    "SymdynError", "TIME", "Thruster", "UndeclaredSymbolError", "UnknownModelError", "Wrench",
+    "SymbolicBudgetExceeded", "SymdynError", "TIME", "Trim", "TrimError", "Linearization",
+    "NonEquilibriumWarning", "linearize", "linearize_symbolic", "trim", "Thruster", "UndeclaredSymbolError", "UnknownModelError", "Wrench",
     "curvature_to_steering", "curvature_to_turn_rate", "dcm_321", "euler_rate_matrix",
     "inertia_tensor", "list_models", "load_model", "planar_velocity", "point_mass",
     "rigid_body_6dof", "rotor_orientation", "steering_to_curvature", "steering_to_turn_rate",

@@ -17,6 +17,8 @@ __all__ = [
     "UnknownModelError",
     "SingularityError",
     "GimbalLockError",
+    "SymbolicBudgetExceeded",
+    "TrimError",
 ]
 
 
@@ -65,3 +67,11 @@ class SingularityError(SymdynError, ArithmeticError):
 
 class GimbalLockError(SingularityError):
     """Euler-rate kinematics evaluated where cos(theta) = 0 (pitch at +-90 degrees)."""
+
+
+class SymbolicBudgetExceeded(SymdynError, TimeoutError):
+    """A symbolic computation ran past its time budget; use the numeric path instead."""
+
+
+class TrimError(SymdynError, ValueError):
+    """No trim exists, or it would violate the input bounds."""

@@ -1,0 +1,103 @@
+"""Trim: closed-form references (hover, steady forward flight), impossible and infeasible trims.
+
+References: hover thrust m g / 4 (weight shared by four rotors); steady level flight at speed
+V with linear drag: tan(theta) = -D V / (m g), sum(T) = sqrt((m g)^2 + (D V)^2) (force
+balance in the x-z plane); the point-mass spacecraft's +Z thruster balancing m g.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from symdyn import ModelError, Trim, TrimError, load_model, trim
+
+
+@pytest.fixture(scope="module")
+def quad():
+    return load_model("quadrotor")
+
+
+def test_quadrotor_hover_is_solved_symbolically(quad):
+    result = trim(quad)
+    m, g = quad.symbol("m"), quad.symbol("g")
+    assert isinstance(result, Trim) and result.method == "symbolic"
+    assert result.expressions == {f"T{i}": m * g / 4 for i in range(1, 5)}
+    np.testing.assert_allclose(result.u0, 9.81 / 4, rtol=1e-15)
+    assert result.residual <= 1e-14
+    other = trim(quad, params={"m": 1.5, "g": 3.71})
+    np.testing.assert_allclose(other.u0, 1.5 * 3.71 / 4, rtol=1e-15)
+
+
+def test_numeric_trim_agrees_with_symbolic(quad):
+    result = trim(quad, method="numeric")
+    assert result.method == "numeric" and result.expressions is None
+    np.testing.assert_allclose(result.u0, 9.81 / 4, rtol=1e-12)
+
+
+def test_steady_forward_flight_with_a_free_pitch_angle(quad):
+    """Level flight at vx = V: the thrust tilts forward to cancel drag."""
+    V, D, m, g = 5.0, 0.1, 1.0, 9.81
+    rows = [n for n in quad.state_names if n not in ("x", "y", "z")]
+    for method in ("symbolic", "numeric"):
+        result = trim(quad, x={"vx": V}, free_states=["theta"], rows=rows, method=method)
+        assert result.x["theta"] == pytest.approx(-math.atan(D * V / (m * g)), abs=1e-12)
+        assert sum(result.u.values()) == pytest.approx(math.hypot(m * g, D * V), rel=1e-12)
+        assert result.x["vx"] == V
+
+
+def test_position_rows_of_a_moving_vehicle_cannot_vanish(quad):
+    with pytest.raises(TrimError, match=r"d\(x\)/dt = 5 does not depend on the unknowns"):
+        trim(quad, x={"vx": 5}, free_states=["theta"])
+    bike = load_model("bicycle")
+    with pytest.raises(TrimError, match=r"d\(x\)/dt = v"):
+        trim(bike)
+    assert trim(bike, rows=["theta"]).u == {"delta": 0.0}
+
+
+def test_point_mass_free_thrusters_take_their_lower_bound():
+    craft = load_model("point_mass_spacecraft")
+    result = trim(craft)
+    assert result.u == {"f_xp": 0.0, "f_xm": 0.0, "f_yp": 0.0, "f_ym": 0.0,
+                        "f_zp": 9.81, "f_zm": 0.0}  # fmt: skip
+    assert set(result.at_lower_bound) == {"f_xm", "f_ym", "f_zm"}
+    assert result.expressions["f_zp"] == craft.symbol("m") * craft.symbol("g")
+
+
+def test_one_sided_thruster_cannot_trim_with_negative_thrust():
+    """Only the -Z thruster free: holding against gravity would need f_zm = -m g < 0."""
+    craft = load_model("point_mass_spacecraft")
+    for method in ("symbolic", "numeric"):
+        with pytest.raises(TrimError, match="f_zm = -9.81 < 0"):
+            trim(craft, free_inputs=["f_zm"], method=method)
+
+
+def test_no_trim_exists_for_uniformly_tilted_rotors():
+    """All rotors pitched by 0.1 rad: a net -x force at level attitude that no thrusts cancel."""
+    tilted = load_model("quadrotor", tilt=(0, 0.1))
+    with pytest.raises(TrimError, match="no trim of 'quadrotor' exists"):
+        trim(tilted)
+    with pytest.raises(TrimError, match="no trim of 'quadrotor' found"):
+        trim(tilted, method="numeric")
+
+
+def test_canted_rotors_trim_matches_the_model_hover():
+    a = 0.1
+    canted = load_model("quadrotor", tilt=[(a, 0), (0, -a), (-a, 0), (0, a)])
+    result = trim(canted)
+    np.testing.assert_allclose(result.u0, 9.81 / (4 * math.cos(a)), rtol=1e-14)
+    op = result.operating_point("hover")
+    assert op.u == canted.operating_point("hover").u
+
+
+def test_bad_trim_requests(quad):
+    with pytest.raises(ModelError, match="no state 'alpha'"):
+        trim(quad, free_states=["alpha"])
+    with pytest.raises(ModelError, match="no input 'T9'"):
+        trim(quad, free_inputs=["T9"])
+    with pytest.raises(ModelError, match="rows \\['w'\\]"):
+        trim(quad, rows=["w"])
+    with pytest.raises(ModelError, match="nothing to trim"):
+        trim(quad, free_inputs=[])
