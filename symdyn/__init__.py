@@ -71,15 +71,15 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 __all__ = [
-    "AbstractLoad", "BodyKinematics", "Constraint", "EquationsOfMotion", "ForceInput",
-    "GimbalLockError", "Gravity", "Input", "LinearDrag", "Model", "ModelError",
-    "NonFiniteError", "OperatingPoint", "Parameter", "ParameterError", "R1", "R2", "R3",
-    "RigidBody", "Rotor", "ShapeError", "Singularity", "SingularityError", "State",
-    "SymbolicBudgetExceeded", "SymdynError", "TIME", "Trim", "TrimError", "Linearization",
-    "NonEquilibriumWarning", "linearize", "linearize_symbolic", "trim", "Thruster", "UndeclaredSymbolError", "UnknownModelError", "Wrench",
-    "curvature_to_steering", "curvature_to_turn_rate", "dcm_321", "euler_rate_matrix",
-    "inertia_tensor", "list_models", "load_model", "planar_velocity", "point_mass",
-    "rigid_body_6dof", "rotor_orientation", "steering_to_curvature", "steering_to_turn_rate",
-    "total_wrench", "transport_theorem", "turn_rate_to_curvature", "turn_rate_to_steering",
-    "__version__",
+    "AbstractLoad", "BodyKinematics", "Constraint", "curvature_to_steering",
+    "curvature_to_turn_rate", "dcm_321", "EquationsOfMotion", "euler_rate_matrix", "ForceInput",
+    "GimbalLockError", "Gravity", "inertia_tensor", "Input", "LinearDrag", "Linearization",
+    "linearize", "linearize_symbolic", "list_models", "load_model", "Model", "ModelError",
+    "NonEquilibriumWarning", "NonFiniteError", "OperatingPoint", "Parameter", "ParameterError",
+    "planar_velocity", "point_mass", "R1", "R2", "R3", "rigid_body_6dof", "RigidBody", "Rotor",
+    "rotor_orientation", "ShapeError", "Singularity", "SingularityError", "State",
+    "steering_to_curvature", "steering_to_turn_rate", "SymbolicBudgetExceeded", "SymdynError",
+    "Thruster", "TIME", "total_wrench", "transport_theorem", "Trim", "trim", "TrimError",
+    "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredSymbolError",
+    "UnknownModelError", "Wrench", "__version__",
 ]  # fmt: skip

@@ -135,7 +135,8 @@ def test_non_equilibrium_warns_and_keeps_the_offset():
 
 
 def test_bicycle_equals_lecture_on_the_reduced_state():
-    """Lecture: about straight driving, d/dt [y, theta] = [[0, v], [0, 0]] [y, theta] + [0, v/L] delta."""
+    """Lecture: about straight driving,
+    d/dt [y, theta] = [[0, v], [0, 0]] [y, theta] + [0, v/L] delta."""
     bike = load_model("bicycle")
     v, L = bike.symbol("v"), bike.symbol("L")
     lin = linearize_symbolic(bike, "straight").reduce(["y", "theta"])
