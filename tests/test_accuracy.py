@@ -1,0 +1,110 @@
+"""Linearisation-accuracy regression: error scaling, validity envelope, golden files.
+
+References: the exact Taylor order of the remainder along each direction (from sympy), the
+closed-form envelopes of the small-angle approximations (cos(theta) ~ 1, sin(phi) ~ phi,
+tan(delta) ~ delta off by 1 %, solved here with scipy's brentq), and the committed golden
+files in tests/golden/linearization, regenerated only with ``pytest --update-golden``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import pytest
+from scipy.optimize import brentq
+
+from symdyn import list_models, load_model
+from symdyn.accuracy import compare_to_golden, linearization_accuracy
+
+GOLDEN = Path(__file__).parent / "golden" / "linearization"
+CASES = [
+    (info.name, op.name) for info in list_models() for op in load_model(info.name).operating_points
+]
+
+
+@pytest.mark.parametrize(("name", "point"), CASES)
+def test_regression_against_golden(name, point, update_golden):
+    report = linearization_accuracy(load_model(name), point)
+    path = GOLDEN / f"{name}-{point}.json"
+    if update_golden:
+        path.write_text(json.dumps(report.to_dict(), indent=2) + "\n")
+        pytest.skip(f"rewrote {path.name}")
+    assert path.exists(), f"no golden file {path}: run pytest --update-golden once"
+    problems = compare_to_golden(report, json.loads(path.read_text()))
+    assert not problems, "\n".join(problems)
+
+
+@pytest.mark.parametrize(("name", "point"), CASES)
+def test_error_is_second_order_where_the_model_is_nonlinear(name, point):
+    report = linearization_accuracy(load_model(name), point)
+    for d in report.directions:
+        if d.expected_order is not None:
+            assert abs(d.slope - d.expected_order) <= 0.2, d
+        if d.response_slope is not None:
+            assert abs(d.response_slope - 2.0) <= 0.2, d
+
+
+def test_linear_models_are_exact_in_every_direction():
+    for name, point in (("point_mass_spacecraft", "hover"), ("double_integrator", "rest")):
+        report = linearization_accuracy(load_model(name), point)
+        assert all(d.expected_order is None and d.response_slope is None for d in report.directions)
+        assert all(math.isinf(d.envelope) for d in report.directions)
+
+
+def test_bicycle_small_angle_envelope_matches_closed_form():
+    """theta: x' = v cos(theta) vs v, off by 1 % of v cos(theta) at cos(theta) = 1/1.01;
+    delta: theta' = v tan(delta)/L vs v delta/L, 1 % at delta = 0.99 tan(delta)."""
+    report = linearization_accuracy(load_model("bicycle"), "straight", threshold=0.01)
+    by_name = {d.name: d for d in report.directions}
+    assert by_name["theta"].envelope == pytest.approx(math.acos(1 / 1.01), rel=1e-9)
+    assert by_name["theta"].limiting == "x"
+    delta_star = brentq(lambda d: (math.tan(d) - d) - 0.01 * math.tan(d), 1e-3, 1.0, xtol=1e-15)
+    assert by_name["delta"].envelope == pytest.approx(delta_star, rel=1e-9)
+    assert by_name["delta"].limiting == "theta"
+    # tan(delta) - delta = delta^3/3 + ...: the remainder is third order along delta
+    assert by_name["delta"].expected_order == 3 and by_name["theta"].expected_order == 2
+
+
+def test_quadrotor_roll_envelope_and_uncaptured_vertical_acceleration():
+    """vy' = g sin(phi) vs g phi: 1 % at phi = 1.01 sin(phi); vz' = g (1 - cos(phi)) is not
+    moved at first order, so it is listed as uncaptured rather than ending the envelope."""
+    report = linearization_accuracy(load_model("quadrotor"), "hover")
+    roll = next(d for d in report.directions if d.name == "phi")
+    phi_star = brentq(lambda p: (p - math.sin(p)) - 0.01 * math.sin(p), 1e-3, 1.0, xtol=1e-15)
+    assert roll.envelope == pytest.approx(phi_star, rel=1e-9)
+    assert roll.limiting == "vy" and roll.uncaptured == ("vz",)
+    thrust = next(d for d in report.directions if d.name == "T1")
+    assert thrust.expected_order is None  # f is linear in T1 alone at level attitude ...
+    assert thrust.response_slope == pytest.approx(2.0, abs=0.2)  # ... the response is not
+
+
+def test_a_worse_linearisation_fails_the_golden_comparison():
+    report = linearization_accuracy(load_model("bicycle"), "straight")
+    golden = json.loads((GOLDEN / "bicycle-straight.json").read_text())
+    assert compare_to_golden(report, golden) == []
+    worse = dataclasses.replace(
+        report,
+        directions=tuple(
+            dataclasses.replace(
+                d,
+                error_at_reference=2 * d.error_at_reference + 1e-9,
+                envelope=0.5 * d.envelope,
+                response_error=2 * d.response_error + 1e-9,
+            )  # fmt: skip
+            for d in report.directions
+        ),
+    )
+    problems = compare_to_golden(worse, golden)
+    assert any("error" in p and "exceeds golden" in p for p in problems)
+    assert any("envelope" in p and "below golden" in p for p in problems)
+    assert any("response error" in p for p in problems)
+
+
+def test_bad_accuracy_requests():
+    with pytest.raises(ValueError, match="threshold"):
+        linearization_accuracy(load_model("bicycle"), "straight", threshold=1.5)
+    with pytest.raises(ValueError, match="unknown directions \\['w'\\]"):
+        linearization_accuracy(load_model("bicycle"), "straight", directions=["w"])
