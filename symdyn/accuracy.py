@@ -233,7 +233,7 @@ def _envelope(model, lin, index, kind, params, threshold, sides, eps_max):
                     hi = mid
                 else:
                     lo = mid
-            return lo, where, uncaptured
+            return float(lo), where, uncaptured
         previous = eps
     return math.inf, None, uncaptured
 
@@ -298,8 +298,8 @@ def linearization_accuracy(
     --------
     >>> from symdyn import load_model
     >>> report = linearization_accuracy(load_model("bicycle"), "straight")
-    >>> round({d.name: d.envelope for d in report.directions}["theta"], 4)
-    0.1404
+    >>> round({d.name: d.envelope for d in report.directions}["theta"], 4)  # acos(1/1.01)
+    0.1408
     """
     if not 0 < threshold < 1:
         raise ValueError(f"threshold must be between 0 and 1 (a relative error), got {threshold}")

@@ -27,6 +27,7 @@ import sympy as sp
 from .errors import ModelError
 from .model import TIME, Model
 from .operating_point import PointValues, resolve_point
+from .tables import matrix_json, vector_json
 
 __all__ = ["Linearization", "NonEquilibriumWarning", "linearize", "linearize_symbolic"]
 
@@ -78,6 +79,24 @@ class Linearization:
             return all(sp.simplify(e) == 0 for e in self.f0)
         scale = 1.0 + float(np.max(np.abs(self.x0), initial=0.0))
         return float(np.max(np.abs(self.f0), initial=0.0)) <= EQUILIBRIUM_TOLERANCE * scale
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form: ``model, states, inputs, params, x0, u0, f0, A, B``.
+
+        Vectors are lists in state/input order and matrices lists of rows; numbers are floats
+        and symbolic entries sympy strings.
+        """
+        return {
+            "model": self.model,
+            "states": list(self.state_names),
+            "inputs": list(self.input_names),
+            "params": dict(self.params) if self.params is not None else None,
+            "x0": vector_json(self.x0),
+            "u0": vector_json(self.u0),
+            "f0": vector_json(self.f0),
+            "A": matrix_json(self.A),
+            "B": matrix_json(self.B),
+        }
 
     def reduce(self, states: Sequence[str]) -> Linearization:
         """The sub-model of some states, valid when they do not depend on the others.
@@ -251,7 +270,7 @@ def linearize(
     --------
     >>> from symdyn import load_model
     >>> lin = linearize(load_model("quadrotor"), "hover")
-    >>> lin.A[3, 7], lin.A[4, 6]   # vx' = -g theta, vy' = g phi
+    >>> float(lin.A[3, 7]), float(lin.A[4, 6])   # vx' = -g theta, vy' = g phi
     (-9.81, 9.81)
     """
     values = model.param_values(params)

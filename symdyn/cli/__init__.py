@@ -1,4 +1,4 @@
-"""The ``symdyn`` command line: ``symdyn models`` and ``symdyn show MODEL``.
+"""The ``symdyn`` command line: models, show, linearize, discretize, envelope.
 
 Each command lives in its own module and only parses arguments and prints; the rendering is
 :mod:`symdyn.printing`.
@@ -9,6 +9,8 @@ from __future__ import annotations
 import click
 
 from .. import __version__
+from .envelope_cmd import envelope_command
+from .linearize_cmd import linearize_command
 from .models_cmd import models
 from .show_cmd import show
 
@@ -23,3 +25,5 @@ def main() -> None:
 
 main.add_command(models)
 main.add_command(show)
+main.add_command(linearize_command)
+main.add_command(envelope_command)

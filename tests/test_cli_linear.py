@@ -1,0 +1,109 @@
+"""``symdyn linearize`` and ``symdyn envelope`` through click's CliRunner.
+
+References: the library's own results (linearize, linearization_accuracy) are checked against
+closed forms in test_linearize.py and test_accuracy.py; here the CLI must reproduce them and
+fail cleanly (exit 2) on bad input.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from symdyn import linearize, load_model
+from symdyn.cli import main
+
+
+def run(*args: str):
+    return CliRunner().invoke(main, list(args))
+
+
+def test_linearize_json_has_the_documented_keys_and_values():
+    result = run("linearize", "quadrotor", "--at", "hover", "--format", "json")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert list(data) == ["model", "states", "inputs", "params", "x0", "u0", "f0", "A", "B"]
+    model = load_model("quadrotor")
+    lin = linearize(model, "hover")
+    assert data["states"] == list(model.state_names)
+    assert data["inputs"] == list(model.input_names)
+    assert data["params"] == model.defaults
+    np.testing.assert_array_equal(np.array(data["A"]), lin.A)
+    np.testing.assert_array_equal(np.array(data["B"]), lin.B)
+    assert data["u0"] == [9.81 / 4] * 4
+    assert np.array(data["A"]).shape == (12, 12) and np.array(data["B"]).shape == (12, 4)
+
+
+def test_linearize_with_values_and_params():
+    result = run(
+        "linearize", "quadrotor", "--at", "hover", "--x", "theta=0.1", "--param", "m=2",
+        "--format", "json",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["params"]["m"] == 2.0 and data["x0"][7] == 0.1
+    lin = linearize(load_model("quadrotor"), "hover", x={"theta": 0.1}, params={"m": 2.0},
+                    warn=False)  # fmt: skip
+    np.testing.assert_array_equal(np.array(data["A"]), lin.A)
+    np.testing.assert_array_equal(np.array(data["f0"]), lin.f0)
+
+
+def test_linearize_non_equilibrium_warns_on_stderr():
+    result = CliRunner().invoke(main, ["linearize", "bicycle", "--at", "straight", "--format",
+                                       "json"])  # fmt: skip
+    assert result.exit_code == 0
+    assert "not an equilibrium" in result.stderr
+    assert json.loads(result.stdout)["f0"] == [1.0, 0.0, 0.0]
+
+
+def test_linearize_symbolic_json_has_expressions():
+    result = run("linearize", "bicycle", "--at", "straight", "--symbolic", "--format", "json")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["A"][1][2] == "v" and data["B"][2][0] == "v/L" and data["params"] is None
+
+
+def test_linearize_text_and_latex():
+    text = run("linearize", "double_integrator", "--at", "rest")
+    assert text.exit_code == 0 and "A:" in text.output and "B:" in text.output
+    latex = run("linearize", "double_integrator", "--at", "rest", "--symbolic", "--format",
+                "latex")  # fmt: skip
+    assert latex.exit_code == 0 and r"\frac{1}{m}" in latex.output
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["linearize", "quadrotor", "--at", "cruise"], "no operating point 'cruise'"),
+        (["linearize", "quadrotor", "--at", "hover", "--x", "alpha=1"], "no state 'alpha'"),
+        (["linearize", "quadrotor", "--at", "hover", "--x", "theta=abc"], "must be a number"),
+        (["linearize", "quadrotor", "--at", "hover", "--x", "theta"], "KEY=VALUE"),
+        (["linearize", "quadrotor", "--at", "hover", "--param", "m=-1"], "must be positive"),
+        (["linearize", "quadrotor", "--at", "hover", "--param", "m=nan"], "must be finite"),
+        (["linearize", "quadrotor"], "no value for"),
+        (["linearize", "quadrotor", "--at", "hover", "--x", "theta=1.5707963267948966"],
+         "gimbal lock"),
+        (["linearize", "hexacopter"], "built-in models are"),
+        (["linearize", "quadrotor", "--at", "hover", "--symbolic", "--param", "m=2"],
+         "exclude each other"),
+        (["envelope", "bicycle", "--threshold", "2"], "threshold"),
+        (["envelope", "bicycle", "--at", "parked"], "no operating point 'parked'"),
+    ],
+)  # fmt: skip
+def test_usage_errors_exit_2(args, message):
+    result = run(*args)
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+
+
+def test_envelope_text_and_json():
+    text = run("envelope", "bicycle")
+    assert text.exit_code == 0, text.output
+    assert "theta" in text.output and "0.14" in text.output
+    data = json.loads(run("envelope", "bicycle", "--format", "json").output)
+    by_name = {d["name"]: d for d in data["directions"]}
+    assert by_name["theta"]["envelope"] == pytest.approx(0.1408, abs=1e-4)
+    assert by_name["x"]["envelope"] is None  # exact: unbounded
