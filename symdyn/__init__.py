@@ -35,6 +35,9 @@ from .errors import SymdynError as SymdynError
 from .errors import TrimError as TrimError
 from .errors import UndeclaredSymbolError as UndeclaredSymbolError
 from .errors import UnknownModelError as UnknownModelError
+from .interop.control import lqr as lqr
+from .interop.control import to_nlsys as to_nlsys
+from .interop.control import to_ss as to_ss
 from .linearize import Linearization as Linearization
 from .linearize import NonEquilibriumWarning as NonEquilibriumWarning
 from .linearize import linearize as linearize
@@ -74,12 +77,12 @@ __all__ = [
     "AbstractLoad", "BodyKinematics", "Constraint", "curvature_to_steering",
     "curvature_to_turn_rate", "dcm_321", "EquationsOfMotion", "euler_rate_matrix", "ForceInput",
     "GimbalLockError", "Gravity", "inertia_tensor", "Input", "LinearDrag", "Linearization",
-    "linearize", "linearize_symbolic", "list_models", "load_model", "Model", "ModelError",
-    "NonEquilibriumWarning", "NonFiniteError", "OperatingPoint", "Parameter", "ParameterError",
-    "planar_velocity", "point_mass", "R1", "R2", "R3", "rigid_body_6dof", "RigidBody", "Rotor",
-    "rotor_orientation", "ShapeError", "Singularity", "SingularityError", "State",
-    "steering_to_curvature", "steering_to_turn_rate", "SymbolicBudgetExceeded", "SymdynError",
-    "Thruster", "TIME", "total_wrench", "transport_theorem", "Trim", "trim", "TrimError",
-    "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredSymbolError",
-    "UnknownModelError", "Wrench", "__version__",
+    "linearize", "linearize_symbolic", "list_models", "load_model", "lqr", "Model",
+    "ModelError", "NonEquilibriumWarning", "NonFiniteError", "OperatingPoint", "Parameter",
+    "ParameterError", "planar_velocity", "point_mass", "R1", "R2", "R3", "rigid_body_6dof",
+    "RigidBody", "Rotor", "rotor_orientation", "ShapeError", "Singularity", "SingularityError",
+    "State", "steering_to_curvature", "steering_to_turn_rate", "SymbolicBudgetExceeded",
+    "SymdynError", "Thruster", "TIME", "to_nlsys", "to_ss", "total_wrench", "transport_theorem",
+    "Trim", "trim", "TrimError", "turn_rate_to_curvature", "turn_rate_to_steering",
+    "UndeclaredSymbolError", "UnknownModelError", "Wrench", "__version__",
 ]  # fmt: skip

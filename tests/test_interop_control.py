@@ -1,0 +1,322 @@
+"""The hand-off to python-control: to_ss, to_nlsys and lqr.
+
+References, per test: the Linearization itself (what to_ss must copy exactly); the hover
+eigenvalues by hand (A is block triangular: nine zeros and -D/m three times) and numpy's
+eigvals; scipy's solve_ivp on the model's own f (model.evaluate), independent of
+python-control; the Taylor remainder of the linearisation, O(eps^2), seen as an error ratio of
+4 when eps halves; the closed-form circular arc of the kinematic bicycle at constant steering;
+the lecture's bicycle linearisation A = [[0, v], [0, 0]], B = [0, v/L]; the Riccati equation
+itself and scipy's solve_continuous_are; the PBH test done by hand for the parked bicycle.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+
+import control
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.linalg
+
+from symdyn import (
+    Input,
+    Model,
+    ModelError,
+    NonEquilibriumWarning,
+    ParameterError,
+    ShapeError,
+    State,
+    linearize,
+    linearize_symbolic,
+    load_model,
+)
+from symdyn.interop.control import OFFSET_INPUT, lqr, to_nlsys, to_ss
+
+# solve_ivp and python-control's input_output_response get the same tolerances, so they can
+# be compared to 1e-6 with three orders of magnitude to spare.
+RTOL, ATOL = 1e-10, 1e-12
+
+
+@pytest.fixture(scope="module")
+def quad():
+    return load_model("quadrotor")
+
+
+@pytest.fixture(scope="module")
+def hover(quad):
+    return linearize(quad, "hover")
+
+
+@pytest.fixture(scope="module")
+def bicycle():
+    return load_model("bicycle")
+
+
+def straight(bicycle, **params):
+    with pytest.warns(NonEquilibriumWarning):
+        return linearize(bicycle, "straight", params=params)
+
+
+def nonlinear(model, x0, u, T, params=None, method="RK45"):
+    """Reference: scipy's solve_ivp on model.evaluate at constant input, states (n, len(T))."""
+    sol = scipy.integrate.solve_ivp(
+        lambda t, x: model.evaluate(x, u, params, t),
+        (T[0], T[-1]),
+        x0,
+        method=method,
+        t_eval=T,
+        rtol=RTOL,
+        atol=ATOL,
+    )
+    assert sol.success
+    return sol.y
+
+
+def linear(sys_, T, du, dx0):
+    """python-control's forced_response at a constant input (exact for such inputs)."""
+    U = np.repeat(np.asarray(du, dtype=float)[:, None], len(T), axis=1)
+    return np.asarray(control.forced_response(sys_, T, U, dx0).states)
+
+
+# ------------------------------------------------------------------------------------ to_ss
+def test_to_ss_copies_A_B_exactly_with_the_model_names(quad, hover):
+    """Reference: the Linearization; C = I and D = 0 by definition (outputs are the states)."""
+    sys_ = to_ss(hover)
+    assert np.array_equal(sys_.A, hover.A) and np.array_equal(sys_.B, hover.B)
+    assert np.array_equal(sys_.C, np.eye(12)) and np.array_equal(sys_.D, np.zeros((12, 4)))
+    assert sys_.state_labels == list(quad.state_names)
+    assert sys_.input_labels == list(quad.input_names)
+    assert sys_.output_labels == list(quad.state_names)
+    assert sys_.name == "quadrotor" and sys_.isctime()
+
+
+def test_to_ss_poles_are_the_hover_eigenvalues(quad, hover):
+    """Reference: by hand, A at hover is block triangular with diagonal blocks 0 (positions,
+    angles, rates) and -D/m (velocities); and numpy's eigvals of lin.A."""
+    D, m = quad.defaults["D"], quad.defaults["m"]
+    by_hand = np.sort(np.array([0.0] * 9 + [-D / m] * 3))
+    poles = np.sort_complex(to_ss(hover).poles())
+    np.testing.assert_allclose(poles, by_hand, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(poles, np.sort_complex(np.linalg.eigvals(hover.A)), atol=1e-12)
+
+
+def test_to_ss_response_matches_the_nonlinear_model_to_second_order(quad, hover):
+    """Reference: solve_ivp on model.evaluate. A constant thrust deviation eps (1, 0, 0, 1)
+    (climb, roll and pitch at once) over 1 s: the linear response is the first-order term, so
+    the difference is the Taylor remainder, O(eps^2) (here g (1 - cos phi) and the like): it
+    must shrink by 4 when eps halves, and is ~6 eps relative to the response (measured). The
+    integration error (DOP853, rtol 1e-10) is far below it."""
+    T = np.linspace(0.0, 1.0, 101)
+    sys_ = to_ss(hover)
+    errors, sizes = [], []
+    for eps in (4e-3, 2e-3):
+        du = eps * np.array([1.0, 0.0, 0.0, 1.0])
+        x_nl = nonlinear(quad, hover.x0, hover.u0 + du, T, method="DOP853")
+        dx_lin = linear(sys_, T, du, np.zeros(12))
+        errors.append(np.abs(x_nl - hover.x0[:, None] - dx_lin).max())
+        sizes.append(np.abs(dx_lin).max())
+    assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.05)
+    assert errors[0] < 0.05 * sizes[0]  # the linear term dominates
+
+
+def test_to_ss_refuses_a_symbolic_linearization(bicycle):
+    lin = linearize_symbolic(bicycle, "straight")
+    with pytest.raises(ModelError, match=r"symbolic.*linearize\(model"):
+        to_ss(lin)
+    with pytest.raises(ModelError, match="symbolic"):
+        lqr(lin, np.eye(3), np.eye(1))
+
+
+def test_to_ss_rejects_unknown_outputs(hover):
+    with pytest.raises(ModelError, match="outputs must be 'states'"):
+        to_ss(hover, outputs="positions")
+
+
+# ------------------------------------------------------------------------------ offsets
+def test_to_ss_refuses_the_bicycle_driving_straight(bicycle):
+    """f0 = [v, 0, 0] != 0: python-control's ss would drop it; the message says so and names
+    the reduction that works."""
+    lin = straight(bicycle, v=2.0)
+    np.testing.assert_array_equal(lin.f0, [2.0, 0.0, 0.0])
+    with pytest.raises(ModelError, match="not an equilibrium") as info:
+        to_ss(lin)
+    message = str(info.value)
+    assert "f0" in message and "d(x)/dt = 2" in message
+    assert "lin.reduce(['y', 'theta'])" in message and "allow_offset=True" in message
+
+
+def test_to_ss_accepts_the_reduced_bicycle(bicycle):
+    """Reference: the lecture's A = [[0, v], [0, 0]], B = [0, v/L]."""
+    v, L = 2.0, 1.5
+    with pytest.warns(NonEquilibriumWarning):
+        lin = linearize(bicycle, "straight", params={"v": v, "L": L}).reduce(["y", "theta"])
+    sys_ = to_ss(lin)
+    np.testing.assert_array_equal(sys_.A, [[0.0, v], [0.0, 0.0]])
+    np.testing.assert_allclose(sys_.B, [[0.0], [v / L]], rtol=1e-15)
+    assert sys_.state_labels == ["y", "theta"] and sys_.input_labels == ["delta"]
+
+
+def test_allow_offset_carries_f0_as_an_input_held_at_one(bicycle):
+    """Reference: the exact arc of the kinematic bicycle at constant steering delta = eps,
+    theta = w t, x = (v/w) sin(w t), y = (v/w) (1 - cos(w t)), w = v tan(eps) / L. With the
+    offset input at 1 the affine model is exact for delta = 0 (x = v t) and otherwise differs
+    from the arc by O(eps^2) (x = v t - v w^2 t^3 / 6 + ...): ratio 4 when eps halves."""
+    v, L = 2.0, 1.5
+    lin = straight(bicycle, v=v, L=L)
+    sys_ = to_ss(lin, allow_offset=True)
+    assert sys_.input_labels == ["delta", OFFSET_INPUT]
+    np.testing.assert_array_equal(sys_.B[:, 1], lin.f0)
+    np.testing.assert_array_equal(sys_.B[:, :1], lin.B)
+    np.testing.assert_array_equal(sys_.D, np.zeros((3, 2)))
+    T = np.linspace(0.0, 2.0, 81)
+    dx = linear(sys_, T, [0.0, 1.0], np.zeros(3))
+    np.testing.assert_allclose(dx, np.vstack([v * T, 0 * T, 0 * T]), rtol=0, atol=1e-12)
+    errors = []
+    for eps in (0.02, 0.01):
+        w = v * np.tan(eps) / L
+        arc = np.vstack([v / w * np.sin(w * T), v / w * (1 - np.cos(w * T)), w * T])
+        errors.append(np.abs(linear(sys_, T, [eps, 1.0], np.zeros(3)) - arc).max())
+    assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.05)
+
+
+def test_allow_offset_adds_the_column_at_an_equilibrium_too(hover):
+    """The shape follows the argument, not the point: a zero column at hover."""
+    sys_ = to_ss(hover, allow_offset=True)
+    assert sys_.input_labels == ["T1", "T2", "T3", "T4", OFFSET_INPUT]
+    np.testing.assert_array_equal(sys_.B[:, 4], hover.f0)
+    assert np.abs(sys_.B[:, 4]).max() <= 1e-12
+
+
+def test_allow_offset_refuses_an_input_with_the_offset_name():
+    import sympy as sp
+
+    model = Model("clash", [State("x")], [Input(OFFSET_INPUT)], [], [sp.Symbol(OFFSET_INPUT)])
+    with pytest.raises(ModelError, match="rename that input"):
+        to_ss(linearize(model, x=[0.0], u=[0.0]), allow_offset=True)
+
+
+# ---------------------------------------------------------------------------- to_nlsys
+def perturbed_hover(quad, params):
+    x0, u0 = quad.operating_point_values("hover", params)
+    dx = dict.fromkeys(quad.state_names, 0.0)
+    dx.update(vz=0.1, phi=0.02, theta=-0.01, r=0.05)
+    du = np.array([0.05, -0.02, 0.0, 0.03])
+    return x0, u0, np.array([dx[n] for n in quad.state_names]), du
+
+
+def test_to_nlsys_names_and_params(quad):
+    sys_ = to_nlsys(quad, params={"m": 1.2})
+    assert sys_.state_labels == list(quad.state_names) == sys_.output_labels
+    assert sys_.input_labels == list(quad.input_names)
+    assert sys_.name == "quadrotor" and sys_.params == quad.param_values({"m": 1.2})
+
+
+def test_to_nlsys_response_matches_solve_ivp(quad):
+    """Reference: solve_ivp on model.evaluate, same method (RK45) and tolerances, from a
+    perturbed hover at m = 1.2 with a differential thrust."""
+    params = {"m": 1.2}
+    x0, u0, dx, du = perturbed_hover(quad, params)
+    T = np.linspace(0.0, 1.0, 51)
+    U = np.repeat((u0 + du)[:, None], len(T), axis=1)
+    resp = control.input_output_response(
+        to_nlsys(quad, params=params), T, U, x0 + dx,
+        solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL},
+    )  # fmt: skip
+    reference = nonlinear(quad, x0 + dx, u0 + du, T, params)
+    np.testing.assert_allclose(resp.states, reference, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(resp.outputs, resp.states)
+
+
+def test_to_nlsys_matches_the_linear_ss_for_tiny_perturbations(quad, hover):
+    """Reference: to_ss's forced_response. At eps = 1e-6 the nonlinear deviation equals the
+    linear one up to the Taylor remainder, relative size ~ eps (1e-6); 1e-4 leaves room for
+    the integration error (atol 1e-12 against a response of ~1e-6)."""
+    eps = 1e-6
+    _, _, dx, du = perturbed_hover(quad, None)
+    dx, du = eps * dx / np.abs(dx).max(), eps * du / np.abs(du).max()
+    T = np.linspace(0.0, 1.0, 51)
+    U = np.repeat((hover.u0 + du)[:, None], len(T), axis=1)
+    resp = control.input_output_response(
+        to_nlsys(quad), T, U, hover.x0 + dx, solve_ivp_kwargs={"rtol": RTOL, "atol": 1e-16}
+    )
+    dx_lin = linear(to_ss(hover), T, du, dx)
+    scale = np.abs(dx_lin).max()
+    assert np.abs(resp.states - hover.x0[:, None] - dx_lin).max() <= 1e-4 * scale
+
+
+def test_to_nlsys_checks_params(quad):
+    with pytest.raises(ParameterError, match="no parameter 'mass'"):
+        to_nlsys(quad, params={"mass": 1.0})
+    sys_ = to_nlsys(quad)
+    x0, u0 = quad.operating_point_values("hover")
+    # python-control's params= of a call reaches the model (and its checks)
+    np.testing.assert_array_equal(
+        sys_.dynamics(0.0, x0, u0, params={"m": 2.0}), quad.evaluate(x0, u0, {"m": 2.0})
+    )
+    with pytest.raises(ParameterError, match="must be positive"):
+        sys_.dynamics(0.0, x0, u0, params={"m": -1.0})
+
+
+# --------------------------------------------------------------------------------- LQR
+def test_lqr_at_hover_solves_the_riccati_equation(hover):
+    """References: the Riccati equation itself (residual), scipy's solve_continuous_are, and
+    numpy's eigenvalues of A - B K. (Without slycot, python-control solves the ARE with scipy
+    too, so the residual is the independent check; the scipy S pins the solution.)"""
+    A, B, Q, R = hover.A, hover.B, np.eye(12), np.eye(4)
+    K, S, E = control.lqr(to_ss(hover), Q, R)
+    assert K.shape == (4, 12)
+    closed = np.linalg.eigvals(A - B @ K)
+    assert closed.real.max() < 0
+    np.testing.assert_allclose(np.sort_complex(E), np.sort_complex(closed), atol=1e-9)
+    residual = A.T @ S + S @ A - S @ B @ np.linalg.solve(R, B.T) @ S + Q
+    assert np.abs(residual).max() <= 1e-8 * np.abs(S).max()
+    S_ref = scipy.linalg.solve_continuous_are(A, B, Q, R)
+    np.testing.assert_allclose(S, S_ref, rtol=1e-8, atol=1e-8 * np.abs(S_ref).max())
+    np.testing.assert_allclose(K, np.linalg.solve(R, B.T @ S_ref), rtol=1e-8, atol=1e-8)
+    K2, S2, E2 = lqr(hover, Q, R)  # symdyn's checked wrapper gives the same numbers
+    np.testing.assert_array_equal(K2, K)
+    np.testing.assert_array_equal(S2, S)
+
+
+def test_lqr_refuses_an_unstabilizable_pair(bicycle):
+    """Reference: a parked bicycle (v = 0) has A = 0, B = 0, so by the PBH test no input
+    reaches any state (rank [A - 0 I, B] = 0)."""
+    lin = linearize(bicycle, "straight", params={"v": 0.0})
+    assert not lin.A.any() and not lin.B.any()
+    with pytest.raises(ModelError, match=r"not stabilizable.*states x, y, theta"):
+        lqr(lin, np.eye(3), np.eye(1))
+
+
+def test_lqr_refuses_a_non_equilibrium_point(bicycle):
+    with pytest.raises(ModelError, match="not an equilibrium"):
+        lqr(straight(bicycle), np.eye(3), np.eye(1))
+
+
+def test_lqr_checks_the_weights(hover):
+    with pytest.raises(ShapeError, match=r"Q must have shape \(12, 12\)"):
+        lqr(hover, np.eye(3), np.eye(4))
+    with pytest.raises(ModelError, match="R must be positive definite"):
+        lqr(hover, np.eye(12), -np.eye(4))
+    with pytest.raises(ModelError, match="Q must be symmetric"):
+        lqr(hover, np.eye(12) + np.triu(np.ones((12, 12)), 1), np.eye(4))
+    # python-control returns K = 0 and the open-loop poles here, without an error
+    with pytest.raises(ModelError, match="not seen by Q"):
+        lqr(hover, np.zeros((12, 12)), np.eye(4))
+
+
+# ----------------------------------------------------------------------------- imports
+def test_symdyn_does_not_import_python_control():
+    code = (
+        "import sys, symdyn, symdyn.interop, symdyn.interop.control; "
+        "assert 'control' not in sys.modules, 'python-control imported'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_no_warning_at_an_equilibrium(hover):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        to_ss(hover)
