@@ -21,20 +21,32 @@ from .actuators import rotor_orientation as rotor_orientation
 from .actuators import total_wrench as total_wrench
 from .constraints import Constraint as Constraint
 from .constraints import Singularity as Singularity
+from .discretize import Discretization as Discretization
+from .discretize import discretize as discretize
+from .discretize import discretize_symbolic as discretize_symbolic
 from .eom import EquationsOfMotion as EquationsOfMotion
 from .eom import point_mass as point_mass
 from .eom import rigid_body_6dof as rigid_body_6dof
+from .errors import BudgetError as BudgetError
 from .errors import GimbalLockError as GimbalLockError
 from .errors import ModelError as ModelError
+from .errors import NoClosedFormError as NoClosedFormError
 from .errors import NonFiniteError as NonFiniteError
 from .errors import ParameterError as ParameterError
 from .errors import ShapeError as ShapeError
 from .errors import SingularityError as SingularityError
 from .errors import SymbolicBudgetExceeded as SymbolicBudgetExceeded
+from .errors import SymbolicMatrixError as SymbolicMatrixError
 from .errors import SymdynError as SymdynError
+from .errors import TimeStepError as TimeStepError
 from .errors import TrimError as TrimError
 from .errors import UndeclaredSymbolError as UndeclaredSymbolError
+from .errors import UnknownMethodError as UnknownMethodError
 from .errors import UnknownModelError as UnknownModelError
+from .expm import ExpmBlock as ExpmBlock
+from .expm import expm_numeric as expm_numeric
+from .expm import expm_plan as expm_plan
+from .expm import expm_symbolic as expm_symbolic
 from .interop.control import lqr as lqr
 from .interop.control import to_nlsys as to_nlsys
 from .interop.control import to_ss as to_ss
@@ -74,15 +86,18 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 __all__ = [
-    "AbstractLoad", "BodyKinematics", "Constraint", "curvature_to_steering",
-    "curvature_to_turn_rate", "dcm_321", "EquationsOfMotion", "euler_rate_matrix", "ForceInput",
-    "GimbalLockError", "Gravity", "inertia_tensor", "Input", "LinearDrag", "Linearization",
-    "linearize", "linearize_symbolic", "list_models", "load_model", "lqr", "Model",
-    "ModelError", "NonEquilibriumWarning", "NonFiniteError", "OperatingPoint", "Parameter",
-    "ParameterError", "planar_velocity", "point_mass", "R1", "R2", "R3", "rigid_body_6dof",
-    "RigidBody", "Rotor", "rotor_orientation", "ShapeError", "Singularity", "SingularityError",
-    "State", "steering_to_curvature", "steering_to_turn_rate", "SymbolicBudgetExceeded",
-    "SymdynError", "Thruster", "TIME", "to_nlsys", "to_ss", "total_wrench", "transport_theorem",
-    "Trim", "trim", "TrimError", "turn_rate_to_curvature", "turn_rate_to_steering",
-    "UndeclaredSymbolError", "UnknownModelError", "Wrench", "__version__",
+    "AbstractLoad", "BodyKinematics", "BudgetError", "Constraint", "curvature_to_steering",
+    "curvature_to_turn_rate", "dcm_321", "Discretization", "discretize", "discretize_symbolic",
+    "EquationsOfMotion", "euler_rate_matrix", "expm_numeric", "expm_plan", "expm_symbolic",
+    "ExpmBlock", "ForceInput", "GimbalLockError", "Gravity", "inertia_tensor", "Input",
+    "LinearDrag", "Linearization", "linearize", "linearize_symbolic", "list_models",
+    "load_model", "lqr", "Model", "ModelError", "NoClosedFormError", "NonEquilibriumWarning",
+    "NonFiniteError", "OperatingPoint", "Parameter", "ParameterError", "planar_velocity",
+    "point_mass", "R1", "R2", "R3", "rigid_body_6dof", "RigidBody", "Rotor",
+    "rotor_orientation", "ShapeError", "Singularity", "SingularityError", "State",
+    "steering_to_curvature", "steering_to_turn_rate", "SymbolicBudgetExceeded",
+    "SymbolicMatrixError", "SymdynError", "Thruster", "TIME", "TimeStepError", "to_nlsys",
+    "to_ss", "total_wrench", "transport_theorem", "Trim", "trim", "TrimError",
+    "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredSymbolError",
+    "UnknownMethodError", "UnknownModelError", "Wrench", "__version__",
 ]  # fmt: skip

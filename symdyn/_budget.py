@@ -1,59 +1,98 @@
-"""A wall-clock budget for symbolic computations (sympy cannot be cancelled otherwise)."""
+"""A wall-clock budget for exact (symbolic) computations, which sympy cannot cancel.
+
+Shared by :mod:`symdyn.expm`, :mod:`symdyn.discretize` and :mod:`symdyn.trim`.
+"""
 
 from __future__ import annotations
 
+import math
 import signal
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
+from typing import TypeVar
 
-from .errors import SymbolicBudgetExceeded
+from .errors import BudgetError, SymbolicBudgetExceeded
 
-__all__ = ["time_budget"]
+__all__ = ["check_budget", "run_within_budget"]
+
+_T = TypeVar("_T")
 
 
-@contextmanager
-def time_budget(seconds: float | None, what: str, instead: str) -> Iterator[None]:
-    """Raise :class:`SymbolicBudgetExceeded` if the block runs longer than ``seconds``.
+class _BudgetAlarm(BaseException):
+    """Raised by the SIGALRM handler.
 
-    Enforced with ``SIGALRM`` in the main thread of a POSIX process; elsewhere (threads,
-    Windows) the block runs unbounded. ``None`` means no budget.
-
-    Parameters
-    ----------
-    seconds : float or None
-    what : str
-        The computation, for the message ("symbolic trim of 'quadrotor'").
-    instead : str
-        What to do instead, for the message ("use method='numeric'").
+    A BaseException, like KeyboardInterrupt, so that sympy's ``except Exception`` fallbacks
+    cannot swallow it.
     """
-    usable = (
-        seconds is not None
-        and hasattr(signal, "setitimer")
-        and threading.current_thread() is threading.main_thread()
-    )
-    if not usable:
-        yield
-        return
-    if seconds <= 0:
-        raise ValueError(f"budget must be positive seconds, got {seconds!r}")
-    start = time.perf_counter()
 
-    def expire(signum: int, frame: object) -> None:
-        elapsed = time.perf_counter() - start
-        raise SymbolicBudgetExceeded(
-            f"{what} stopped after {elapsed:.1f} s (budget {seconds:g} s); {instead}, "
-            "or allow a larger budget"
-        )
 
-    previous = signal.signal(signal.SIGALRM, expire)
-    old_timer = signal.setitimer(signal.ITIMER_REAL, seconds)
+class _Alarm:
+    """A one-shot SIGALRM handler: raises once, and only while armed."""
+
+    def __init__(self) -> None:
+        self.armed = True
+        self.fired = False
+
+    def handle(self, signum: int, frame: object) -> None:
+        self.fired = True
+        if self.armed:
+            self.armed = False  # never twice: the clean-up below must not be interrupted
+            raise _BudgetAlarm
+
+
+def check_budget(budget: float | None) -> float | None:
+    """``budget`` in seconds (``None`` for no limit, as is ``math.inf``); refuses the rest."""
+    if budget is None:
+        return None
     try:
-        yield
+        seconds = float(budget)
+    except (TypeError, ValueError):
+        seconds = math.nan
+    if isinstance(budget, bool) or not seconds > 0:
+        raise BudgetError(
+            f"budget must be a positive number of seconds (or None for no limit), got {budget!r}"
+        )
+    return None if math.isinf(seconds) else seconds
+
+
+def run_within_budget(
+    compute: Callable[[], _T], seconds: float | None, what: str, numeric_alternative: str
+) -> _T:
+    """``compute()``, interrupted by SIGALRM after ``seconds`` of wall-clock time.
+
+    Enforced only in the main thread of a platform with ``signal.setitimer`` (POSIX); elsewhere
+    ``compute`` runs unbounded. The caller's SIGALRM handler is restored afterwards and its
+    timer resumed (one that fell due meanwhile fires just after).
+    """
+    enforceable = hasattr(signal, "setitimer") and threading.current_thread() is (
+        threading.main_thread()
+    )
+    if seconds is None or not enforceable:
+        return compute()
+    alarm = _Alarm()
+    start = time.monotonic()
+    # pause the caller's timer first, so that it cannot fire into our handler
+    previous_delay, previous_interval = signal.setitimer(signal.ITIMER_REAL, 0)
+    previous_handler = signal.signal(signal.SIGALRM, alarm.handle)
+    try:
+        try:
+            signal.setitimer(signal.ITIMER_REAL, seconds)
+            result = compute()
+        finally:
+            alarm.armed = False  # if the alarm lands first, it disarms itself as it raises
+    except _BudgetAlarm:
+        pass
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
-        if old_timer[0] > 0:  # an outer timer was running: give it the time it had left
-            remaining = old_timer[0] - (time.perf_counter() - start)
-            signal.setitimer(signal.ITIMER_REAL, max(remaining, 1e-3), old_timer[1])
+        signal.signal(signal.SIGALRM, previous_handler)
+        if previous_delay > 0:
+            remaining = max(previous_delay - (time.monotonic() - start), 1e-3)
+            signal.setitimer(signal.ITIMER_REAL, remaining, previous_interval)
+    if alarm.fired:  # also when code inside compute() caught the alarm and went on
+        raise SymbolicBudgetExceeded(
+            f"{what} ran {time.monotonic() - start:.2f} s and was stopped at its budget of "
+            f"{seconds:g} s: use {numeric_alternative} at numeric values of the symbols, "
+            "or raise budget= (None for no limit)"
+        )
+    return result

@@ -18,6 +18,11 @@ __all__ = [
     "SingularityError",
     "GimbalLockError",
     "SymbolicBudgetExceeded",
+    "SymbolicMatrixError",
+    "NoClosedFormError",
+    "UnknownMethodError",
+    "BudgetError",
+    "TimeStepError",
     "TrimError",
 ]
 
@@ -70,7 +75,27 @@ class GimbalLockError(SingularityError):
 
 
 class SymbolicBudgetExceeded(SymdynError, TimeoutError):
-    """A symbolic computation ran past its time budget; use the numeric path instead."""
+    """A symbolic computation ran past its wall-clock budget; use the numeric path instead."""
+
+
+class SymbolicMatrixError(SymdynError, TypeError):
+    """A symbolic matrix was given to a numeric routine, or a numeric array to a symbolic one."""
+
+
+class NoClosedFormError(SymdynError, ArithmeticError):
+    """The requested exact method does not apply to this matrix, or sympy found no closed form."""
+
+
+class UnknownMethodError(SymdynError, ValueError):
+    """A method name is not in its registry; the message lists the valid names."""
+
+
+class BudgetError(SymdynError, ValueError):
+    """A time budget is not a positive number of seconds (or ``None``)."""
+
+
+class TimeStepError(SymdynError, ValueError):
+    """A time step is not a positive real number."""
 
 
 class TrimError(SymdynError, ValueError):

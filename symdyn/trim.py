@@ -21,7 +21,7 @@ import numpy as np
 import sympy as sp
 from scipy.optimize import least_squares
 
-from ._budget import time_budget
+from ._budget import check_budget, run_within_budget
 from .errors import ModelError, SymbolicBudgetExceeded, TrimError
 from .model import TIME, Model, OperatingPoint
 from .operating_point import PointValues, resolve_point
@@ -148,7 +148,7 @@ def trim(
     rows: Sequence[str] | None = None,
     params: Mapping[str, Any] | None = None,
     method: Literal["auto", "symbolic", "numeric"] = "auto",
-    budget: float = 10.0,
+    budget: float | None = 10.0,
 ) -> Trim:
     """Inputs (and free states) with ``f = 0``: symbolically where sympy can, else numerically.
 
@@ -221,8 +221,12 @@ def trim(
     used: Literal["symbolic", "numeric"] = "numeric"
     if method in ("auto", "symbolic"):
         try:
-            with time_budget(budget, f"symbolic trim of {model.name!r}", "use method='numeric'"):
-                solutions, linear = _solve_symbolic(eqs, unknowns)
+            solutions, linear = run_within_budget(
+                lambda: _solve_symbolic(eqs, unknowns),
+                check_budget(budget),
+                f"symbolic trim of {model.name!r}",
+                "trim(..., method='numeric')",
+            )
         except SymbolicBudgetExceeded:
             if method == "symbolic":
                 raise
