@@ -23,6 +23,7 @@ from .constraints import Constraint as Constraint
 from .constraints import Singularity as Singularity
 from .discretize import Discretization as Discretization
 from .discretize import discretize as discretize
+from .discretize import discretize_linearization as discretize_linearization
 from .discretize import discretize_symbolic as discretize_symbolic
 from .eom import EquationsOfMotion as EquationsOfMotion
 from .eom import point_mass as point_mass
@@ -87,17 +88,17 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 
 __all__ = [
     "AbstractLoad", "BodyKinematics", "BudgetError", "Constraint", "curvature_to_steering",
-    "curvature_to_turn_rate", "dcm_321", "Discretization", "discretize", "discretize_symbolic",
-    "EquationsOfMotion", "euler_rate_matrix", "expm_numeric", "expm_plan", "expm_symbolic",
-    "ExpmBlock", "ForceInput", "GimbalLockError", "Gravity", "inertia_tensor", "Input",
-    "LinearDrag", "Linearization", "linearize", "linearize_symbolic", "list_models",
-    "load_model", "lqr", "Model", "ModelError", "NoClosedFormError", "NonEquilibriumWarning",
-    "NonFiniteError", "OperatingPoint", "Parameter", "ParameterError", "planar_velocity",
-    "point_mass", "R1", "R2", "R3", "rigid_body_6dof", "RigidBody", "Rotor",
-    "rotor_orientation", "ShapeError", "Singularity", "SingularityError", "State",
-    "steering_to_curvature", "steering_to_turn_rate", "SymbolicBudgetExceeded",
-    "SymbolicMatrixError", "SymdynError", "Thruster", "TIME", "TimeStepError", "to_nlsys",
-    "to_ss", "total_wrench", "transport_theorem", "Trim", "trim", "TrimError",
-    "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredSymbolError",
+    "curvature_to_turn_rate", "dcm_321", "Discretization", "discretize",
+    "discretize_linearization", "discretize_symbolic", "EquationsOfMotion", "euler_rate_matrix",
+    "expm_numeric", "expm_plan", "expm_symbolic", "ExpmBlock", "ForceInput", "GimbalLockError",
+    "Gravity", "inertia_tensor", "Input", "LinearDrag", "Linearization", "linearize",
+    "linearize_symbolic", "list_models", "load_model", "lqr", "Model", "ModelError",
+    "NoClosedFormError", "NonEquilibriumWarning", "NonFiniteError", "OperatingPoint",
+    "Parameter", "ParameterError", "planar_velocity", "point_mass", "R1", "R2", "R3",
+    "rigid_body_6dof", "RigidBody", "Rotor", "rotor_orientation", "ShapeError", "Singularity",
+    "SingularityError", "State", "steering_to_curvature", "steering_to_turn_rate",
+    "SymbolicBudgetExceeded", "SymbolicMatrixError", "SymdynError", "Thruster", "TIME",
+    "TimeStepError", "to_nlsys", "to_ss", "total_wrench", "transport_theorem", "Trim", "trim",
+    "TrimError", "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredSymbolError",
     "UnknownMethodError", "UnknownModelError", "Wrench", "__version__",
 ]  # fmt: skip

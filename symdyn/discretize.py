@@ -42,6 +42,7 @@ from .errors import (
     UnknownMethodError,
 )
 from .expm import exact_expm, numeric_array, numeric_square, symbolic_square
+from .linearize import Linearization
 
 __all__ = [
     "METHODS",
@@ -50,6 +51,7 @@ __all__ = [
     "TimeStepError",
     "discretize",
     "discretize_symbolic",
+    "discretize_linearization",
 ]
 
 _NUMERIC_HINT = "use discretize_symbolic, or substitute numbers first"
@@ -77,6 +79,10 @@ class Discretization:
         of the "foh" recursion is then ``xi_k = x_k - Bd1 u_k``; outputs ``y = C x + D u``
         read ``y_k = C xi_k + (D + C Bd1) u_k`` (scipy's ``Cd = C``, ``Dd = D + C Gamma2``).
         None for the other methods.
+    offset : numpy.ndarray or sympy.ImmutableMatrix, shape (n,), or None
+        Only from :func:`discretize_linearization` at a point that is not an equilibrium:
+        the discrete image of the continuous offset ``f0`` (the offset treated as an input
+        held at 1), so ``dx_{k+1} = Ad dx_k + Bd du_k + offset``. None otherwise.
 
     Notes
     -----
@@ -96,6 +102,7 @@ class Discretization:
     dt: Any
     method: str
     Bd1: Any = None
+    offset: Any = None
 
 
 @dataclass(frozen=True)
@@ -448,3 +455,63 @@ def _symbolic_input_columns(B: Any, n: int) -> sp.Matrix:
     if matrix.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
         raise NonFiniteError(f"B holds NaN or infinity: {matrix.tolist()}")
     return matrix
+
+
+def discretize_linearization(
+    lin: Linearization,
+    dt: Any,
+    method: str = "zoh",
+    *,
+    budget: float | None = 20.0,
+) -> Discretization:
+    """Discretise a linearisation, keeping its offset ``f0`` when it is not an equilibrium.
+
+    In deviation coordinates ``dx = x - x0``, ``du = u - u0`` the linearisation reads
+    ``dx' = A dx + B du + f0``. The offset is discretised with the same method as an extra
+    input held at 1, so nothing is dropped: ``dx_{k+1} = Ad dx_k + Bd du_k + offset``.
+
+    Parameters
+    ----------
+    lin : Linearization
+        Numeric (uses :func:`discretize`) or symbolic (uses :func:`discretize_symbolic`).
+    dt : float or sympy expression
+        Time step.
+    method : str
+        A name in :data:`METHODS`.
+    budget : float or None
+        Symbolic path only: wall-clock limit in seconds.
+
+    Returns
+    -------
+    Discretization
+        With ``offset`` set when ``f0 != 0``.
+
+    Examples
+    --------
+    >>> from symdyn import linearize, load_model
+    >>> lin = linearize(load_model("bicycle"), "straight", warn=False)  # x' = v: f0 = [1, 0, 0]
+    >>> discretize_linearization(lin, 0.5).offset  # x advances by v dt per step
+    array([0.5, 0. , 0. ])
+    """
+    if lin.symbolic:
+        f0 = sp.Matrix(lin.f0)
+        moving = any(sp.simplify(e) != 0 for e in f0)
+        B = sp.Matrix.hstack(sp.Matrix(lin.B), f0) if moving else sp.Matrix(lin.B)
+        d = discretize_symbolic(sp.Matrix(lin.A), B, dt, method, budget=budget)
+        if not moving:
+            return d
+        m = lin.B.shape[1]
+        split = (d.Bd[:, :m], d.Bd[:, m], None if d.Bd1 is None else d.Bd1[:, :m])
+        return Discretization(
+            d.Ad, split[0], d.dt, d.method, split[2], sp.ImmutableMatrix(split[1])
+        )
+    moving = bool(np.any(np.asarray(lin.f0) != 0))
+    B = np.column_stack([lin.B, lin.f0]) if moving else lin.B
+    d = discretize(lin.A, B, dt, method)
+    if not moving:
+        return d
+    m = lin.B.shape[1]
+    return Discretization(
+        d.Ad, _read_only(d.Bd[:, :m]), d.dt, d.method,
+        None if d.Bd1 is None else _read_only(d.Bd1[:, :m]), _read_only(d.Bd[:, m].copy()),
+    )  # fmt: skip

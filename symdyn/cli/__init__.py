@@ -9,6 +9,7 @@ from __future__ import annotations
 import click
 
 from .. import __version__
+from .discretize_cmd import discretize_command
 from .envelope_cmd import envelope_command
 from .linearize_cmd import linearize_command
 from .models_cmd import models
@@ -26,4 +27,5 @@ def main() -> None:
 main.add_command(models)
 main.add_command(show)
 main.add_command(linearize_command)
+main.add_command(discretize_command)
 main.add_command(envelope_command)
