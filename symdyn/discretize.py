@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -103,6 +103,51 @@ class Discretization:
     method: str
     Bd1: Any = None
     offset: Any = None
+
+    def evaluate(self, values: Mapping[Any, float]) -> Discretization:
+        """A symbolic discretisation at numbers: the same method with float matrices.
+
+        Parameters
+        ----------
+        values : mapping of symbol or name to float
+            A value for every free symbol (parameters and ``dt`` if symbolic).
+
+        Raises
+        ------
+        NonFiniteError
+            If the exact expressions, valid for generic values, are singular at ``values``
+            (e.g. ``m / D`` terms of the quadrotor's ZOH at ``D = 0``): substitute such values
+            before :func:`discretize_symbolic`, or use the numeric :func:`discretize`.
+        ShapeError
+            If a free symbol has no value.
+        """
+        by_name = {str(k): v for k, v in values.items()}
+        parts = {"Ad": self.Ad, "Bd": self.Bd, "Bd1": self.Bd1, "offset": self.offset}
+        out: dict[str, Any] = {}
+        for key, matrix in parts.items():
+            if matrix is None:
+                out[key] = None
+                continue
+            m = sp.Matrix(matrix)
+            table = {s: sp.Rational(repr(float(by_name[str(s)]))) for s in m.free_symbols
+                     if str(s) in by_name}  # fmt: skip
+            missing = sorted(str(s) for s in m.free_symbols if str(s) not in by_name)
+            if missing:
+                raise ShapeError(f"no value for {', '.join(missing)}")
+            exact = m.xreplace(table)
+            if exact.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+                raise NonFiniteError(
+                    f"{key} is singular at these values (the exact expressions hold for generic "
+                    "parameters, e.g. m/D at D = 0): substitute them before discretize_symbolic, "
+                    "or use discretize() with numbers"
+                )
+            out[key] = _read_only(np.array(exact.evalf(30), dtype=float))
+        dt = sp.sympify(self.dt)
+        step = float(
+            dt.xreplace({s: by_name[str(s)] for s in dt.free_symbols if str(s) in by_name})
+        )
+        offset = out["offset"].reshape(-1) if out["offset"] is not None else None
+        return Discretization(out["Ad"], out["Bd"], step, self.method, out["Bd1"], offset)
 
 
 @dataclass(frozen=True)

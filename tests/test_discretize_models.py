@@ -7,6 +7,7 @@ motion ``x_k = x_0 + k v dt`` of the bicycle driving straight (the offset f0 = v
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -17,6 +18,8 @@ import sympy as sp
 from click.testing import CliRunner
 
 from symdyn import (
+    NonFiniteError,
+    ShapeError,
     discretize,
     discretize_linearization,
     linearize,
@@ -129,3 +132,29 @@ def test_gimbal_lock_point_is_refused():
     result = run("discretize", "quadrotor", "--at", "hover", "--dt", "0.1", "--x",
                  f"theta={math.pi / 2!r}")  # fmt: skip
     assert result.exit_code == 2 and "gimbal lock" in result.output
+
+
+def test_evaluating_the_exact_hover_zoh_and_its_generic_singularity():
+    """Ad(dt, p) holds m/D terms: valid for D != 0; at D = 0 evaluate() refuses instead of nan."""
+    model = load_model("quadrotor")
+    dt = sp.Symbol("dt", positive=True)
+    d = discretize_linearization(linearize_symbolic(model, "hover"), dt)
+    numeric = d.evaluate({**model.defaults, "dt": 0.02})
+    lin = linearize(model, "hover")
+    ref = discretize(lin.A, lin.B, 0.02)
+    np.testing.assert_allclose(numeric.Ad, ref.Ad, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(numeric.Bd, ref.Bd, rtol=0, atol=1e-12)
+    assert numeric.dt == 0.02
+    with pytest.raises(NonFiniteError, match="singular at these values"):
+        d.evaluate({**model.defaults, "D": 0.0, "dt": 0.02})
+    with pytest.raises(ShapeError, match="no value for D, g, m"):
+        d.evaluate({"dt": 0.02})
+    # the drag-free case done the right way round: substitute D = 0 first
+    no_drag = linearize_symbolic(model, "hover")
+    A0 = no_drag.A.xreplace({model.symbol("D"): 0})
+    d0 = discretize_linearization(dataclasses.replace(no_drag, A=A0), dt)
+    lin0 = linearize(model, "hover", params={"D": 0.0})
+    np.testing.assert_allclose(
+        d0.evaluate({**model.defaults, "D": 0.0, "dt": 0.02}).Ad,
+        discretize(lin0.A, lin0.B, 0.02).Ad, rtol=0, atol=1e-12,
+    )  # fmt: skip
