@@ -55,6 +55,9 @@ from .linearize import Linearization as Linearization
 from .linearize import NonEquilibriumWarning as NonEquilibriumWarning
 from .linearize import linearize as linearize
 from .linearize import linearize_symbolic as linearize_symbolic
+from .lti import lti_response as lti_response
+from .lti import lti_response_of as lti_response_of
+from .lti import superposition_gap as superposition_gap
 from .model import TIME as TIME
 from .model import Model as Model
 from .model import OperatingPoint as OperatingPoint
@@ -92,13 +95,14 @@ __all__ = [
     "discretize_linearization", "discretize_symbolic", "EquationsOfMotion", "euler_rate_matrix",
     "expm_numeric", "expm_plan", "expm_symbolic", "ExpmBlock", "ForceInput", "GimbalLockError",
     "Gravity", "inertia_tensor", "Input", "LinearDrag", "Linearization", "linearize",
-    "linearize_symbolic", "list_models", "load_model", "lqr", "Model", "ModelError",
-    "NoClosedFormError", "NonEquilibriumWarning", "NonFiniteError", "OperatingPoint",
-    "Parameter", "ParameterError", "planar_velocity", "point_mass", "R1", "R2", "R3",
-    "rigid_body_6dof", "RigidBody", "Rotor", "rotor_orientation", "ShapeError", "Singularity",
-    "SingularityError", "State", "steering_to_curvature", "steering_to_turn_rate",
-    "SymbolicBudgetExceeded", "SymbolicMatrixError", "SymdynError", "Thruster", "TIME",
-    "TimeStepError", "to_nlsys", "to_ss", "total_wrench", "transport_theorem", "Trim", "trim",
-    "TrimError", "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredSymbolError",
+    "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
+    "Model", "ModelError", "NoClosedFormError", "NonEquilibriumWarning", "NonFiniteError",
+    "OperatingPoint", "Parameter", "ParameterError", "planar_velocity", "point_mass", "R1",
+    "R2", "R3", "rigid_body_6dof", "RigidBody", "Rotor", "rotor_orientation", "ShapeError",
+    "Singularity", "SingularityError", "State", "steering_to_curvature",
+    "steering_to_turn_rate", "superposition_gap", "SymbolicBudgetExceeded",
+    "SymbolicMatrixError", "SymdynError", "Thruster", "TIME", "TimeStepError", "to_nlsys",
+    "to_ss", "total_wrench", "transport_theorem", "Trim", "trim", "TrimError",
+    "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredSymbolError",
     "UnknownMethodError", "UnknownModelError", "Wrench", "__version__",
 ]  # fmt: skip
