@@ -24,6 +24,10 @@ __all__ = [
     "BudgetError",
     "TimeStepError",
     "TrimError",
+    "TableauError",
+    "MissingJacobianError",
+    "NewtonError",
+    "DivergenceError",
 ]
 
 
@@ -100,3 +104,39 @@ class TimeStepError(SymdynError, ValueError):
 
 class TrimError(SymdynError, ValueError):
     """No trim exists, or it would violate the input bounds."""
+
+
+class TableauError(SymdynError, ValueError):
+    """A Butcher tableau is malformed or violates one of its order conditions."""
+
+
+class MissingJacobianError(SymdynError, TypeError):
+    """An implicit method was called without the Jacobian d rhs/dx it needs."""
+
+
+class NewtonError(SymdynError, ArithmeticError):
+    """Newton's iteration of an implicit step did not converge (or met a singular matrix)."""
+
+
+class DivergenceError(SymdynError, ArithmeticError):
+    """A simulated state became non-finite.
+
+    ``stability_limit`` is the explicit method's limit of ``|lambda| dt`` on the negative
+    real axis (None for implicit methods); ``step``, ``t`` and ``rows`` (batch rows, or
+    None for a single trajectory) say where.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        stability_limit: float | None = None,
+        step: int | None = None,
+        t: float | None = None,
+        rows: tuple[int, ...] | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.stability_limit = stability_limit
+        self.step = step
+        self.t = t
+        self.rows = rows
