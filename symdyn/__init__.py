@@ -19,6 +19,14 @@ from .actuators import Thruster as Thruster
 from .actuators import Wrench as Wrench
 from .actuators import rotor_orientation as rotor_orientation
 from .actuators import total_wrench as total_wrench
+from .backends import NumpyRHS as NumpyRHS
+from .backends import casadi_jacobians as casadi_jacobians
+from .backends import casadi_rhs as casadi_rhs
+from .backends import casadi_symbols as casadi_symbols
+from .backends import numpy_rhs as numpy_rhs
+from .backends import to_casadi as to_casadi
+from .compare import Comparison as Comparison
+from .compare import compare as compare
 from .constraints import Constraint as Constraint
 from .constraints import Singularity as Singularity
 from .discretize import Discretization as Discretization
@@ -29,8 +37,13 @@ from .eom import EquationsOfMotion as EquationsOfMotion
 from .eom import point_mass as point_mass
 from .eom import rigid_body_6dof as rigid_body_6dof
 from .errors import BudgetError as BudgetError
+from .errors import DivergenceError as DivergenceError
+from .errors import ExpressionError as ExpressionError
 from .errors import GimbalLockError as GimbalLockError
+from .errors import InputSpecError as InputSpecError
+from .errors import MissingJacobianError as MissingJacobianError
 from .errors import ModelError as ModelError
+from .errors import NewtonError as NewtonError
 from .errors import NoClosedFormError as NoClosedFormError
 from .errors import NonFiniteError as NonFiniteError
 from .errors import ParameterError as ParameterError
@@ -39,15 +52,30 @@ from .errors import SingularityError as SingularityError
 from .errors import SymbolicBudgetExceeded as SymbolicBudgetExceeded
 from .errors import SymbolicMatrixError as SymbolicMatrixError
 from .errors import SymdynError as SymdynError
+from .errors import TableauError as TableauError
 from .errors import TimeStepError as TimeStepError
+from .errors import TrajectoryFileError as TrajectoryFileError
 from .errors import TrimError as TrimError
+from .errors import UndeclaredNameError as UndeclaredNameError
 from .errors import UndeclaredSymbolError as UndeclaredSymbolError
 from .errors import UnknownMethodError as UnknownMethodError
 from .errors import UnknownModelError as UnknownModelError
+from .errors import UntranslatableError as UntranslatableError
 from .expm import ExpmBlock as ExpmBlock
 from .expm import expm_numeric as expm_numeric
 from .expm import expm_plan as expm_plan
 from .expm import expm_symbolic as expm_symbolic
+from .expressions import parse_expression as parse_expression
+from .inputs import AbstractInput as AbstractInput
+from .inputs import ClosedLoop as ClosedLoop
+from .inputs import LinearFeedback as LinearFeedback
+from .inputs import OpenLoop as OpenLoop
+from .inputs import Sampled as Sampled
+from .inputs import Saturated as Saturated
+from .inputs import as_input as as_input
+from .integrators import get_stepper as get_stepper
+from .integrators import integrate_fixed as integrate_fixed
+from .integrators import stiffness_hint as stiffness_hint
 from .interop.control import lqr as lqr
 from .interop.control import to_nlsys as to_nlsys
 from .interop.control import to_ss as to_ss
@@ -71,6 +99,7 @@ from .rotations import R2 as R2
 from .rotations import R3 as R3
 from .rotations import dcm_321 as dcm_321
 from .rotations import euler_rate_matrix as euler_rate_matrix
+from .simulate import simulate as simulate
 from .steering import curvature_to_steering as curvature_to_steering
 from .steering import curvature_to_turn_rate as curvature_to_turn_rate
 from .steering import planar_velocity as planar_velocity
@@ -78,6 +107,7 @@ from .steering import steering_to_curvature as steering_to_curvature
 from .steering import steering_to_turn_rate as steering_to_turn_rate
 from .steering import turn_rate_to_curvature as turn_rate_to_curvature
 from .steering import turn_rate_to_steering as turn_rate_to_steering
+from .trajectory import Trajectory as Trajectory
 from .trim import Trim as Trim
 from .trim import trim as trim
 from .variables import Input as Input
@@ -90,19 +120,25 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 __all__ = [
-    "AbstractLoad", "BodyKinematics", "BudgetError", "Constraint", "curvature_to_steering",
-    "curvature_to_turn_rate", "dcm_321", "Discretization", "discretize",
-    "discretize_linearization", "discretize_symbolic", "EquationsOfMotion", "euler_rate_matrix",
-    "expm_numeric", "expm_plan", "expm_symbolic", "ExpmBlock", "ForceInput", "GimbalLockError",
-    "Gravity", "inertia_tensor", "Input", "LinearDrag", "Linearization", "linearize",
+    "AbstractInput", "AbstractLoad", "as_input", "BodyKinematics", "BudgetError",
+    "casadi_jacobians", "casadi_rhs", "casadi_symbols", "ClosedLoop", "compare", "Comparison",
+    "Constraint", "curvature_to_steering", "curvature_to_turn_rate", "dcm_321",
+    "Discretization", "discretize", "discretize_linearization", "discretize_symbolic",
+    "DivergenceError", "EquationsOfMotion", "euler_rate_matrix", "expm_numeric", "expm_plan",
+    "expm_symbolic", "ExpmBlock", "ExpressionError", "ForceInput", "get_stepper",
+    "GimbalLockError", "Gravity", "inertia_tensor", "Input", "InputSpecError",
+    "integrate_fixed", "LinearDrag", "LinearFeedback", "Linearization", "linearize",
     "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
-    "Model", "ModelError", "NoClosedFormError", "NonEquilibriumWarning", "NonFiniteError",
-    "OperatingPoint", "Parameter", "ParameterError", "planar_velocity", "point_mass", "R1",
-    "R2", "R3", "rigid_body_6dof", "RigidBody", "Rotor", "rotor_orientation", "ShapeError",
-    "Singularity", "SingularityError", "State", "steering_to_curvature",
-    "steering_to_turn_rate", "superposition_gap", "SymbolicBudgetExceeded",
-    "SymbolicMatrixError", "SymdynError", "Thruster", "TIME", "TimeStepError", "to_nlsys",
-    "to_ss", "total_wrench", "transport_theorem", "Trim", "trim", "TrimError",
-    "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredSymbolError",
-    "UnknownMethodError", "UnknownModelError", "Wrench", "__version__",
+    "MissingJacobianError", "Model", "ModelError", "NewtonError", "NoClosedFormError",
+    "NonEquilibriumWarning", "NonFiniteError", "numpy_rhs", "NumpyRHS", "OpenLoop",
+    "OperatingPoint", "Parameter", "ParameterError", "parse_expression", "planar_velocity",
+    "point_mass", "R1", "R2", "R3", "rigid_body_6dof", "RigidBody", "Rotor",
+    "rotor_orientation", "Sampled", "Saturated", "ShapeError", "simulate", "Singularity",
+    "SingularityError", "State", "steering_to_curvature", "steering_to_turn_rate",
+    "stiffness_hint", "superposition_gap", "SymbolicBudgetExceeded", "SymbolicMatrixError",
+    "SymdynError", "TableauError", "Thruster", "TIME", "TimeStepError", "to_casadi", "to_nlsys",
+    "to_ss", "total_wrench", "Trajectory", "TrajectoryFileError", "transport_theorem", "Trim",
+    "trim", "TrimError", "turn_rate_to_curvature", "turn_rate_to_steering",
+    "UndeclaredNameError", "UndeclaredSymbolError", "UnknownMethodError", "UnknownModelError",
+    "UntranslatableError", "Wrench", "__version__",
 ]  # fmt: skip

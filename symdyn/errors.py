@@ -28,6 +28,11 @@ __all__ = [
     "MissingJacobianError",
     "NewtonError",
     "DivergenceError",
+    "ExpressionError",
+    "UndeclaredNameError",
+    "InputSpecError",
+    "TrajectoryFileError",
+    "UntranslatableError",
 ]
 
 
@@ -140,3 +145,23 @@ class DivergenceError(SymdynError, ArithmeticError):
         self.step = step
         self.t = t
         self.rows = rows
+
+
+class ExpressionError(SymdynError, ValueError):
+    """A text expression uses syntax, names or functions that are not allowed."""
+
+
+class UndeclaredNameError(ExpressionError, UndeclaredSymbolError):
+    """A text expression uses a name that is neither declared nor an allowed constant."""
+
+
+class InputSpecError(SymdynError, TypeError):
+    """An input specification is of a kind no input law accepts."""
+
+
+class TrajectoryFileError(SymdynError, ValueError):
+    """A file is not a trajectory written by :meth:`Trajectory.to_npz`."""
+
+
+class UntranslatableError(SymdynError, TypeError):
+    """A sympy expression holds a function or object that has no exact CasADi counterpart."""

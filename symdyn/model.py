@@ -29,7 +29,6 @@ from typing import Any
 import numpy as np
 import sympy as sp
 from sympy.core.function import AppliedUndef
-from sympy.parsing.sympy_parser import parse_expr
 
 from .constraints import Constraint, Singularity
 from .eom import EquationsOfMotion
@@ -40,6 +39,7 @@ from .errors import (
     ShapeError,
     UndeclaredSymbolError,
 )
+from .expressions import parse_expression
 from .variables import Input, Parameter, State
 
 __all__ = ["Model", "OperatingPoint", "TIME"]
@@ -73,12 +73,21 @@ class OperatingPoint:
     description: str = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "x", MappingProxyType({k: sp.sympify(v) for k, v in dict(self.x).items()})
-        )
-        object.__setattr__(
-            self, "u", MappingProxyType({k: sp.sympify(v) for k, v in dict(self.u).items()})
-        )
+        for part in ("x", "u"):
+            values = dict(getattr(self, part))
+            for key, value in values.items():
+                # strings are refused rather than sympified: sympify would run them as code
+                if (
+                    isinstance(value, str | bytes)
+                    or not isinstance(value, numbers.Number | sp.Basic)
+                    or isinstance(value, bool)
+                ):
+                    raise ModelError(
+                        f"operating point {self.name!r}: {part}[{key!r}] must be a number or a "
+                        f"sympy expression of parameters, not {value!r}"
+                    )
+            frozen = MappingProxyType({k: sp.sympify(v) for k, v in values.items()})
+            object.__setattr__(self, part, frozen)
 
 
 def _real_number(value: Any, what: str, error: type[Exception]) -> float:
@@ -383,14 +392,17 @@ class Model:
         Parameters
         ----------
         text : str
-            In sympy syntax, e.g. ``"m*g/4"``.
+            Python syntax with ``**`` for powers, e.g. ``"m*g/4"``; read without ``eval``
+            (:func:`symdyn.expressions.parse_expression`).
 
         Raises
         ------
         UndeclaredSymbolError
             If the text uses a name the model does not declare.
+        ExpressionError
+            For syntax or functions that are not allowed.
         """
-        expr = parse_expr(text, local_dict=dict(self.namespace))
+        expr = parse_expression(text, self.namespace)
         self._check_expression(expr, f"expression {text!r}", self._all_symbols)
         return expr
 

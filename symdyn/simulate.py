@@ -1,0 +1,255 @@
+"""Simulation: a model, an initial state and an input law, stepped on a fixed time grid.
+
+:func:`simulate` runs the project's own fixed-step methods (``euler``, ``rk2``, ``rk4``,
+``backward-euler``, see :mod:`symdyn.integrators`) on the NumPy backend, or CasADi's
+integrators (``casadi-rk``, ``cvodes``, ``idas``, ``collocation``, see
+:mod:`symdyn.casadi_integrators`), on the same grid and returning the same
+:class:`~symdyn.trajectory.Trajectory`.
+
+Conventions:
+
+- the grid is ``t_k = k dt``, ``k = 0..K`` with ``K = t_final / dt``; a ``t_final`` that is
+  not a whole number of steps is an error (no silent partial step);
+- the input law is evaluated wherever the method evaluates ``f`` (RK4: at ``t_k``,
+  ``t_k + dt/2`` and ``t_k + dt``), on the stage state for closed-loop laws: the simulated
+  system is the continuous-time closed loop ``x' = f(t, x, sat(u(t, x)))``;
+- saturation to the model's input bounds is applied to every evaluation (one-sided thrusters
+  never push back); the result records, per grid time, which inputs were saturated;
+- a state that becomes non-finite stops the run with
+  :class:`~symdyn.errors.DivergenceError`, which for an explicit method names the stability
+  limit and the fastest mode of the model's Jacobian at the start.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from .backends.numpy import numpy_rhs
+from .errors import DivergenceError, ModelError, ShapeError, TimeStepError
+from .inputs import AbstractInput, Saturated, as_input
+from .integrators import get_stepper, integrate_fixed, stiffness_hint
+from .model import Model
+from .operating_point import resolve_point
+from .trajectory import Trajectory
+
+__all__ = ["CASADI_METHODS", "HAND_WRITTEN_METHODS", "simulate", "time_grid", "initial_state"]
+
+#: The project's own fixed-step methods.
+HAND_WRITTEN_METHODS: tuple[str, ...] = ("euler", "rk2", "rk4", "backward-euler")
+#: CasADi's integrators, on the same grid.
+CASADI_METHODS: tuple[str, ...] = ("casadi-rk", "cvodes", "idas", "collocation")
+
+
+def time_grid(t_final: float, dt: float) -> tuple[np.ndarray, int]:
+    """The grid ``k dt``, ``k = 0..K``, and ``K``; ``t_final`` must be a whole number of steps.
+
+    Raises
+    ------
+    TimeStepError
+        ``dt <= 0``, ``t_final <= 0``, either non-finite, or ``t_final / dt`` not an integer
+        (to 1e-9 relative): choose ``dt = t_final / K``.
+    """
+    for name, value in (("dt", dt), ("t_final", t_final)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+            raise TimeStepError(f"{name} must be a number, got {value!r}")
+        if not math.isfinite(value) or value <= 0:
+            raise TimeStepError(f"{name} must be a finite number > 0, got {value!r}")
+    steps = round(t_final / dt)
+    if steps < 1 or abs(steps * dt - t_final) > 1e-9 * t_final:
+        raise TimeStepError(
+            f"t_final = {t_final!r} is not a whole number of steps of dt = {dt!r} "
+            f"({t_final / dt:.6g} steps); symdyn takes no partial last step: use "
+            f"dt = {t_final / max(math.ceil(t_final / dt), 1):.6g} or t_final = {steps * dt:.6g}"
+        )
+    return np.arange(steps + 1) * dt, steps
+
+
+def initial_state(
+    model: Model,
+    x0: Mapping[str, float] | np.ndarray | list[float] | None,
+    at: str | None = None,
+    params: Mapping[str, Any] | None = None,
+) -> np.ndarray:
+    """The initial state as an array (n,) or (N, n): by name (others 0 or from ``at``) or full.
+
+    Raises
+    ------
+    ModelError
+        An unknown state name.
+    ShapeError, NonFiniteError
+        A wrong shape, or NaN or infinity.
+    """
+    if isinstance(x0, Mapping) or x0 is None:
+        xs, _ = resolve_point(model, at, dict(x0 or {}), None, default=0)
+        values = model.param_values(params)
+        subs = {sp.Symbol(k): v for k, v in values.items()}
+        return model.vector([float(xs[n].xreplace(subs)) for n in model.state_names], "x")
+    arr = np.asarray(x0, dtype=float)
+    if arr.ndim == 2:
+        if arr.shape[1] != model.n_states:
+            raise ShapeError(
+                f"a batch of initial states must have shape (N, {model.n_states}), got {arr.shape}"
+            )
+        for row in arr:
+            model.vector(row, "x")  # finiteness, per row
+        return arr
+    return model.vector(arr, "x")
+
+
+def _default_input(model: Model, u: Any, at: str | None, params: Mapping[str, Any] | None) -> Any:
+    if u is not None or at is None:
+        return u
+    _, u0 = model.operating_point_values(at, params)
+    return u0
+
+
+def simulate(
+    model: Model,
+    x0: Mapping[str, float] | np.ndarray | list[float] | None = None,
+    u: Any = None,
+    *,
+    t_final: float,
+    dt: float,
+    method: str = "rk4",
+    params: Mapping[str, Any] | None = None,
+    at: str | None = None,
+    saturate: bool = True,
+    post_step: Callable[[float, np.ndarray], np.ndarray] | None = None,
+    tolerance: float = 1e-10,
+) -> Trajectory:
+    """Simulate ``x' = f(t, x, u)`` on the grid ``0, dt, ..., t_final``.
+
+    Parameters
+    ----------
+    model : Model
+    x0 : mapping of state name to value, array (n,), or batch (N, n)
+        Initial state; named states not given start at 0, or at operating point ``at``.
+    u : input specification, optional
+        Anything :func:`symdyn.inputs.as_input` accepts: an input law (open loop, sampled,
+        an expression of t and the states, linear feedback, a callable ``fn(t)``), a mapping
+        ``{name: expression}``, or constants. Default: the operating point's ``u0`` when
+        ``at`` is given, else zeros.
+    t_final, dt : float
+        Horizon and step (s); ``t_final`` must be a whole number of steps.
+    method : str
+        ``"euler"``, ``"rk2"``, ``"rk4"``, ``"backward-euler"``, or CasADi's ``"casadi-rk"``,
+        ``"cvodes"``, ``"idas"``, ``"collocation"``.
+    params : mapping of str to float, optional
+        Parameter overrides (checked).
+    at : str, optional
+        Operating point supplying unnamed initial states and the default input.
+    saturate : bool
+        Clip inputs to the model's bounds (recorded in the result).
+    post_step : callable, optional
+        ``x = post_step(t, x)`` after each step (e.g. angle wrapping); hand-written methods only.
+    tolerance : float
+        Relative and absolute tolerance of the adaptive CasADi methods (cvodes, idas).
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    TimeStepError
+        Bad ``dt`` or ``t_final``.
+    UnknownMethodError
+        An unknown method.
+    DivergenceError
+        The states became non-finite (with the stability limit for explicit methods).
+    SingularityError
+        The trajectory reached a declared singularity (gimbal lock).
+
+    Examples
+    --------
+    >>> from symdyn import load_model
+    >>> traj = simulate(load_model("double_integrator"), {"v": 1.0}, [0.0], t_final=1.0, dt=0.1)
+    >>> round(float(traj.x_final[0]), 12)  # x = v t
+    1.0
+    """
+    grid, steps = time_grid(t_final, dt)
+    x_start = initial_state(model, x0, at, params)
+    law = as_input(model, _default_input(model, u, at, params), params=params)
+    if saturate:
+        lower, upper = model.input_bounds(params)
+        law = Saturated(law, lower, upper)
+    if method in CASADI_METHODS:
+        from .casadi_integrators import simulate_casadi
+
+        if post_step is not None:
+            raise ModelError("post_step hooks run only with the hand-written methods")
+        return simulate_casadi(model, x_start, law, grid, method, params, tolerance)
+    stepper = get_stepper(method)
+    f = numpy_rhs(model, params)
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return f(t, x, law(t, x))
+
+    jac = None
+    if stepper.implicit:
+        jac = _closed_loop_jacobian(f, law)
+
+    # numpy_rhs checks the declared singularities (gimbal lock) on every evaluation
+    start = time.perf_counter()
+    try:
+        _, X, n_evals = integrate_fixed(
+            stepper, rhs, 0.0, x_start, dt, steps, jac=jac, post_step=post_step
+        )
+    except DivergenceError as exc:
+        raise _with_stiffness_hint(exc, stepper, f, law, x_start, dt) from None
+    wall = time.perf_counter() - start
+    U, mask = _record_inputs(law, grid, X)
+    return Trajectory(
+        t=grid, x=X, u=U,
+        state_names=model.state_names, input_names=model.input_names,
+        state_units=tuple(s.unit for s in model.states),
+        input_units=tuple(i.unit for i in model.inputs),
+        model=model.name, method=stepper.name, dt=float(dt), saturated=mask,
+        n_evals=int(n_evals), wall_time=wall,
+    )  # fmt: skip
+
+
+def _closed_loop_jacobian(f: Any, law: AbstractInput) -> Callable[[float, np.ndarray], np.ndarray]:
+    """d/dx f(t, x, u(t, x)) = f_x + f_u du/dx (du/dx = 0 for open-loop laws)."""
+
+    def jac(t: float, x: np.ndarray) -> np.ndarray:
+        u = law(t, x)
+        fx = f.jacobian_x(t, x, u)
+        if not law.closed_loop:
+            return fx
+        du = law.jacobian(t, x)
+        if du is None:
+            raise ModelError(
+                "backward-euler needs du/dx of the closed-loop law; give a law with a "
+                "jacobian (Expression, LinearFeedback, ClosedLoop(..., jacobian=...))"
+            )
+        return fx + f.jacobian_u(t, x, u) @ du
+
+    return jac
+
+
+def _record_inputs(law: AbstractInput, grid: np.ndarray, X: np.ndarray):
+    U = np.stack([law(t, x) for t, x in zip(grid, X)])
+    if isinstance(law, Saturated):
+        mask = np.stack([law.mask(t, x) for t, x in zip(grid, X)])
+    else:
+        mask = np.zeros(U.shape, dtype=bool)
+    return U, mask
+
+
+def _with_stiffness_hint(exc: DivergenceError, stepper, f, law, x0, dt) -> DivergenceError:
+    try:
+        x = x0 if x0.ndim == 1 else x0[0]
+        J = f.jacobian_x(0.0, x, law(0.0, x))
+        hint = stiffness_hint(stepper, np.linalg.eigvals(J), dt)
+    except Exception:  # the hint is best effort; the divergence itself is the error
+        hint = None
+    if hint is None:
+        return exc
+    return DivergenceError(f"{exc} {hint}", stability_limit=exc.stability_limit)
