@@ -103,7 +103,10 @@ def simulate_casadi(
         out = integrator(x0=np.append(row, grid[0]))["xf"].full()
         runs.append(np.vstack([row, out[:n, :].T]))
         stats = integrator.stats()
-        n_evals += int(stats.get("nfevals", stats.get("n_call_dae", 0)))
+        if method == "casadi-rk":
+            n_evals += 4 * int(stats["n_call_step"])  # classical RK4: four stages per step
+        else:
+            n_evals += int(stats.get("nfevals", 0))
     wall = time.perf_counter() - start
     X = np.stack(runs, axis=1) if x_start.ndim == 2 else runs[0]
     U = np.stack([law(t, x) for t, x in zip(grid, X)])
@@ -118,4 +121,6 @@ def simulate_casadi(
         input_units=tuple(i.unit for i in model.inputs),
         model=model.name, method=method, dt=float(grid[1] - grid[0]), saturated=mask,
         n_evals=n_evals, wall_time=wall,
+        notes=("CasADi does not report f evaluations of collocation",)
+        if method == "collocation" else (),
     )  # fmt: skip

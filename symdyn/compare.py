@@ -57,6 +57,7 @@ class Comparison:
     grids: Mapping[float, np.ndarray] = field(repr=False)
     references: Mapping[float, np.ndarray] = field(repr=False)
     state_names: tuple[str, ...] = ()
+    state_units: tuple[str, ...] = ()
 
     def table(self) -> str:
         """A plain-text table, one row per method and step size."""
@@ -124,16 +125,22 @@ class Comparison:
         yi = names.index(y_state or names[0])
         grid = self.grids[dt]
         reference = self.references[dt]
-        series = [("reference (" + self.reference + ")", reference)]
-        series += [(m, X) for (m, step), X in self.trajectories.items() if step == dt]
+        series = [(f"reference: {self.reference}", reference)]
+        linearised = any(m.startswith("linearised") for m, _ in self.trajectories)
+        series += [
+            (f"{m} (nonlinear)" if linearised and not m.startswith("linearised") else m, X)
+            for (m, step), X in self.trajectories.items()
+            if step == dt
+        ]
         for label, X in series:
             X = X if X.ndim == 2 else X[:, 0, :]
             if x_state is not None:
                 ax.plot(X[:, names.index(x_state)], X[:, yi], label=label)
             else:
                 ax.plot(grid, X[:, yi], label=label)
-        ax.set_xlabel(f"{x_state} [m]" if x_state else "t [s]")
-        ax.set_ylabel(names[yi])
+        units = dict(zip(names, self.state_units))
+        ax.set_xlabel(f"{x_state} [{units.get(x_state, '')}]" if x_state else "t [s]")
+        ax.set_ylabel(f"{names[yi]} [{units.get(names[yi], '')}]")
         ax.set_title(f"{self.model}: trajectories, dt = {dt:g} s")
         ax.grid(True, alpha=0.3)
         ax.legend()
@@ -244,7 +251,8 @@ def compare(
                 continue
             trajectories[method, step] = traj.x
             error = float(np.max(np.abs(traj.x - reference)))
-            rows.append(ComparisonRow(method, step, error, traj.n_evals, traj.wall_time))
+            rows.append(ComparisonRow(method, step, error, traj.n_evals, traj.wall_time,
+                                      "; ".join(traj.notes)))  # fmt: skip
         begin = time.perf_counter()
         analytic = _analytic(model, linearized_at, x_start, law, grid, params)
         if analytic is not None:
@@ -253,4 +261,5 @@ def compare(
             rows.append(ComparisonRow(label, step, float(np.max(np.abs(X - reference))), 0,
                                       time.perf_counter() - begin, "closed form"))  # fmt: skip
     return Comparison(model.name, "scipy DOP853 (rtol 1e-12)", tuple(rows), trajectories, grids,
-                      references, model.state_names)  # fmt: skip
+                      references, model.state_names,
+                      tuple(s.unit for s in model.states))  # fmt: skip

@@ -14,6 +14,7 @@ from .envelope_cmd import envelope_command
 from .linearize_cmd import linearize_command
 from .models_cmd import models
 from .show_cmd import show
+from .simulate_cmd import compare_command, simulate_command
 
 __all__ = ["main"]
 
@@ -29,3 +30,5 @@ main.add_command(show)
 main.add_command(linearize_command)
 main.add_command(discretize_command)
 main.add_command(envelope_command)
+main.add_command(simulate_command)
+main.add_command(compare_command)

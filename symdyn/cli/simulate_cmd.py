@@ -1,0 +1,175 @@
+"""``symdyn simulate MODEL`` and ``symdyn compare MODEL``: one scenario, stepped and compared."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+
+from ..compare import DEFAULT_METHODS, compare
+from ..inputs import Expression
+from ..simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
+from ._common import load, parse_numbers, parse_options, usage_errors
+
+__all__ = ["simulate_command", "compare_command"]
+
+_METHODS = (*HAND_WRITTEN_METHODS, *CASADI_METHODS)
+
+
+def _parse_laws(
+    ctx: click.Context, param: click.Parameter, items: tuple[str, ...]
+) -> dict[str, str]:
+    laws: dict[str, str] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip() or not text.strip():
+            raise click.BadParameter(f"{item!r} is not of the form NAME=EXPR", ctx, param)
+        if name.strip() in laws:
+            raise click.BadParameter(f"input {name.strip()!r} is given twice", ctx, param)
+        laws[name.strip()] = text.strip()
+    return laws
+
+
+def scenario_options(command: Callable[..., Any]) -> Callable[..., Any]:
+    """The scenario options shared by simulate and compare."""
+    decorators = [
+        click.option("--x0", "x0", multiple=True, metavar="NAME=VALUE", callback=parse_numbers,
+                     help="Initial state value; states not given start at 0 (or at --at)."),
+        click.option("--u", "laws", multiple=True, metavar="NAME=EXPR", callback=_parse_laws,
+                     help="Input law: a number or an expression of t, the states and the "
+                     "parameters, e.g. 'delta=0.1*sin(0.5*t)' or 'delta=-0.5*y'; repeatable."),
+        click.option("--at", metavar="NAME", default=None,
+                     help="Operating point for the unnamed initial states and inputs."),
+        click.option("--t-final", "t_final", type=float, required=True, help="Horizon [s]."),
+        click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
+                     callback=parse_numbers, help="A parameter value; repeatable."),
+        click.option("-o", "--option", "options", multiple=True, metavar="KEY=VALUE",
+                     callback=parse_options, help="A build option of the model; repeatable."),
+    ]  # fmt: skip
+    for decorate in reversed(decorators):
+        command = decorate(command)
+    return command
+
+
+def _law(model: Any, laws: dict[str, str], at: str | None, params: dict[str, float]) -> Any:
+    if not laws:
+        return None
+    return Expression(model, laws, defaults=at, params=params)
+
+
+def _check_output(path: Path | None, suffixes: tuple[str, ...], what: str) -> None:
+    if path is None:
+        return
+    if path.suffix.lower() not in suffixes:
+        raise click.BadParameter(f"{path}: {what} must end in {' or '.join(suffixes)}")
+    if not path.parent.exists() or path.is_dir():
+        raise click.BadParameter(f"{path}: cannot write here (no such directory, or a directory)")
+
+
+@click.command("simulate")
+@click.argument("model_name", metavar="MODEL")
+@scenario_options
+@click.option("--dt", type=float, required=True, help="Time step [s]; must divide --t-final.")
+@click.option("--method", type=click.Choice(_METHODS), default="rk4", show_default=True)
+@click.option("--out", type=click.Path(path_type=Path), default=None,
+              help="Write the trajectory to a .csv or .npz file.")  # fmt: skip
+@click.option("--plot", type=click.Path(path_type=Path), default=None,
+              help="Plot the states (grouped by unit) to a .png/.pdf/.svg file.")  # fmt: skip
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
+              show_default=True)  # fmt: skip
+def simulate_command(
+    model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,
+    t_final: float, params: dict[str, float], options: dict[str, Any], dt: float,
+    method: str, out: Path | None, plot: Path | None, fmt: str,
+) -> None:  # fmt: skip
+    """Simulate MODEL from --x0 under the input laws --u on the grid 0, dt, ..., t_final."""
+    _check_output(out, (".csv", ".npz"), "--out")
+    _check_output(plot, (".png", ".pdf", ".svg"), "--plot")
+    model = load(model_name, options)
+    with usage_errors():
+        law = _law(model, laws, at, params)
+        traj = simulate(model, x0, law, t_final=t_final, dt=dt, method=method, params=params,
+                        at=at)  # fmt: skip
+    if out is not None:
+        traj.to_npz(out) if out.suffix.lower() == ".npz" else traj.to_csv(out)
+    if plot is not None:
+        axes = traj.plot()
+        axes[0].figure.savefig(plot, dpi=120, bbox_inches="tight")
+    summary = {
+        "model": model.name, "method": traj.method, "dt": dt, "t_final": t_final,
+        "steps": traj.n_steps, "states": list(model.state_names),
+        "x_final": [float(v) for v in traj.x_final], "u_saturated": int(traj.u_saturated),
+    }  # fmt: skip
+    if fmt == "json":
+        click.echo(json.dumps(summary, indent=2, allow_nan=False))
+        return
+    click.echo(f"{model.name}: {traj.method}, dt = {dt:g} s, {traj.n_steps} steps to "
+               f"t = {t_final:g} s, {traj.n_evals} f evaluations")  # fmt: skip
+    width = max(len(n) for n in model.state_names)
+    for name, value in zip(model.state_names, traj.x_final):
+        click.echo(f"  {name.ljust(width)}  {value: .10g}")
+    if traj.u_saturated:
+        click.echo(f"inputs saturated at {traj.u_saturated} of {traj.n_steps + 1} grid times")
+
+
+@click.command("compare")
+@click.argument("model_name", metavar="MODEL")
+@scenario_options
+@click.option("--dt", "dts", type=float, multiple=True, required=True,
+              help="Step size(s) [s], each dividing --t-final; repeatable.")  # fmt: skip
+@click.option("--methods", default=",".join(DEFAULT_METHODS), show_default=True,
+              help="Comma-separated methods.")  # fmt: skip
+@click.option(
+    "--linearized-at",
+    "linearized_at",
+    metavar="NAME",
+    default=None,
+    help="Also the exact solution of the linearisation at this operating point.",
+)
+@click.option(
+    "--plot",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="The trajectories of the methods at the largest dt in one figure.",
+)
+@click.option("--plot-x", "plot_x", default=None, help="State on the horizontal axis of --plot.")
+@click.option("--plot-y", "plot_y", default=None, help="State on the vertical axis of --plot.")
+@click.option("--plot-error", "plot_error", type=click.Path(path_type=Path), default=None,
+              help="Max error against dt, log-log.")  # fmt: skip
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
+              show_default=True)  # fmt: skip
+def compare_command(
+    model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,
+    t_final: float, params: dict[str, float], options: dict[str, Any], dts: tuple[float, ...],
+    methods: str, linearized_at: str | None, plot: Path | None, plot_x: str | None,
+    plot_y: str | None, plot_error: Path | None, fmt: str,
+) -> None:  # fmt: skip
+    """Run one scenario through several integrators; tabulate the errors against DOP853."""
+    chosen = [m.strip() for m in methods.split(",") if m.strip()]
+    unknown = [m for m in chosen if m not in _METHODS]
+    if unknown:
+        raise click.BadParameter(f"unknown methods {unknown}; choose from {list(_METHODS)}",
+                                 param_hint="--methods")  # fmt: skip
+    for path in (plot, plot_error):
+        _check_output(path, (".png", ".pdf", ".svg"), "a plot")
+    model = load(model_name, options)
+    for name in (plot_x, plot_y):
+        if name is not None and name not in model.state_names:
+            raise click.BadParameter(f"{name!r} is not a state of {model.name}")
+    with usage_errors():
+        law = _law(model, laws, at, params)
+        result = compare(model, x0, law, t_final=t_final, dt=list(dts), methods=chosen,
+                         params=params, at=at, linearized_at=linearized_at)  # fmt: skip
+    if plot is not None:
+        ax = result.plot_trajectories(plot_x, plot_y)
+        ax.figure.savefig(plot, dpi=120, bbox_inches="tight")
+    if plot_error is not None:
+        ax = result.plot_error()
+        ax.figure.savefig(plot_error, dpi=120, bbox_inches="tight")
+    if fmt == "json":
+        click.echo(json.dumps(result.to_dict(), indent=2, allow_nan=False))
+    else:
+        click.echo(result.table(), nl=False)
