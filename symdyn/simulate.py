@@ -196,13 +196,16 @@ def simulate(
         jac = _closed_loop_jacobian(f, law)
 
     # numpy_rhs checks the declared singularities (gimbal lock) on every evaluation
+    hint = _stiffness(stepper, f, law, x_start, dt)
+    hook = post_step if hint is None else _growth_guard(hint, stepper, x_start, post_step)
     start = time.perf_counter()
     try:
-        _, X, n_evals = integrate_fixed(
-            stepper, rhs, 0.0, x_start, dt, steps, jac=jac, post_step=post_step
-        )
+        _, X, n_evals = integrate_fixed(stepper, rhs, 0.0, x_start, dt, steps, jac=jac,
+                                        post_step=hook)  # fmt: skip
     except DivergenceError as exc:
-        raise _with_stiffness_hint(exc, stepper, f, law, x_start, dt) from None
+        if hint is None or hint in str(exc):
+            raise
+        raise DivergenceError(f"{exc} {hint}", stability_limit=exc.stability_limit) from None
     wall = time.perf_counter() - start
     U, mask = _record_inputs(law, grid, X)
     return Trajectory(
@@ -243,13 +246,37 @@ def _record_inputs(law: AbstractInput, grid: np.ndarray, X: np.ndarray):
     return U, mask
 
 
-def _with_stiffness_hint(exc: DivergenceError, stepper, f, law, x0, dt) -> DivergenceError:
+def _stiffness(stepper: Any, f: Any, law: AbstractInput, x0: np.ndarray, dt: float) -> str | None:
+    """The stepper's stability problem at the start (explicit methods), or None."""
+    if stepper.implicit:
+        return None
+    x = x0 if x0.ndim == 1 else x0[0]
     try:
-        x = x0 if x0.ndim == 1 else x0[0]
+        J = _closed_loop_jacobian(f, law)(0.0, x)
+    except ModelError:  # a closed-loop law without du/dx: judge the open-loop part
         J = f.jacobian_x(0.0, x, law(0.0, x))
-        hint = stiffness_hint(stepper, np.linalg.eigvals(J), dt)
-    except Exception:  # the hint is best effort; the divergence itself is the error
-        hint = None
-    if hint is None:
-        return exc
-    return DivergenceError(f"{exc} {hint}", stability_limit=exc.stability_limit)
+    if not np.all(np.isfinite(J)):
+        return None
+    return stiffness_hint(stepper, np.linalg.eigvals(J), dt)
+
+
+#: With a known instability, growth past this factor of the initial size is divergence.
+GROWTH_LIMIT = 1e8
+
+
+def _growth_guard(
+    hint: str, stepper: Any, x0: np.ndarray, post_step: Callable[..., np.ndarray] | None
+) -> Callable[[float, np.ndarray], np.ndarray]:
+    # An explicit method outside its stability region grows geometrically but may take many
+    # steps to overflow; stop at a huge amplification and say why, instead of returning 1e95.
+    scale = GROWTH_LIMIT * (1.0 + float(np.max(np.abs(x0))))
+
+    def guard(t: float, x: np.ndarray) -> np.ndarray:
+        if float(np.max(np.abs(x))) > scale:
+            raise DivergenceError(
+                f"{stepper.name} diverged by t = {t:.6g} s (states grew past {scale:.3g}): {hint}",
+                stability_limit=stepper.stability_limit,
+            )
+        return x if post_step is None else post_step(t, x)
+
+    return guard
