@@ -12,15 +12,20 @@ from typing import Any
 import click
 
 from ..errors import SymdynError, UnknownModelError
+from ..linearize import Linearization, linearize, linearize_symbolic
 from ..model import Model
 from ..registry import load_model
 
 __all__ = [
-    "parse_options",
-    "parse_numbers",
-    "point_options",
+    "build_option",
+    "linearization",
     "load",
+    "param_option",
+    "parse_numbers",
+    "parse_options",
+    "point_options",
     "usage_errors",
+    "with_options",
 ]
 
 
@@ -72,23 +77,57 @@ def parse_numbers(
     return out
 
 
-def point_options(command: Callable[..., Any]) -> Callable[..., Any]:
-    """The operating-point options: --at, --x, --u, --param, -o/--option."""
-    decorators = [
-        click.option("--at", "at", metavar="NAME", default=None,
-                     help="A named operating point of the model (e.g. hover)."),
-        click.option("--x", "x_values", multiple=True, metavar="NAME=VALUE",
-                     callback=parse_numbers, help="A state value; repeatable."),
-        click.option("--u", "u_values", multiple=True, metavar="NAME=VALUE",
-                     callback=parse_numbers, help="An input value; repeatable."),
-        click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
-                     callback=parse_numbers, help="A parameter value; repeatable."),
-        click.option("-o", "--option", "options", multiple=True, metavar="KEY=VALUE",
-                     callback=parse_options, help="A build option of the model; repeatable."),
-    ]  # fmt: skip
-    for decorate in reversed(decorators):
-        command = decorate(command)
-    return command
+def param_option() -> Callable[..., Any]:
+    """``--param NAME=VALUE``, repeatable."""
+    return click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
+                        callback=parse_numbers, help="A parameter value; repeatable.")  # fmt: skip
+
+
+def build_option() -> Callable[..., Any]:
+    """``-o/--option KEY=VALUE``, repeatable: the model's build options."""
+    return click.option("-o", "--option", "options", multiple=True, metavar="KEY=VALUE",
+                        callback=parse_options,
+                        help="A build option of the model; repeatable.")  # fmt: skip
+
+
+def with_options(*decorators: Callable[..., Any]) -> Callable[..., Any]:
+    """Apply click options in the order they are listed (as they show in --help)."""
+
+    def apply(command: Callable[..., Any]) -> Callable[..., Any]:
+        for decorate in reversed(decorators):
+            command = decorate(command)
+        return command
+
+    return apply
+
+
+point_options = with_options(
+    click.option("--at", "at", metavar="NAME", default=None,
+                 help="A named operating point of the model (e.g. hover)."),
+    click.option("--x", "x_values", multiple=True, metavar="NAME=VALUE",
+                 callback=parse_numbers, help="A state value; repeatable."),
+    click.option("--u", "u_values", multiple=True, metavar="NAME=VALUE",
+                 callback=parse_numbers, help="An input value; repeatable."),
+    param_option(),
+    build_option(),
+)  # fmt: skip
+"""The operating-point options: --at, --x, --u, --param, -o/--option."""
+
+
+def linearization(
+    model: Model,
+    at: str | None,
+    x_values: dict[str, float],
+    u_values: dict[str, float],
+    params: dict[str, float],
+    symbolic: bool,
+) -> Linearization:
+    """The numeric or symbolic linearisation the point options ask for."""
+    if symbolic:
+        if params:
+            raise click.UsageError("--param and --symbolic exclude each other")
+        return linearize_symbolic(model, at, x=x_values or None, u=u_values or None)
+    return linearize(model, at, x=x_values or None, u=u_values or None, params=params)
 
 
 def load(model_name: str, options: dict[str, Any]) -> Model:

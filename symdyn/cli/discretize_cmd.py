@@ -11,9 +11,8 @@ import numpy as np
 import sympy as sp
 
 from ..discretize import METHODS, discretize_linearization
-from ..linearize import linearize, linearize_symbolic
 from ..tables import matrix_json, matrix_latex, matrix_text, vector_json
-from ._common import load, point_options, usage_errors
+from ._common import linearization, load, point_options, usage_errors
 
 __all__ = ["discretize_command"]
 
@@ -55,16 +54,12 @@ def discretize_command(
         raise click.UsageError("give the time step with --dt (or use --symbolic for Ad(dt))")
     model = load(model_name, options)
     with usage_errors():
+        if symbolic and "dt" in model.namespace:
+            raise click.UsageError(f"model {model.name!r} already has a quantity named dt")
+        lin = linearization(model, at, x_values, u_values, params, symbolic)
+        step: Any = dt
         if symbolic:
-            if params:
-                raise click.UsageError("--param and --symbolic exclude each other")
-            if "dt" in model.namespace:
-                raise click.UsageError(f"model {model.name!r} already has a quantity named dt")
-            lin = linearize_symbolic(model, at, x=x_values or None, u=u_values or None)
             step = sp.Symbol("dt", positive=True) if dt is None else sp.Rational(repr(dt))
-        else:
-            lin = linearize(model, at, x=x_values or None, u=u_values or None, params=params)
-            step = dt
         d = discretize_linearization(lin, step, method)
     if fmt == "json":
         data = lin.to_dict()

@@ -8,7 +8,7 @@ from typing import Any
 import click
 
 from ..accuracy import linearization_accuracy
-from ._common import load, parse_numbers, parse_options, usage_errors
+from ._common import build_option, load, param_option, usage_errors
 
 __all__ = ["envelope_command"]
 
@@ -19,10 +19,8 @@ __all__ = ["envelope_command"]
               help="Operating point; the model's first one by default.")  # fmt: skip
 @click.option("--threshold", type=float, default=0.01, show_default=True,
               help="Relative error per component that ends the envelope (0.01 = 1 %).")  # fmt: skip
-@click.option("--param", "params", multiple=True, metavar="NAME=VALUE", callback=parse_numbers,
-              help="A parameter value; repeatable.")  # fmt: skip
-@click.option("-o", "--option", "options", multiple=True, metavar="KEY=VALUE",
-              callback=parse_options, help="A build option of the model; repeatable.")  # fmt: skip
+@param_option()
+@build_option()
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True)  # fmt: skip
 def envelope_command(

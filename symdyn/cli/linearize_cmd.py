@@ -9,9 +9,8 @@ import click
 import numpy as np
 import sympy as sp
 
-from ..linearize import linearize, linearize_symbolic
 from ..tables import matrix_latex, matrix_text
-from ._common import load, point_options, usage_errors
+from ._common import linearization, load, point_options, usage_errors
 
 __all__ = ["linearize_command"]
 
@@ -48,12 +47,7 @@ def linearize_command(
     """Linearise MODEL at an operating point (--at NAME and/or --x, --u values)."""
     model = load(model_name, options)
     with usage_errors():
-        if symbolic:
-            if params:
-                raise click.UsageError("--param and --symbolic exclude each other")
-            lin = linearize_symbolic(model, at, x=x_values or None, u=u_values or None)
-        else:
-            lin = linearize(model, at, x=x_values or None, u=u_values or None, params=params)
+        lin = linearization(model, at, x_values, u_values, params, symbolic)
     if fmt == "json":
         click.echo(json.dumps(lin.to_dict(), indent=2, allow_nan=False))
         return

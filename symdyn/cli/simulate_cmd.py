@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +11,7 @@ import click
 from ..compare import DEFAULT_METHODS, compare
 from ..inputs import Expression
 from ..simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
-from ._common import load, parse_numbers, parse_options, usage_errors
+from ._common import build_option, load, param_option, parse_numbers, usage_errors, with_options
 
 __all__ = ["simulate_command", "compare_command"]
 
@@ -33,25 +32,19 @@ def _parse_laws(
     return laws
 
 
-def scenario_options(command: Callable[..., Any]) -> Callable[..., Any]:
-    """The scenario options shared by simulate and compare."""
-    decorators = [
-        click.option("--x0", "x0", multiple=True, metavar="NAME=VALUE", callback=parse_numbers,
-                     help="Initial state value; states not given start at 0 (or at --at)."),
-        click.option("--u", "laws", multiple=True, metavar="NAME=EXPR", callback=_parse_laws,
-                     help="Input law: a number or an expression of t, the states and the "
-                     "parameters, e.g. 'delta=0.1*sin(0.5*t)' or 'delta=-0.5*y'; repeatable."),
-        click.option("--at", metavar="NAME", default=None,
-                     help="Operating point for the unnamed initial states and inputs."),
-        click.option("--t-final", "t_final", type=float, required=True, help="Horizon [s]."),
-        click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
-                     callback=parse_numbers, help="A parameter value; repeatable."),
-        click.option("-o", "--option", "options", multiple=True, metavar="KEY=VALUE",
-                     callback=parse_options, help="A build option of the model; repeatable."),
-    ]  # fmt: skip
-    for decorate in reversed(decorators):
-        command = decorate(command)
-    return command
+scenario_options = with_options(
+    click.option("--x0", "x0", multiple=True, metavar="NAME=VALUE", callback=parse_numbers,
+                 help="Initial state value; states not given start at 0 (or at --at)."),
+    click.option("--u", "laws", multiple=True, metavar="NAME=EXPR", callback=_parse_laws,
+                 help="Input law: a number or an expression of t, the states and the "
+                 "parameters, e.g. 'delta=0.1*sin(0.5*t)' or 'delta=-0.5*y'; repeatable."),
+    click.option("--at", metavar="NAME", default=None,
+                 help="Operating point for the unnamed initial states and inputs."),
+    click.option("--t-final", "t_final", type=float, required=True, help="Horizon [s]."),
+    param_option(),
+    build_option(),
+)  # fmt: skip
+"""The scenario options shared by simulate and compare."""
 
 
 def _law(model: Any, laws: dict[str, str], at: str | None, params: dict[str, float]) -> Any:
