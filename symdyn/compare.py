@@ -7,6 +7,8 @@ expression of time, two analytic rows are added where they exist: ``analytic`` (
 solution, for linear models) and ``linearised`` (the exact solution of the linearisation at
 an operating point, for nonlinear ones: its error is the model error of the linearisation,
 as in the lecture's "linearised and analytical vs nonlinear and Euler" bicycle figure).
+Neither is added when the inputs saturate along the reference: the closed forms know no
+bounds.
 """
 
 from __future__ import annotations
@@ -95,7 +97,7 @@ class Comparison:
             _, ax = plt.subplots(figsize=(6, 4.5))
         for method in dict.fromkeys(r.method for r in self.rows):
             pts = [(r.dt, r.max_error) for r in self.rows if r.method == method and r.max_error > 0]
-            if len(pts) > 1:
+            if pts:
                 ax.loglog(*zip(*pts), "o-", label=method)
         ax.set_xlabel("dt [s]")
         ax.set_ylabel("max error against reference")
@@ -254,7 +256,10 @@ def compare(
             rows.append(ComparisonRow(method, step, error, traj.n_evals, traj.wall_time,
                                       "; ".join(traj.notes)))  # fmt: skip
         begin = time.perf_counter()
-        analytic = _analytic(model, linearized_at, x_start, law, grid, params)
+        # the closed forms know nothing of input bounds: only where the inputs stay inside
+        clipped = any(np.any(saturated.mask(t, x)) for t, x in zip(grid, reference))
+        analytic = None if clipped else _analytic(model, linearized_at, x_start, law, grid,
+                                                   params)  # fmt: skip
         if analytic is not None:
             label, X = analytic
             trajectories[label, step] = X

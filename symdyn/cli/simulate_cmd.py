@@ -58,7 +58,7 @@ def _check_output(path: Path | None, suffixes: tuple[str, ...], what: str) -> No
         return
     if path.suffix.lower() not in suffixes:
         raise click.BadParameter(f"{path}: {what} must end in {' or '.join(suffixes)}")
-    if not path.parent.exists() or path.is_dir():
+    if not path.parent.is_dir() or path.is_dir():
         raise click.BadParameter(f"{path}: cannot write here (no such directory, or a directory)")
 
 
