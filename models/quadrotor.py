@@ -18,9 +18,11 @@ from symdyn import (
     Parameter,
     RigidBody,
     Rotor,
+    SymbolicBudgetExceeded,
     rigid_body_6dof,
     rotor_orientation,
 )
+from symdyn._budget import run_within_budget
 
 CONVENTIONS = """\
 Inertial frame: north-east-down (NED), z down, gravity +m g along z. Position (x, y, z) and
@@ -48,6 +50,9 @@ PARAMS = (
 )
 
 _SPINS = (1, -1, 1, -1)
+
+#: Seconds allowed for the exact hover solve (exotic tilts can make sympy slow).
+HOVER_BUDGET = 5.0
 
 
 def _arms(layout: str, l: sp.Symbol) -> list[tuple[sp.Expr, sp.Expr, int]]:
@@ -134,7 +139,13 @@ def build(
     body = RigidBody(m, sp.diag(Ix, Iy, Iz))
     eom = rigid_body_6dof(body, [*rotors, LinearDrag(D), Gravity(g)], kinematics=attitude)
     states = [s.symbol for s in eom.states]
-    hover = _hover(eom.f, states, [r.inputs[0].symbol for r in rotors])
+    try:
+        hover = run_within_budget(
+            lambda: _hover(eom.f, states, [r.inputs[0].symbol for r in rotors]),
+            HOVER_BUDGET, "the hover solve", "symdyn.trim(model, method='numeric')",
+        )  # fmt: skip
+    except SymbolicBudgetExceeded:
+        hover = None  # no closed form in time: trim numerically instead
     operating_points = ()
     if hover is not None:
         operating_points = (

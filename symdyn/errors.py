@@ -33,6 +33,8 @@ __all__ = [
     "InputSpecError",
     "TrajectoryFileError",
     "UntranslatableError",
+    "UnsupportedExpressionError",
+    "BatchError",
 ]
 
 
@@ -165,3 +167,11 @@ class TrajectoryFileError(SymdynError, ValueError):
 
 class UntranslatableError(SymdynError, TypeError):
     """A sympy expression holds a function or object that has no exact CasADi counterpart."""
+
+
+class UnsupportedExpressionError(SymdynError, TypeError):
+    """A model expression has no counterpart a code-generation target can print."""
+
+
+class BatchError(SymdynError, ValueError):
+    """An argument of the batch kernel is invalid (``n_threads``), or the kernel refused one."""

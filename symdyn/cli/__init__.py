@@ -11,8 +11,10 @@ import click
 from .. import __version__
 from .discretize_cmd import discretize_command
 from .envelope_cmd import envelope_command
+from .generate_cmd import generate_command
 from .linearize_cmd import linearize_command
 from .models_cmd import models
+from .pipeline_cmd import pipeline_command
 from .show_cmd import show
 from .simulate_cmd import compare_command, simulate_command
 
@@ -32,3 +34,5 @@ main.add_command(discretize_command)
 main.add_command(envelope_command)
 main.add_command(simulate_command)
 main.add_command(compare_command)
+main.add_command(generate_command)
+main.add_command(pipeline_command)

@@ -120,16 +120,26 @@ def generate(
     return [out_dir / f.name for f in files]
 
 
+def _without_tools_line(text: str) -> list[str]:
+    # The header's "tools: ..." line states versions; a newer tool that writes the same code
+    # does not make a file stale (a changed model, parameter or generated code does).
+    lines = text.splitlines()
+    return [line for line in lines[:5] if " tools: " not in line] + lines[5:]
+
+
 def check(
     model: Model, target: str, out_dir: Path, *, params: Mapping[str, Any] | None = None
 ) -> str:
-    """A unified diff of what :func:`generate` would write against ``out_dir`` ('' if fresh)."""
+    """A unified diff of what :func:`generate` would write against ``out_dir`` ('' if fresh).
+
+    Only the header's tool-versions line is ignored; any other difference is staleness.
+    """
     out_dir = Path(out_dir)
     diff: list[str] = []
     for f in render_files(model, target, params):
         path = out_dir / f.name
         old = path.read_text(encoding="utf-8") if path.exists() else ""
-        if old != f.text:
+        if _without_tools_line(old) != _without_tools_line(f.text):
             diff += difflib.unified_diff(
                 old.splitlines(keepends=True), f.text.splitlines(keepends=True),
                 fromfile=str(path) if path.exists() else "/dev/null", tofile=f"{path} (new)",

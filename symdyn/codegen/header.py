@@ -1,9 +1,10 @@
 """The header of every generated file: source, model hash and tool versions.
 
-The hash covers what the generated code depends on: the model's equations and declarations,
-the parameter values baked in, the target and the versions of symdyn, sympy and casadi. It is
-deterministic (no dates, no paths outside the repository), so regenerating from the same
-inputs gives the same bytes and a changed model shows up as a changed file.
+The hash covers what the generated code depends on from the model: its equations and
+declarations, the parameter values baked in and the target; the versions of symdyn, sympy and
+casadi are stated on a separate line. It is deterministic (no dates, no paths outside the
+repository), so regenerating from the same inputs gives the same bytes and a changed model
+shows up as a changed file.
 """
 
 from __future__ import annotations
@@ -40,7 +41,11 @@ def source_label(model: Model) -> str:
 
 
 def model_hash(model: Model, target: str, params: Mapping[str, float] | None) -> str:
-    """SHA-256 (first 16 hex digits) of the model, the baked-in parameters, target and tools."""
+    """SHA-256 (first 16 hex digits) of the model, the baked-in parameters and the target.
+
+    Tool versions are not hashed: they are stated on their own header line, and a new sympy or
+    casadi that generates the same code does not make the committed files stale.
+    """
     parts = [
         model.name,
         target,
@@ -48,7 +53,6 @@ def model_hash(model: Model, target: str, params: Mapping[str, float] | None) ->
         "\n".join(sp.srepr(e) for e in model.f),
         repr(sorted((params or {}).items())),
         repr(sorted(model.options.items(), key=str)),
-        repr(sorted(tool_versions().items())),
     ]  # fmt: skip
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
 

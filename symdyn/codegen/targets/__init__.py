@@ -1,0 +1,1 @@
+"""Code-generation targets: one folder each (config, printer, templates)."""

@@ -1,0 +1,200 @@
+"""The zero-order hold of a model at its first operating point as a CasADi Function of (p, dt).
+
+The exact ZOH (:func:`~symdyn.linearize.linearize_symbolic`, then
+:func:`~symdyn.discretize.discretize_linearization` with a positive symbol ``dt``) is exact
+in sympy but not in doubles: the quadrotor's ``Bd`` holds
+``g l m^3 (e^{-x} - 1 + x - x^2/2) / (D^3 Iy)`` with ``x = D dt / m``, whose terms cancel to
+about ``x^3 / 6`` of their size. Evaluated as written it loses 7 digits at ``dt = 1e-4`` and is
+``inf - inf`` at ``D = 0``. So each entry of the closed form is evaluated together with a
+first-order running bound of its rounding error (Higham, *Accuracy and Stability of Numerical
+Algorithms*, 3.3), and kept where the bound certifies it to :data:`CLOSED_FORM_ULPS` units in
+the last place of its own value. Every other entry is taken from a Taylor series of Van
+Loan's augmented exponential ``e^{M dt}``, ``M = [[A(p), B(p)], [0, 0]]``, with scaling and
+squaring (the same ``A(p)``, ``B(p)``, at runtime). Both parts are computed in every call.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import sympy as sp
+
+from symdyn._budget import run_within_budget
+from symdyn.backends.casadi import CasadiSymbols, to_casadi
+from symdyn.discretize import Discretization, discretize_linearization
+from symdyn.errors import NoClosedFormError, SymbolicBudgetExceeded, UntranslatableError
+from symdyn.linearize import Linearization, linearize_symbolic
+from symdyn.model import Model, OperatingPoint
+
+__all__ = ["CLOSED_FORM_ULPS", "SymbolicZoh", "symbolic_zoh", "zoh_function"]
+
+#: A closed-form entry is used where its error bound is at most this many ulps of its value.
+CLOSED_FORM_ULPS = 64.0
+#: The series is summed for ``M dt / 2^s`` with 1-norm at most THETA ...
+THETA = 0.5
+#: ... to this degree: THETA^17 / 17! e^THETA < 1e-19, far below the unit roundoff.
+TAYLOR_DEGREE = 16
+#: Squarings available; beyond ``|M dt|_1 > THETA 2^MAX_SQUARINGS`` the series entries are NaN.
+MAX_SQUARINGS = 40
+
+#: The time step of the symbolic ZOH.
+DT = sp.Symbol("dt", positive=True)
+
+
+@dataclass(frozen=True)
+class SymbolicZoh:
+    """The exact ZOH of a model at an operating point, with the linearisation it came from."""
+
+    point: OperatingPoint
+    lin: Linearization
+    zoh: Discretization
+
+
+def symbolic_zoh(model: Model, budget: float) -> SymbolicZoh | str:
+    """The exact ZOH at the model's first operating point, or why there is none (a sentence)."""
+    if not model.operating_points:
+        return f"model {model.name!r} declares no operating point"
+    point = model.operating_points[0]
+
+    def compute() -> tuple[Linearization, Discretization]:
+        lin = linearize_symbolic(model, point.name)
+        return lin, discretize_linearization(lin, DT, budget=None)
+
+    try:
+        lin, zoh = run_within_budget(compute, budget, "the exact ZOH", "symdyn.discretize")
+    except SymbolicBudgetExceeded:
+        return f"the exact ZOH at {point.name!r} took longer than its budget of {budget:g} s"
+    except NoClosedFormError as exc:
+        return f"the ZOH at {point.name!r} has no closed form ({exc})"
+    return SymbolicZoh(point, lin, zoh)
+
+
+def _unit_roundoff_bounds(expr: sp.Basic, table: dict[sp.Symbol, Any], memo: dict) -> Any:
+    """``(value, r)`` of ``expr`` as CasADi SX: ``|rounding error| <= r * 2^-53`` to first order.
+
+    Inputs (the table's symbols) are exact. Each operation adds its own rounding, ``|value|``
+    (libm's functions: twice that), to the errors of its operands, propagated through its
+    derivatives. Anything else gets an infinite bound, so it is never trusted.
+    """
+    import casadi as ca
+
+    if expr in memo:
+        return memo[expr]
+    if isinstance(expr, sp.Symbol):
+        out = (to_casadi(expr, table), ca.SX(0))
+    elif expr.is_Number or isinstance(expr, sp.NumberSymbol):
+        value = to_casadi(expr, {})
+        exact = expr.is_Integer and abs(int(expr)) < 2**53
+        out = (value, ca.SX(0) if exact else ca.fabs(value))
+    elif isinstance(expr, sp.Add):
+        parts = [_unit_roundoff_bounds(a, table, memo) for a in expr.args]
+        value = sum((v for v, _ in parts[1:]), parts[0][0])
+        magnitude = sum((ca.fabs(v) for v, _ in parts), ca.SX(0))
+        out = (value, sum((r for _, r in parts), ca.SX(0)) + (len(parts) - 1) * magnitude)
+    elif isinstance(expr, sp.Mul):
+        parts = [_unit_roundoff_bounds(a, table, memo) for a in expr.args]
+        value, r = parts[0]
+        for v, r_v in parts[1:]:  # (a + da)(b + db) = ab + a db + b da + O(d^2)
+            value, r = value * v, r * ca.fabs(v) + ca.fabs(value) * r_v + ca.fabs(value * v)
+        out = (value, r)
+    elif isinstance(expr, sp.Pow) and expr.exp.is_Number:
+        # pow rounds once, constpow's repeated products at most |exponent| times
+        out = _applied(lambda b: b**expr.exp, [expr.base], float(abs(expr.exp)) + 1, table, memo)
+    elif isinstance(expr, sp.Function) and not isinstance(expr, sp.Piecewise):
+        out = _applied(expr.func, list(expr.args), 2.0, table, memo)
+    else:
+        out = (to_casadi(expr, table), ca.SX(math.inf))
+    memo[expr] = out
+    return out
+
+
+def _applied(
+    fn: Any, args: list[sp.Basic], roundings: float, table: dict[sp.Symbol, Any], memo: dict
+) -> Any:
+    """``(value, r)`` of ``fn(*args)``: its own rounding plus ``sum |dfn/da_i| r_i``."""
+    import casadi as ca
+
+    parts = [_unit_roundoff_bounds(a, table, memo) for a in args]
+    dummies = [sp.Dummy(real=True) for _ in parts]  # real: d|a|/da = sign(a), not re/im
+    applied = fn(*dummies)
+    values = {d: v for d, (v, _) in zip(dummies, parts)}
+    value = to_casadi(applied, values)
+    r = roundings * ca.fabs(value)
+    for d, (_, r_arg) in zip(dummies, parts):
+        try:
+            slope = to_casadi(sp.diff(applied, d), values)
+        except UntranslatableError:  # no derivative in CasADi's terms: never trust it
+            return value, ca.SX(math.inf)
+        r = r + ca.fabs(slope) * r_arg
+    return value, r
+
+
+def _closed_form(matrix: sp.Matrix, table: dict[sp.Symbol, Any]) -> tuple[Any, Any]:
+    """The entries of ``matrix`` as SX, and a 0/1 mask of those the bound certifies."""
+    import casadi as ca
+
+    memo: dict = {}
+    values, trusted = ca.SX(*matrix.shape), ca.SX(*matrix.shape)
+    for i in range(matrix.rows):
+        for j in range(matrix.cols):
+            value, r = _unit_roundoff_bounds(matrix[i, j], table, memo)
+            values[i, j] = value
+            finite = ca.fabs(value) < math.inf
+            trusted[i, j] = ca.logic_and(finite, r <= CLOSED_FORM_ULPS * ca.fabs(value))
+    return values, trusted
+
+
+def _series_exponential(M: Any) -> Any:
+    """``e^M`` (MX, dense) by Taylor series with scaling and squaring; NaN past the squarings."""
+    import casadi as ca
+
+    size = M.shape[0]
+    norm = ca.mmax(ca.sum1(ca.fabs(M)))  # the 1-norm (largest column sum)
+    squarings = ca.fmax(0, ca.ceil(ca.log(norm / THETA) / math.log(2.0)))
+    scaled = M * ca.power(2.0, -squarings)
+    identity = ca.MX.eye(size)
+    E = identity
+    for k in range(TAYLOR_DEGREE, 0, -1):  # Horner: I + M (I + M/2 (I + M/3 (...)))
+        E = identity + ca.mtimes(scaled, E) / k
+    for k in range(MAX_SQUARINGS):
+        E = ca.if_else(k < squarings, ca.mtimes(E, E), E)
+    return ca.if_else(squarings <= MAX_SQUARINGS, E, ca.MX.nan(size, size))
+
+
+def zoh_function(name: str, model: Model, exact: SymbolicZoh, syms: CasadiSymbols) -> Any:
+    """``name(p, dt) -> (Ad, Bd[, offset])`` (``offset`` only away from an equilibrium)."""
+    import casadi as ca
+
+    lin, zoh = exact.lin, exact.zoh
+    n, m = model.n_states, model.n_inputs
+    has_offset = zoh.offset is not None
+    columns = [sp.Matrix(zoh.Ad), sp.Matrix(zoh.Bd)]
+    B = sp.Matrix(lin.B)
+    if has_offset:
+        columns.append(sp.Matrix(zoh.offset))
+        B = B.row_join(sp.Matrix(lin.f0))
+    closed_sym = sp.Matrix.hstack(*columns)
+    width = closed_sym.cols
+
+    dt = ca.SX.sym("dt")
+    table = {**{s: syms.table[s] for s in model.p}, DT: dt}
+    values, trusted = _closed_form(closed_sym, table)
+    augmented = ca.vertcat(
+        ca.horzcat(to_casadi(sp.Matrix(lin.A), table), to_casadi(B, table)),
+        ca.SX(width - n, width),
+    )
+    closed = ca.Function("closed_form", [syms.p, dt], [values, trusted])
+    system = ca.Function("augmented", [syms.p], [augmented])
+
+    p = ca.MX.sym("p", syms.p.shape[0])
+    step = ca.MX.sym("dt")
+    value, ok = closed(p, step)
+    series = _series_exponential(system(p) * step)[:n, :]
+    E = ca.densify(ca.if_else(ok, value, series))
+    outputs, names = [E[:, :n], E[:, n : n + m]], ["Ad", "Bd"]
+    if has_offset:
+        outputs.append(E[:, n + m])
+        names.append("offset")
+    return ca.Function(name, [p, step], outputs, ["p", "dt"], names)
