@@ -36,11 +36,13 @@ from .discretize import discretize_symbolic as discretize_symbolic
 from .eom import EquationsOfMotion as EquationsOfMotion
 from .eom import point_mass as point_mass
 from .eom import rigid_body_6dof as rigid_body_6dof
+from .errors import BatchError as BatchError
 from .errors import BudgetError as BudgetError
 from .errors import DivergenceError as DivergenceError
 from .errors import ExpressionError as ExpressionError
 from .errors import GimbalLockError as GimbalLockError
 from .errors import InputSpecError as InputSpecError
+from .errors import MissingFunctionError as MissingFunctionError
 from .errors import MissingJacobianError as MissingJacobianError
 from .errors import ModelError as ModelError
 from .errors import NewtonError as NewtonError
@@ -60,6 +62,7 @@ from .errors import UndeclaredNameError as UndeclaredNameError
 from .errors import UndeclaredSymbolError as UndeclaredSymbolError
 from .errors import UnknownMethodError as UnknownMethodError
 from .errors import UnknownModelError as UnknownModelError
+from .errors import UnsupportedExpressionError as UnsupportedExpressionError
 from .errors import UntranslatableError as UntranslatableError
 from .expm import ExpmBlock as ExpmBlock
 from .expm import expm_numeric as expm_numeric
@@ -120,7 +123,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 __all__ = [
-    "AbstractInput", "AbstractLoad", "as_input", "BodyKinematics", "BudgetError",
+    "AbstractInput", "AbstractLoad", "as_input", "BatchError", "BodyKinematics", "BudgetError",
     "casadi_jacobians", "casadi_rhs", "casadi_symbols", "ClosedLoop", "compare", "Comparison",
     "Constraint", "curvature_to_steering", "curvature_to_turn_rate", "dcm_321",
     "Discretization", "discretize", "discretize_linearization", "discretize_symbolic",
@@ -129,10 +132,10 @@ __all__ = [
     "GimbalLockError", "Gravity", "inertia_tensor", "Input", "InputSpecError",
     "integrate_fixed", "LinearDrag", "LinearFeedback", "Linearization", "linearize",
     "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
-    "MissingJacobianError", "Model", "ModelError", "NewtonError", "NoClosedFormError",
-    "NonEquilibriumWarning", "NonFiniteError", "numpy_rhs", "NumpyRHS", "OpenLoop",
-    "OperatingPoint", "Parameter", "ParameterError", "parse_expression", "planar_velocity",
-    "point_mass", "R1", "R2", "R3", "rigid_body_6dof", "RigidBody", "Rotor",
+    "MissingFunctionError", "MissingJacobianError", "Model", "ModelError", "NewtonError",
+    "NoClosedFormError", "NonEquilibriumWarning", "NonFiniteError", "numpy_rhs", "NumpyRHS",
+    "OpenLoop", "OperatingPoint", "Parameter", "ParameterError", "parse_expression",
+    "planar_velocity", "point_mass", "R1", "R2", "R3", "rigid_body_6dof", "RigidBody", "Rotor",
     "rotor_orientation", "Sampled", "Saturated", "ShapeError", "simulate", "Singularity",
     "SingularityError", "State", "steering_to_curvature", "steering_to_turn_rate",
     "stiffness_hint", "superposition_gap", "SymbolicBudgetExceeded", "SymbolicMatrixError",
@@ -140,5 +143,5 @@ __all__ = [
     "to_ss", "total_wrench", "Trajectory", "TrajectoryFileError", "transport_theorem", "Trim",
     "trim", "TrimError", "turn_rate_to_curvature", "turn_rate_to_steering",
     "UndeclaredNameError", "UndeclaredSymbolError", "UnknownMethodError", "UnknownModelError",
-    "UntranslatableError", "Wrench", "__version__",
+    "UnsupportedExpressionError", "UntranslatableError", "Wrench", "__version__",
 ]  # fmt: skip

@@ -35,6 +35,7 @@ __all__ = [
     "UntranslatableError",
     "UnsupportedExpressionError",
     "BatchError",
+    "MissingFunctionError",
 ]
 
 
@@ -175,3 +176,7 @@ class UnsupportedExpressionError(SymdynError, TypeError):
 
 class BatchError(SymdynError, ValueError):
     """An argument of the batch kernel is invalid (``n_threads``), or the kernel refused one."""
+
+
+class MissingFunctionError(SymdynError, LookupError):
+    """The compiled library lacks a function (``<model>_zoh`` where no exact ZOH existed)."""

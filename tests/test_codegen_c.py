@@ -12,7 +12,9 @@ library is compiled once per module; without a C compiler those tests skip.
 
 from __future__ import annotations
 
+import os
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -305,6 +307,23 @@ def test_generation_is_deterministic():
     assert "static const casadi_real quadrotor_default_p[QUADROTOR_NP]" in first[2].text
 
 
+def test_generation_is_deterministic_across_processes():
+    """Reference: the same rendering in two fresh interpreters with different hash seeds."""
+    script = (
+        "import hashlib, symdyn; from symdyn.codegen import render_files; "
+        "files = render_files(symdyn.load_model('bicycle'), 'c'); "
+        "print(hashlib.sha256(''.join(f.text for f in files).encode()).hexdigest())"
+    )
+    digests = {
+        subprocess.run(
+            [sys.executable, "-c", script], capture_output=True, text=True, check=True,
+            env={**os.environ, "PYTHONHASHSEED": seed},
+        ).stdout
+        for seed in ("1", "4242")
+    }  # fmt: skip
+    assert len(digests) == 1
+
+
 def test_compiles_without_warnings_and_runs_from_c(tmp_path):
     """Reference: the compiler's stderr (empty with -Wall -Wextra -Werror and the strict
     flags), and a plain C program printing <model>_info() and f, against numpy_rhs."""
@@ -352,6 +371,7 @@ def test_load_checks_the_model(compiled):
 
 
 def test_bad_shapes_are_refused(compiled):
+    """Reference: the ShapeError messages (a wrong size is never broadcast silently)."""
     lib = compiled("bicycle")
     with pytest.raises(ShapeError, match=r"x must have shape \(3,\)"):
         lib.f(0.0, [0.0, 0.0], [0.1])

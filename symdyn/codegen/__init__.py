@@ -8,6 +8,9 @@ writes a target's files, :func:`check` diffs them against a folder (staleness).
 
 from __future__ import annotations
 
+from .batch import BatchKernel as BatchKernel
+from .batch import BatchResult as BatchResult
+from .casadi_c import CompiledModel as CompiledModel
 from .compile import CompileError as CompileError
 from .compile import CompilerNotFoundError as CompilerNotFoundError
 from .compile import compile_shared as compile_shared
@@ -22,7 +25,7 @@ from .target import CodeTarget as CodeTarget
 from .target import GeneratedFile as GeneratedFile
 
 __all__ = [
-    "TARGETS", "CodeTarget", "CompileError", "CompilerNotFoundError", "GeneratedFile",
-    "OutputError", "check", "compile_shared", "find_compiler", "generate", "get_target",
-    "render_files",
+    "TARGETS", "BatchKernel", "BatchResult", "CodeTarget", "CompiledModel", "CompileError",
+    "CompilerNotFoundError", "GeneratedFile", "OutputError", "check", "compile_shared",
+    "find_compiler", "generate", "get_target", "render_files",
 ]  # fmt: skip

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..discretize import Discretization
-from ..errors import ModelError, ShapeError, SymdynError
+from ..errors import MissingFunctionError, ModelError, ShapeError
 from ..model import Model
 from .compile import STRICT_FLAGS, compile_shared, find_compiler
 from .generate import render_files
@@ -40,8 +40,6 @@ FUNCTIONS: tuple[str, ...] = ("f", "jac", "rk4_step", "trajectory", "zoh")
 ParamsLike = Mapping[str, float] | Sequence[float] | np.ndarray | None
 
 
-class MissingFunctionError(SymdynError, LookupError):
-    """The compiled library lacks a function (``<model>_zoh`` where no exact ZOH existed)."""
 
 
 class _Buffered:

@@ -30,8 +30,8 @@ from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.errors import ModelError
 from symdyn.model import TIME, Model
 
-from .functions import CFunctions, build_functions
-from .zoh import CLOSED_FORM_ULPS, MAX_SQUARINGS
+from .functions import build_functions
+from .zoh import CLOSED_FORM_ULPS, MAX_SQUARINGS, SymbolicZoh
 
 __all__ = ["TARGET", "CODEGEN_OPTIONS", "build", "casadi_code"]
 
@@ -76,9 +76,7 @@ def _variable(v: Any, default: float | None = None) -> dict[str, str]:
     return out
 
 
-def _point_lines(model: Model, functions: CFunctions) -> list[str]:
-    exact = functions.zoh
-    assert exact is not None
+def _point_lines(model: Model, exact: SymbolicZoh) -> list[str]:
     lines = []
     for label, names, values in (
         ("x0:", model.state_names, exact.lin.x0),
@@ -108,6 +106,9 @@ def build(
 ) -> list[GeneratedFile]:
     """The ``c`` target's files for ``model``; ``params`` become the default ``p``.
 
+    ``header`` is not used here: :func:`symdyn.codegen.render_files` puts it on top of each
+    file, as ``//`` comments.
+
     Raises
     ------
     ModelError
@@ -130,7 +131,7 @@ def build(
             about += ", at t = 0"
         zoh = {
             "point": _wrapped(f'operating point "{exact.point.name}"{about}:'),
-            "point_values": _point_lines(model, functions),
+            "point_values": _point_lines(model, exact),
             "offset": exact.zoh.offset is not None,
             "ulps": f"{CLOSED_FORM_ULPS:g}",
             "max_squarings": MAX_SQUARINGS,
