@@ -121,6 +121,22 @@ def case_single(model, lib, steps: int, dt: float, repeats: int) -> list[dict]:
     except Exception as exc:  # report, don't hide: the row says why it is missing
         rows.insert(0, (f"symdyn generated C: unavailable ({exc})", float("nan"), None))
 
+    try:
+        from symdyn.codegen.batch import BatchKernel
+
+        kernel = BatchKernel.build(model)
+        X1 = x0[None, :]
+        table = np.tile(u, (steps, 1))
+
+        def batch_one() -> np.ndarray:
+            return kernel.run(X1, p[None, :], dt=dt, n_steps=steps, u_table=table, bounds=False,
+                              n_threads=1).final[0]  # fmt: skip
+
+        rows.insert(1, ("symdyn batch kernel, N = 1 (sympy -> C, CSE)",
+                        best_of(batch_one, repeats), batch_one()))  # fmt: skip
+    except Exception as exc:
+        rows.insert(1, (f"symdyn batch kernel N = 1: unavailable ({exc})", float("nan"), None))
+
     f = casadi_rhs(model, params="symbolic")
     xs, us, ps = ca.SX.sym("x", 12), ca.SX.sym("u", 4), ca.SX.sym("p", len(p))
     dae = {"x": xs, "p": ca.vertcat(us, ps), "ode": f(0, xs, us, ps)}
@@ -157,7 +173,12 @@ def case_single(model, lib, steps: int, dt: float, repeats: int) -> list[dict]:
 def case_batch(model, lib, n: int, steps: int, dt: float, repeats: int) -> list[dict]:
     rng = np.random.default_rng(1)
     p0 = np.array(list(model.defaults.values()))
-    P = p0[None, :] * (1 + 0.02 * rng.standard_normal((n, len(p0))))
+    # disperse mass, arm, torque coefficient and drag; scale the inertia tensor as a whole so
+    # that it stays physical (the default is the flat-plate limit Ix + Iy = Iz)
+    P = np.tile(p0, (n, 1))
+    for j in (0, 2, 3, 7):
+        P[:, j] *= 1 + 0.02 * rng.standard_normal(n)
+    P[:, 4:7] *= (1 + 0.02 * rng.standard_normal(n))[:, None]
     x0h, u0 = model.operating_point_values("hover")
     X0 = np.tile(x0h, (n, 1))
     X0[:, 6:8] += 0.01 * rng.standard_normal((n, 2))
@@ -190,10 +211,10 @@ def case_batch(model, lib, n: int, steps: int, dt: float, repeats: int) -> list[
 
         compiled = CompiledModel.build(model)
         mapped = compiled.functions["trajectory"].map(n, "thread", 2)
-        Ut = np.tile(u0[:, None], (1, steps * n))
+        U_shared = np.tile(u0[:, None], (1, steps))  # an input of the unmapped size repeats
 
         def casadi_map() -> np.ndarray:
-            out = mapped(X0.T, Ut, P.T, dt).full()
+            out = mapped(X0.T, U_shared, P.T, dt).full()  # (12, steps * n), blocks per run
             return out.reshape(12, n, steps)[:, :, -1].T
 
         rows.append(("CasADi generated C under .map(N, 'thread', 2)", best_of(casadi_map, 1),

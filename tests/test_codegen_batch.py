@@ -414,3 +414,21 @@ def test_bad_arguments_are_refused(quad, hover, dispersion, fast_quad):
         run(x0, dt=DT, n_steps=10, u_table=np.zeros((10, 4)), feedback=hover)
     with pytest.raises(BatchError):
         run(x0, dt=DT, n_steps=10, n_threads=0)
+
+
+@pytest.mark.parametrize("n_runs", [1, 5])
+def test_run_leaves_the_callers_initial_states_alone(n_runs):
+    """Found by the benchmark: a single row's transpose is contiguous, so it used to be
+    written in place."""
+    try:
+        find_compiler()
+    except CompilerNotFoundError as exc:
+        pytest.skip(f"no C compiler: {exc}")
+    model = symdyn.load_model("quadrotor")
+    kernel = BatchKernel.build(model)
+    x0, u0 = model.operating_point_values("hover")
+    X = np.tile(x0 + 0.01, (n_runs, 1))
+    before = X.copy()
+    kernel.run(X, None, dt=1e-3, n_steps=10, u_table=np.tile(u0, (10, 1)), bounds=False,
+               n_threads=1)  # fmt: skip
+    np.testing.assert_array_equal(X, before)

@@ -429,7 +429,9 @@ class BatchKernel:
         mode, inputs = self._inputs(N, n_steps, u_table, feedback)
         lower, upper = self._bounds(bounds, P)
 
-        X = np.ascontiguousarray(x.T)
+        # always a copy: the kernel writes the final states into X, and x.T of a single row is
+        # already contiguous (ascontiguousarray would hand the caller's x0 to the kernel)
+        X = np.array(x.T, order="C")
         flags = np.zeros(N, dtype=np.uint8)
         samples = None if stride is None else np.empty((n, n_steps // stride + 1, N))
         x_min = np.empty((n, N)) if reduce else None
