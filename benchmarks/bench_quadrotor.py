@@ -41,12 +41,13 @@ from scipy.integrate import solve_ivp
 import symdyn
 from symdyn.backends.casadi import casadi_rhs
 from symdyn.codegen.compile import find_compiler
+from symdyn.codegen.targets import batch_c
 
 HERE = Path(__file__).resolve().parent
 REFERENCE = HERE / "reference" / "quadrotor_rk4.c"
-#: Flags of the hand-written reference: the same optimisation level and vector-math setup as
-#: symdyn's fast batch build, so the comparison is of the code, not of the flags.
-REFERENCE_FLAGS = ["-O3", "-march=x86-64-v3", "-fno-math-errno", "-fopenmp"]
+#: Flags of the hand-written reference: exactly symdyn's fast batch build (vector sin/cos,
+#: OpenMP, the CPU's x86-64 level), so the comparison is of the code, not of the flags.
+REFERENCE_FLAGS = list(batch_c.fast_flags())
 
 
 def best_of(fn: Callable[[], object], repeats: int) -> float:
@@ -291,8 +292,10 @@ def main() -> None:
         print(f"\n{key}:")
         for row in results[key]:
             diff = row["max_abs_diff_to_reference"]
-            print(f"  {row['case']:<55} {1e3 * row['seconds']:10.2f} ms  "
-                  f"x{row['ratio_to_first']:8.2f}  diff {diff if diff is None else f'{diff:.1e}'}")
+            print(
+                f"  {row['case']:<55} {1e3 * row['seconds']:10.2f} ms  "
+                f"x{row['ratio_to_first']:8.2f}  diff {diff if diff is None else f'{diff:.1e}'}"
+            )
     print("\ngeneration (derive + generate + compile):")
     for row in results["generation"]:
         print(f"  {row['case']:<25} {row['total_s']:.2f} s")

@@ -12,6 +12,16 @@
 #include <stdint.h>
 #include <string.h>
 
+#if defined(SYMDYN_BATCH_VECTOR_MATH) && defined(_OPENMP) && defined(__x86_64__) && \
+    defined(__GLIBC__) && !defined(__FAST_MATH__)
+/* The same vector-math declarations symdyn's batch kernel makes (glibc only declares them
+ * under -ffast-math): the reference gets libmvec's vector sin/cos too, for a fair limit. */
+#pragma omp declare simd notinbranch
+double sin(double);
+#pragma omp declare simd notinbranch
+double cos(double);
+#endif
+
 #define NX 12
 #define NU 4
 #define NP 8
