@@ -88,10 +88,7 @@ class Comparison:
 
     def plot_error(self, ax: Any = None) -> Any:
         """Maximum error against dt on log-log axes, one line per method; returns the axes."""
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # headless machines fall back to Agg by themselves
 
         if ax is None:
             _, ax = plt.subplots(figsize=(6, 4.5))
@@ -115,10 +112,7 @@ class Comparison:
         With ``x_state`` and ``y_state`` (e.g. the bicycle's ``"x"`` and ``"y"``) the path is
         drawn in that plane; with only ``y_state``, against time. Returns the axes.
         """
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # headless machines fall back to Agg by themselves
 
         if ax is None:
             _, ax = plt.subplots(figsize=(7, 4.5))
@@ -179,10 +173,13 @@ def _analytic(model, lin_point, x_start, law, grid, params) -> tuple[str, np.nda
     lin = linearize_symbolic(model, lin_point) if lin_point is not None else None
     linear = lin is None
     if linear:
+        # LTI only if the Jacobians at the general point hold no state, input or time
+        general = linearize_symbolic(model)
+        varying = set(model.x) | set(model.u) | {TIME}
+        if any(e.free_symbols & varying for e in (*general.A, *general.B)):
+            return None  # nonlinear: only a linearisation at a named point is offered
         lin = linearize_symbolic(model, x=dict.fromkeys(model.state_names, 0),
                                  u=dict.fromkeys(model.input_names, 0))  # fmt: skip
-        if any(e.free_symbols & (set(model.x) | set(model.u)) for e in (*lin.A, *lin.B)):
-            return None  # not LTI
     values = {sp.Symbol(k): sp.Float(v) for k, v in model.param_values(params).items()}
     t = sp.Symbol("t_analytic", positive=True)
     u_t = [e.xreplace({TIME: t}) for e in u_exprs]

@@ -185,3 +185,10 @@ def test_compare_cli_usage_errors_exit_2(tmp_path, args, message):
     assert result.exit_code == 2, result.output
     assert message in result.output
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_nonlinear_model_gets_no_analytic_row_without_a_linearisation_point():
+    """The bicycle is nonlinear: its 'analytic' row would really be a linearisation."""
+    result = compare(load_model("bicycle"), {"y": 1.0, "theta": 0.1}, {"delta": "0.1*sin(0.5*t)"},
+                     t_final=2.0, dt=[0.1], methods=["rk4"])  # fmt: skip
+    assert [r.method for r in result.rows] == ["rk4"]
