@@ -276,6 +276,7 @@ def _growth_guard(
             raise DivergenceError(
                 f"{stepper.name} diverged by t = {t:.6g} s (states grew past {scale:.3g}): {hint}",
                 stability_limit=stepper.stability_limit,
+                t=t,
             )
         return x if post_step is None else post_step(t, x)
 

@@ -262,7 +262,7 @@ def trim(
         numbers = {s: float(v.xreplace(psubs)) for s, v in solved.items()}
 
     point = {n: float(v.xreplace(psubs)) for n, v in {**x_fixed, **u_fixed}.items()}
-    point.update({str(s): numbers[s] for s in unknowns})
+    point.update({str(s): float(numbers[s]) for s in unknowns})
     xt = {n: point[n] for n in model.state_names}
     ut = {n: point[n] for n in model.input_names}
     f = model.evaluate(xt, ut, params=values)
