@@ -49,6 +49,7 @@ from ..errors import (
     TimeStepError,
 )
 from ..inputs import LinearFeedback
+from ..integrators.integrate import check_time_step
 from ..model import Model
 from .compile import compile_shared
 from .generate import render_files
@@ -407,7 +408,7 @@ class BatchKernel:
         """
         model = self.model
         n = model.n_states
-        dt = _positive_dt(dt)
+        dt = check_time_step(dt)
         n_steps = _count(n_steps, "n_steps")
         stride = None if every is None else _count(every, "every")
         if isinstance(n_threads, bool) or not isinstance(n_threads, numbers.Integral):
@@ -456,15 +457,6 @@ class BatchKernel:
             x_max=None if x_max is None else x_max.T.copy(),
             wall_time=wall,
         )
-
-
-def _positive_dt(dt: object) -> float:
-    if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
-        raise TimeStepError(f"dt must be a real number of seconds, got {dt!r}")
-    value = float(dt)
-    if not math.isfinite(value) or value <= 0:
-        raise TimeStepError(f"dt must be a positive finite number of seconds, got {value}")
-    return value
 
 
 def _count(value: object, what: str) -> int:

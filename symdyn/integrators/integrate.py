@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 from ..errors import DivergenceError, NonFiniteError, ShapeError, TimeStepError
 from .stepper import JAC, RHS, AbstractStepper
 
-__all__ = ["integrate_fixed"]
+__all__ = ["check_time_step", "integrate_fixed"]
 
 
 def integrate_fixed(
@@ -74,7 +74,7 @@ def integrate_fixed(
     """
     if not isinstance(stepper, AbstractStepper):
         raise TypeError(f"stepper must be an AbstractStepper (see get_stepper), got {stepper!r}")
-    dt = _positive_dt(dt)
+    dt = check_time_step(dt)
     if isinstance(n_steps, bool) or not isinstance(n_steps, numbers.Integral) or n_steps < 1:
         raise TimeStepError(f"n_steps must be an integer >= 1, got {n_steps!r}")
     n_steps = int(n_steps)
@@ -109,7 +109,8 @@ def integrate_fixed(
     return t, X, n_evals
 
 
-def _positive_dt(dt: object) -> float:
+def check_time_step(dt: object) -> float:
+    """``dt`` as a float, refused (:class:`TimeStepError`) unless a finite number > 0."""
     if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
         raise TimeStepError(f"dt must be a real number of seconds, got {dt!r}")
     value = float(dt)

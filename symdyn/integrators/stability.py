@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import cmath
-import math
 from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
-from ..errors import ShapeError, TimeStepError
+from ..errors import ShapeError
+from .integrate import check_time_step
 from .stepper import AbstractStepper
 
 __all__ = ["ray_limit", "stiffness_hint"]
@@ -73,11 +73,7 @@ def stiffness_hint(stepper: AbstractStepper, eigenvalues: ArrayLike, dt: float) 
     >>> stiffness_hint(get_stepper("backward-euler"), [-1000.0], 0.01) is None
     True
     """
-    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)):
-        raise TimeStepError(f"dt must be a real number of seconds, got {dt!r}")
-    dt = float(dt)
-    if not math.isfinite(dt) or dt <= 0:
-        raise TimeStepError(f"dt must be a positive finite number, got {dt}")
+    dt = check_time_step(dt)
     lambdas = np.asarray(eigenvalues, dtype=complex)
     if lambdas.ndim > 1:
         raise ShapeError(f"eigenvalues must be a 1-D array, got shape {lambdas.shape}")
