@@ -40,7 +40,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _machine import cpu_model  # benchmarks/ is on sys.path when a script runs
+from _machine import cpu_model, shown_path  # benchmarks/ is on sys.path when a script runs
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -422,12 +422,13 @@ def main() -> None:
     print(f"\nload average {load_start[0]:.2f} at the start, {load_end[0]:.2f} at the end; "
           f"{results['total_s']:.0f} s in all")  # fmt: skip
     if not args.quick:
+        from symdyn.files import atomic_write
+
         args.out.mkdir(exist_ok=True)
         stamp = time.strftime("%Y-%m-%d")
         path = args.out / f"{stamp}-montecarlo-{platform.node() or 'machine'}.json"
-        path.write_text(json.dumps(results, indent=2) + "\n")
-        shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
-        print(f"written to {shown}")
+        atomic_write(path, (json.dumps(results, indent=2) + "\n").encode())
+        print(f"written to {shown_path(path)}")
 
 
 if __name__ == "__main__":

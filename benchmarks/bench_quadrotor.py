@@ -36,13 +36,14 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from _machine import cpu_model  # benchmarks/ is on sys.path when a script runs
+from _machine import cpu_model, shown_path  # benchmarks/ is on sys.path when a script runs
 from scipy.integrate import solve_ivp
 
 import symdyn
 from symdyn.backends.casadi import casadi_rhs
 from symdyn.codegen.compile import find_compiler
 from symdyn.codegen.targets import batch_c
+from symdyn.files import atomic_write
 
 HERE = Path(__file__).resolve().parent
 REFERENCE = HERE / "reference" / "quadrotor_rk4.c"
@@ -297,8 +298,8 @@ def main() -> None:
         args.out.mkdir(exist_ok=True)
         stamp = time.strftime("%Y-%m-%d")
         path = args.out / f"{stamp}-{platform.node() or 'machine'}.json"
-        path.write_text(json.dumps(results, indent=2) + "\n")
-        print(f"\nwritten to {path.relative_to(HERE.parent)}")
+        atomic_write(path, (json.dumps(results, indent=2) + "\n").encode())
+        print(f"\nwritten to {shown_path(path)}")
 
 
 if __name__ == "__main__":

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 import numbers
+
+import mpmath
 from collections.abc import Sequence
 from typing import Literal
 
@@ -18,11 +20,9 @@ from symdyn import (
     Parameter,
     RigidBody,
     Rotor,
-    SymbolicBudgetExceeded,
     rigid_body_6dof,
     rotor_orientation,
 )
-from symdyn._budget import run_within_budget
 
 CONVENTIONS = """\
 Inertial frame: north-east-down (NED), z down, gravity +m g along z. Position (x, y, z) and
@@ -51,8 +51,11 @@ PARAMS = (
 
 _SPINS = (1, -1, 1, -1)
 
-#: Seconds allowed for the exact hover solve (exotic tilts can make sympy slow).
-HOVER_BUDGET = 5.0
+#: Working precision (decimal digits) of the hover's rank and consistency tests ...
+_DIGITS = 50
+#: ... and the relative size below which a singular value or residual is zero there: far
+#: above the 1e-50 rounding of a 50-digit evaluation, far below any real geometry's values.
+_ZERO = mpmath.mpf("1e-30")
 
 
 def _arms(layout: str, l: sp.Symbol) -> list[tuple[sp.Expr, sp.Expr, int]]:
@@ -87,18 +90,60 @@ def _tilts(tilt: Sequence[float] | Sequence[Sequence[float]] | None) -> list[tup
     )
 
 
+def _numeric(matrix: sp.Matrix, values: dict) -> list[list[mpmath.mpf]]:
+    """``matrix`` at ``values`` as rows of mpmath numbers (at the working precision)."""
+    return [[mpmath.mpf(sp.N(e.xreplace(values), _DIGITS)) for e in row] for row in matrix.tolist()]
+
+
+def _rank(rows: list[list[mpmath.mpf]]) -> int:
+    if not rows:
+        return 0
+    singular = mpmath.svd_r(mpmath.matrix(rows), compute_uv=False)
+    largest = max(singular)
+    return sum(1 for v in singular if v > _ZERO * largest)
+
+
+def _norm(rows: list[list[mpmath.mpf]]) -> mpmath.mpf:
+    return max((abs(v) for row in rows for v in row), default=mpmath.mpf(0))
+
+
 def _hover(f: sp.Matrix, states: Sequence[sp.Symbol], thrusts: Sequence[sp.Symbol]):
-    """Thrusts that hold the vehicle level and at rest, or None if the geometry has none."""
+    """Thrusts that hold the vehicle level and at rest, or None if the geometry has none.
+
+    ``f = 0`` at rest is linear in the thrusts, ``M T = b``, with entries holding sines and
+    cosines of the tilt angles, whose zero tests are what makes sympy's ``linsolve`` take
+    minutes on an irregular tilt. So the structure is decided numerically, with 50 digits at
+    the default parameters (deterministic: mpmath on every machine): the rank of ``M``
+    (unique thrusts need 4), four independent rows, solved exactly by sympy; then every row
+    of ``M T = b`` must vanish, at the defaults and at a second set of parameter values (so
+    that the thrusts hold in closed form, not at one coincidence), and no thrust may be
+    negative at the defaults.
+    """
     at_rest = f.xreplace({s: 0 for s in states})
-    solutions = sp.linsolve(list(at_rest), list(thrusts))
-    if not solutions:
+    try:
+        M, b = sp.linear_eq_to_matrix(list(at_rest), list(thrusts))
+    except (ValueError, sp.PolynomialError):  # not linear in the thrusts
         return None
-    (solution,) = solutions
-    if any(value.free_symbols & set(thrusts) for value in solution):
-        return None  # not unique
-    defaults = {p.symbol: p.default for p in PARAMS}
-    if any(v.xreplace(defaults) < 0 for v in solution):
-        return None  # would need negative thrust
+    defaults = {p.symbol: sp.Rational(repr(p.default)) for p in PARAMS}
+    other = {s: v * sp.Rational(11 + i, 10) for i, (s, v) in enumerate(defaults.items())}
+    with mpmath.workdps(_DIGITS):
+        rows: list[int] = []
+        for values in (defaults, other):
+            Mn, bn = _numeric(M, values), _numeric(b, values)
+            if not rows:
+                if _rank(Mn) < len(thrusts):
+                    return None  # not unique
+                for i in range(M.rows):  # the first independent rows, in order
+                    if _rank([Mn[k] for k in (*rows, i)]) > len(rows):
+                        rows.append(i)
+            T = mpmath.lu_solve(mpmath.matrix([Mn[k] for k in rows]),
+                                mpmath.matrix([bn[k] for k in rows]))  # fmt: skip
+            residual = max(abs(mpmath.fdot(row, T) - bi[0]) for row, bi in zip(Mn, bn))
+            if residual > _ZERO * (1 + _norm(bn)):
+                return None  # no level hover: the rows left out are not satisfied
+            if values is defaults and any(v < -_ZERO * (1 + _norm(bn)) for v in T):
+                return None  # would need negative thrust
+    solution = M.extract(rows, list(range(M.cols))).LUsolve(b.extract(rows, [0]))
     return dict(zip((str(t) for t in thrusts), (sp.simplify(v) for v in solution)))
 
 
@@ -139,13 +184,7 @@ def build(
     body = RigidBody(m, sp.diag(Ix, Iy, Iz))
     eom = rigid_body_6dof(body, [*rotors, LinearDrag(D), Gravity(g)], kinematics=attitude)
     states = [s.symbol for s in eom.states]
-    try:
-        hover = run_within_budget(
-            lambda: _hover(eom.f, states, [r.inputs[0].symbol for r in rotors]),
-            HOVER_BUDGET, "the hover solve", "symdyn.trim(model, method='numeric')",
-        )  # fmt: skip
-    except SymbolicBudgetExceeded:
-        hover = None  # no closed form in time: trim numerically instead
+    hover = _hover(eom.f, states, [r.inputs[0].symbol for r in rotors])
     operating_points = ()
     if hover is not None:
         operating_points = (

@@ -51,6 +51,7 @@ from .errors import InputSpecError as InputSpecError
 from .errors import MissingFunctionError as MissingFunctionError
 from .errors import MissingJacobianError as MissingJacobianError
 from .errors import ModelError as ModelError
+from .errors import ModelFileNotFoundError as ModelFileNotFoundError
 from .errors import NewtonError as NewtonError
 from .errors import NoClosedFormError as NoClosedFormError
 from .errors import NonFiniteError as NonFiniteError
@@ -86,6 +87,7 @@ from .inputs import as_input as as_input
 from .integrators import get_stepper as get_stepper
 from .integrators import integrate_fixed as integrate_fixed
 from .integrators import stiffness_hint as stiffness_hint
+from .interop.control import dlqr as dlqr
 from .interop.control import lqr as lqr
 from .interop.control import to_nlsys as to_nlsys
 from .interop.control import to_ss as to_ss
@@ -109,6 +111,7 @@ from .rotations import R2 as R2
 from .rotations import R3 as R3
 from .rotations import dcm_321 as dcm_321
 from .rotations import euler_rate_matrix as euler_rate_matrix
+from .simulate import SaturationWarning as SaturationWarning
 from .simulate import simulate as simulate
 from .steering import curvature_to_steering as curvature_to_steering
 from .steering import curvature_to_turn_rate as curvature_to_turn_rate
@@ -135,17 +138,18 @@ __all__ = [
     "ClosedLoop", "compare", "Comparison", "Constraint", "curvature_to_steering",
     "curvature_to_turn_rate", "dcm_321", "Discretization", "discretize",
     "discretize_linearization", "discretize_symbolic", "DispersionError", "DivergenceError",
-    "EquationsOfMotion", "euler_rate_matrix", "Event", "EventError", "expm_numeric",
+    "dlqr", "EquationsOfMotion", "euler_rate_matrix", "Event", "EventError", "expm_numeric",
     "expm_plan", "expm_symbolic", "ExpmBlock", "ExpressionError", "ForceInput", "get_stepper",
     "GimbalLockError", "Gravity", "inertia_tensor", "Input", "InputSpecError",
     "integrate_fixed", "LinearDrag", "LinearFeedback", "Linearization", "linearize",
     "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
-    "MissingFunctionError", "MissingJacobianError", "Model", "ModelError", "NewtonError",
-    "NoClosedFormError", "NonEquilibriumWarning", "NonFiniteError", "numpy_rhs", "NumpyRHS",
+    "MissingFunctionError", "MissingJacobianError", "Model", "ModelError",
+    "ModelFileNotFoundError", "NewtonError", "NoClosedFormError", "NonEquilibriumWarning",
+    "NonFiniteError", "numpy_rhs", "NumpyRHS",
     "OpenLoop", "OperatingPoint", "Parameter", "ParameterError", "parametric_rhs",
     "ParametricRHS", "parse_expression", "planar_velocity", "point_mass", "R1", "R2", "R3",
     "rigid_body_6dof", "RigidBody", "Rotor", "rotor_orientation", "Sampled", "Saturated",
-    "ShapeError", "simulate", "Singularity", "SingularityError", "State",
+    "SaturationWarning", "ShapeError", "simulate", "Singularity", "SingularityError", "State",
     "steering_to_curvature", "steering_to_turn_rate", "stiffness_hint", "superposition_gap",
     "SymbolicBudgetExceeded", "SymbolicMatrixError", "SymdynError", "TableauError", "Thruster",
     "TIME", "TimeStepError", "to_casadi", "to_nlsys", "to_ss", "total_wrench", "Trajectory",

@@ -1,6 +1,12 @@
 """A wall-clock budget for exact (symbolic) computations, which sympy cannot cancel.
 
-Shared by :mod:`symdyn.expm`, :mod:`symdyn.discretize` and :mod:`symdyn.trim`.
+Shared by :mod:`symdyn.expm`, :mod:`symdyn.discretize`, :mod:`symdyn.lti` and
+:mod:`symdyn.trim`. A budget is a user-facing guard only: running past it raises
+:class:`~symdyn.errors.SymbolicBudgetExceeded`, naming the limit and how to lift it. Nothing
+in symdyn catches that error to do something else instead, so no result, generated file or
+operating point depends on how fast the machine is; callers reach this module's function as
+``_budget.run_within_budget`` so that a test can make every timer expire at once (see
+tests/test_portability.py).
 """
 
 from __future__ import annotations

@@ -39,6 +39,7 @@ from .model import TIME, Model
 __all__ = [
     "DirectionAccuracy",
     "AccuracyReport",
+    "TOLERANCES",
     "linearization_accuracy",
     "compare_to_golden",
 ]
@@ -51,6 +52,22 @@ REFERENCE_EPS = 1e-3
 MAX_ORDER = 5
 #: Horizon (s) of the response comparison.
 HORIZON = 1.0
+#: Rounding noise of one evaluation of the remainder, in units of the unit roundoff times the
+#: size of what it is computed from (``|f(x0 + eps d)| + |f0| + eps |A d|``): f is a short
+#: expression (tens of operations), so 64 ulps bounds a different libm's or compiler's result.
+REMAINDER_NOISE_ULPS = 64.0
+#: Relative size below which a response gap is integration noise: DOP853 runs at rtol = 1e-12,
+#: and the gap is the difference of two such solutions over the horizon, so 1e-9 of the size of
+#: the state and of the deviation leaves three orders of magnitude for error growth.
+RESPONSE_NOISE = 1e-9
+#: A result is no worse than golden while ``value <= HEADROOM * golden + noise floor``: a real
+#: regression (a wrong sign, a dropped term) changes these errors by orders of magnitude; a
+#: different CPU, libm or BLAS changes them by a few ulps, or by their noise floor where the
+#: error *is* noise (the remainder of a direction along which the model is linear).
+HEADROOM = 2.0
+#: The envelope is a bisection, to 60 halvings, of a smooth relative error against the
+#: threshold; rounding moves it by ~1e-13 relative, so 1e-6 leaves ample room for other libms.
+ENVELOPE_RTOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -83,6 +100,11 @@ class DirectionAccuracy:
         Max over the horizon of ``|x_nonlinear(t) - x_linear(t)|`` after a perturbation of
         ``REFERENCE_EPS`` (initial state, or a constant input step), where coupling between
         directions shows (a thrust step tilts the body, which then bends the thrust).
+    error_noise : float
+        Rounding noise floor of ``error_at_reference`` (:data:`REMAINDER_NOISE_ULPS`).
+    response_noise : float
+        Integration noise floor of ``response_error`` (:data:`RESPONSE_NOISE`); a response
+        whose gap stays below it is exact (``response_slope`` is None).
     """
 
     name: str
@@ -95,6 +117,8 @@ class DirectionAccuracy:
     uncaptured: tuple[str, ...]
     response_slope: float | None
     response_error: float
+    error_noise: float = 0.0
+    response_noise: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -132,6 +156,7 @@ class AccuracyReport:
             "params": dict(self.params),
             "reference_eps": REFERENCE_EPS,
             "equilibrium": self.equilibrium,
+            "tolerances": TOLERANCES,
             "directions": [{k: clean(v) for k, v in asdict(d).items()} for d in self.directions],
         }
 
@@ -160,6 +185,28 @@ class AccuracyReport:
             f"(envelope: relative error <= {self.threshold:g} per component)"
         )
         return "\n".join([title, *lines]) + "\n"
+
+
+#: How :func:`compare_to_golden` compares each field, and why (written into the golden files).
+TOLERANCES: Mapping[str, str] = {
+    "expected_order": "equal (exact: from the symbolic model's Taylor series)",
+    "slope": "within 0.2 of expected_order (a fitted log-log exponent)",
+    "error_at_reference": (
+        f"at most {HEADROOM:g} x golden + error_noise, the larger of the report's and the golden "
+        f"file's (error_noise: {REMAINDER_NOISE_ULPS:g} ulps of |f(x0 + eps d)| + |f0| + "
+        "eps |A d|, the rounding of one evaluation of f)"
+    ),
+    "response_error": (
+        f"at most {HEADROOM:g} x golden + response_noise, the larger of the two (response_noise: "
+        f"{RESPONSE_NOISE:g} x (1 + |x0| + |deviation|), the integration noise of DOP853 at "
+        "rtol 1e-12); a response below it is exact (response_slope null) in both"
+    ),
+    "response_slope": "within 0.2 of 2 at an equilibrium (second order in the perturbation)",
+    "envelope": (
+        f"at least golden x (1 - {ENVELOPE_RTOL:g}) (a bisection of a smooth relative error; "
+        "rounding moves it by ~1e-13 relative)"
+    ),
+}
 
 
 def _taylor_order(
@@ -194,6 +241,19 @@ def _remainder(model, lin, index, kind, eps, params) -> np.ndarray:
         u[index] += eps
         linear = lin.f0 + eps * lin.B[:, index]
     return model.evaluate(x, u, params, t=lin.t0), linear
+
+
+def _remainder_noise(nonlinear: np.ndarray, lin: Linearization, index, kind, eps) -> float:
+    """The rounding noise floor of ``max |f(x0 + eps d) - (f0 + eps A d)|``."""
+    column = lin.A[:, index] if kind == "state" else lin.B[:, index]
+    size = (np.max(np.abs(nonlinear), initial=0.0) + np.max(np.abs(lin.f0), initial=0.0)
+            + abs(eps) * np.max(np.abs(column), initial=0.0))  # fmt: skip
+    return float(REMAINDER_NOISE_ULPS * np.finfo(float).eps * size)
+
+
+def _response_noise(size: float, lin: Linearization) -> float:
+    """The integration noise floor of a response gap with linear deviation ``size``."""
+    return RESPONSE_NOISE * (1.0 + size + float(np.max(np.abs(lin.x0), initial=0.0)))
 
 
 def _relative_error(model, lin, index, kind, eps, params, judged) -> tuple[float, int | None]:
@@ -342,6 +402,7 @@ def linearization_accuracy(
         for eps in (*SLOPE_EPS, REFERENCE_EPS):
             nonlinear, linear = _remainder(model, lin, index, kind, eps, values)
             remainders.append(float(np.max(np.abs(nonlinear - linear))))
+        error_noise = _remainder_noise(nonlinear, lin, index, kind, REFERENCE_EPS)
         slope = None
         if order is not None:
             slope = float(np.polyfit(np.log(SLOPE_EPS), np.log(remainders[:-1]), 1)[0])
@@ -352,7 +413,7 @@ def linearization_accuracy(
         response_slope = None
         # exact when the gap at the largest perturbation is at the integration tolerance
         biggest, size = gaps[len(SLOPE_EPS) - 1]
-        if biggest > 1e-9 * (1.0 + size + float(np.max(np.abs(lin.x0), initial=0.0))):
+        if biggest > _response_noise(size, lin):
             logs = np.log([g for g, _ in gaps[:-1]])
             response_slope = float(np.polyfit(np.log(SLOPE_EPS), logs, 1)[0])
         sides: list[float] = [1.0, -1.0]
@@ -379,6 +440,8 @@ def linearization_accuracy(
                 tuple(model.state_names[i] for i in sorted(uncaptured)),
                 response_slope,
                 gaps[-1][0],
+                error_noise,
+                _response_noise(gaps[-1][1], lin),
             )  # fmt: skip
         )
     # a point that moves (f0 != 0 beyond rounding) linearises a time-varying system
@@ -388,14 +451,15 @@ def linearization_accuracy(
     return AccuracyReport(model.name, at, threshold, values, tuple(results), equilibrium)
 
 
-def compare_to_golden(
-    report: AccuracyReport, golden: Mapping[str, Any], *, rtol: float = 1e-6
-) -> list[str]:
+def compare_to_golden(report: AccuracyReport, golden: Mapping[str, Any]) -> list[str]:
     """Ways in which ``report`` is worse than a committed golden report (empty: none).
 
-    Checks per direction: the same expected order; the fitted slope within 0.2 of it; the
-    error at the reference perturbation no larger than the golden one (by ``rtol``); the
-    envelope no smaller. Directions present in only one of them are reported too.
+    Checks per direction, as :data:`TOLERANCES` says (the golden files repeat it): the same
+    expected order; the fitted slope within 0.2 of it; the error at the reference perturbation
+    and the response error no larger than :data:`HEADROOM` times the golden one plus their
+    noise floor; the envelope no smaller (by :data:`ENVELOPE_RTOL`). The noise floors are the
+    larger of the report's and the golden file's (older files without them count as 0).
+    Directions present in only one of them are reported too.
     """
     problems: list[str] = []
     if golden.get("threshold") != report.threshold:
@@ -415,23 +479,25 @@ def compare_to_golden(
             d.slope is None or abs(d.slope - d.expected_order) > 0.2
         ):
             problems.append(f"{where}: slope {d.slope} is not {d.expected_order} +- 0.2")
-        if d.error_at_reference > g["error_at_reference"] * (1 + rtol) + 1e-13:
+        noise = max(d.error_noise, g.get("error_noise") or 0.0)
+        if d.error_at_reference > HEADROOM * g["error_at_reference"] + noise:
             problems.append(
                 f"{where}: error {d.error_at_reference:.6e} exceeds golden "
-                f"{g['error_at_reference']:.6e}"
+                f"{g['error_at_reference']:.6e} (x {HEADROOM:g}, + noise floor {noise:.3e})"
             )
         if (report.equilibrium and d.response_slope is not None
                 and abs(d.response_slope - 2.0) > 0.2):  # fmt: skip
             problems.append(f"{where}: response slope {d.response_slope:.3f} is not 2 +- 0.2")
         if (d.response_slope is None) != (g["response_slope"] is None):
             problems.append(f"{where}: response exactness changed from the golden file")
-        if d.response_error > g["response_error"] * (1 + rtol) + 1e-12:
+        noise = max(d.response_noise, g.get("response_noise") or 0.0)
+        if d.response_error > HEADROOM * g["response_error"] + noise:
             problems.append(
                 f"{where}: response error {d.response_error:.6e} exceeds golden "
-                f"{g['response_error']:.6e}"
+                f"{g['response_error']:.6e} (x {HEADROOM:g}, + noise floor {noise:.3e})"
             )
         golden_env = math.inf if g["envelope"] is None else g["envelope"]
-        if d.envelope < golden_env * (1 - rtol):
+        if d.envelope < golden_env * (1 - ENVELOPE_RTOL):
             problems.append(f"{where}: envelope {d.envelope:.6g} below golden {golden_env:.6g}")
     for name in gold.keys() - seen:
         problems.append(f"{report.model} at {report.operating_point}: direction {name} missing")

@@ -170,7 +170,8 @@ def _analytic(model, lin_point, x_start, law, grid, params) -> tuple[str, np.nda
         return None
     if any(e.free_symbols - {TIME} for e in u_exprs):
         return None
-    lin = linearize_symbolic(model, lin_point) if lin_point is not None else None
+    # the affine model (f0 kept) is what is compared: a non-equilibrium point is no news here
+    lin = linearize_symbolic(model, lin_point, warn=False) if lin_point is not None else None
     linear = lin is None
     if linear:
         # LTI only if the Jacobians at the general point hold no state, input or time
@@ -179,7 +180,7 @@ def _analytic(model, lin_point, x_start, law, grid, params) -> tuple[str, np.nda
         if any(e.free_symbols & varying for e in (*general.A, *general.B)):
             return None  # nonlinear: only a linearisation at a named point is offered
         lin = linearize_symbolic(model, x=dict.fromkeys(model.state_names, 0),
-                                 u=dict.fromkeys(model.input_names, 0))  # fmt: skip
+                                 u=dict.fromkeys(model.input_names, 0), warn=False)  # fmt: skip
     values = {sp.Symbol(k): sp.Float(v) for k, v in model.param_values(params).items()}
     t = sp.Symbol("t_analytic", positive=True)
     u_t = [e.xreplace({TIME: t}) for e in u_exprs]

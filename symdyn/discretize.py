@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -32,7 +32,8 @@ import scipy.linalg
 import sympy as sp
 from numpy.typing import ArrayLike
 
-from ._budget import check_budget, run_within_budget
+from . import _budget
+from ._budget import check_budget
 from .errors import (
     NonFiniteError,
     ShapeError,
@@ -83,6 +84,10 @@ class Discretization:
         Only from :func:`discretize_linearization` at a point that is not an equilibrium:
         the discrete image of the continuous offset ``f0`` (the offset treated as an input
         held at 1), so ``dx_{k+1} = Ad dx_k + Bd du_k + offset``. None otherwise.
+    linearization : Linearization or None
+        The linearisation :func:`discretize_linearization` discretised (its names, point and
+        ``f0``, for :func:`symdyn.to_ss`); None from :func:`discretize` and
+        :func:`discretize_symbolic`.
 
     Notes
     -----
@@ -103,6 +108,7 @@ class Discretization:
     method: str
     Bd1: Any = None
     offset: Any = None
+    linearization: Linearization | None = field(default=None, repr=False)
 
     def evaluate(self, values: Mapping[Any, float]) -> Discretization:
         """A symbolic discretisation at numbers: the same method with float matrices.
@@ -147,7 +153,9 @@ class Discretization:
             dt.xreplace({s: by_name[str(s)] for s in dt.free_symbols if str(s) in by_name})
         )
         offset = out["offset"].reshape(-1) if out["offset"] is not None else None
-        return Discretization(out["Ad"], out["Bd"], step, self.method, out["Bd1"], offset)
+        return Discretization(
+            out["Ad"], out["Bd"], step, self.method, out["Bd1"], offset, self.linearization
+        )
 
 
 @dataclass(frozen=True)
@@ -477,7 +485,7 @@ def discretize_symbolic(
     seconds = check_budget(budget)
     if entry.symbolic is None:
         raise NotImplementedError(f"no exact form of {entry.name!r}: use discretize()")
-    Ad, Bd, Bd1 = run_within_budget(
+    Ad, Bd, Bd1 = _budget.run_within_budget(
         lambda: entry.symbolic(a, b, step), seconds, "discretize_symbolic", "discretize"
     )
     return Discretization(
@@ -529,7 +537,8 @@ def discretize_linearization(
     Returns
     -------
     Discretization
-        With ``offset`` set when ``f0 != 0``.
+        With ``offset`` set when ``f0 != 0``, and ``linearization`` set to ``lin`` (so that
+        :func:`symdyn.to_ss` names the states and inputs and applies its offset policy).
 
     Examples
     --------
@@ -544,19 +553,19 @@ def discretize_linearization(
         B = sp.Matrix.hstack(sp.Matrix(lin.B), f0) if moving else sp.Matrix(lin.B)
         d = discretize_symbolic(sp.Matrix(lin.A), B, dt, method, budget=budget)
         if not moving:
-            return d
+            return replace(d, linearization=lin)
         m = lin.B.shape[1]
         split = (d.Bd[:, :m], d.Bd[:, m], None if d.Bd1 is None else d.Bd1[:, :m])
         return Discretization(
-            d.Ad, split[0], d.dt, d.method, split[2], sp.ImmutableMatrix(split[1])
+            d.Ad, split[0], d.dt, d.method, split[2], sp.ImmutableMatrix(split[1]), lin
         )
     moving = bool(np.any(np.asarray(lin.f0) != 0))
     B = np.column_stack([lin.B, lin.f0]) if moving else lin.B
     d = discretize(lin.A, B, dt, method)
     if not moving:
-        return d
+        return replace(d, linearization=lin)
     m = lin.B.shape[1]
     return Discretization(
         d.Ad, _read_only(d.Bd[:, :m]), d.dt, d.method,
-        None if d.Bd1 is None else _read_only(d.Bd1[:, :m]), _read_only(d.Bd[:, m].copy()),
+        None if d.Bd1 is None else _read_only(d.Bd1[:, :m]), _read_only(d.Bd[:, m].copy()), lin,
     )  # fmt: skip

@@ -7,6 +7,8 @@ built-in exception a Python user would expect (``ValueError``, ``LookupError``,
 
 from __future__ import annotations
 
+import errno
+
 __all__ = [
     "SymdynError",
     "ModelError",
@@ -15,6 +17,7 @@ __all__ = [
     "ShapeError",
     "NonFiniteError",
     "UnknownModelError",
+    "ModelFileNotFoundError",
     "SingularityError",
     "GimbalLockError",
     "SymbolicBudgetExceeded",
@@ -80,6 +83,26 @@ class UnknownModelError(SymdynError, LookupError):
 
     def __str__(self) -> str:  # KeyError-style quoting would hide the message
         return str(self.args[0])
+
+
+class ModelFileNotFoundError(UnknownModelError, FileNotFoundError):
+    """A model path (it has a path separator or ends in ``.py``) names no file.
+
+    Both an :class:`UnknownModelError` (what callers of :func:`symdyn.load_model` catch) and a
+    ``FileNotFoundError`` with ``filename`` set.
+    """
+
+    def __init__(self, path: str, available: tuple[str, ...], *, is_dir: bool = False) -> None:
+        self.name = path
+        self.available = available
+        detail = " (it is a directory)" if is_dir else ""
+        SymdynError.__init__(
+            self,
+            f"no such model file: {path}{detail}; give the path of an existing .py file that "
+            "defines build(), or the name of a built-in model (a name with a path separator "
+            f"or ending in .py is read as a path); built-in models are: {', '.join(available)}",
+        )
+        self.errno, self.strerror, self.filename = errno.ENOENT, "no such model file", path
 
 
 class SingularityError(SymdynError, ArithmeticError):

@@ -14,10 +14,11 @@ order: ``"nilpotent"`` (``A^k = 0``: the series stops), ``"triangular"`` (triang
 permutation: the resolvent ``(sI - A)^{-1}`` by back substitution, inverted term by term
 after partial fractions), ``"sympy"`` (``Matrix.exp``: the diagonalisable and Jordan cases).
 :func:`expm_plan` says which method each block gets. The whole computation runs under a
-wall-clock budget, see :func:`expm_symbolic`.
+wall-clock budget, see :func:`expm_symbolic`: a guard that raises, naming the limit and how
+to lift it; it never changes a result.
 
 The undocumented helpers without a leading underscore (``numeric_square``, ``exact_expm``,
-``run_within_budget``, ...) are shared with :mod:`symdyn.discretize`; they are not in
+...) are shared with :mod:`symdyn.discretize`; they are not in
 ``__all__`` and not public API.
 """
 
@@ -36,7 +37,8 @@ import sympy as sp
 from numpy.typing import ArrayLike
 from sympy.matrices.exceptions import MatrixError
 
-from ._budget import check_budget, run_within_budget
+from . import _budget
+from ._budget import check_budget
 from .errors import (
     BudgetError,
     NoClosedFormError,
@@ -280,7 +282,7 @@ def expm_symbolic(
     time_ = _symbolic_time(t)
     _check_method(method)
     seconds = check_budget(budget)
-    return run_within_budget(
+    return _budget.run_within_budget(
         lambda: exact_expm(matrix, time_, method), seconds, "expm_symbolic", "expm_numeric"
     )
 
@@ -313,7 +315,9 @@ def expm_plan(
     matrix = symbolic_square(A, "A", "pass sympy.Matrix(A)")
     _check_method(method)
     seconds = check_budget(budget)
-    return run_within_budget(lambda: _plan(matrix, method), seconds, "expm_plan", "expm_numeric")
+    return _budget.run_within_budget(
+        lambda: _plan(matrix, method), seconds, "expm_plan", "expm_numeric"
+    )
 
 
 def exact_expm(A: sp.Matrix, t: sp.Expr, method: str = "auto") -> sp.Matrix:

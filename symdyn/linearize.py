@@ -5,8 +5,9 @@ Near an operating point ``(x0, u0)``
     x' = f(x, u) ~ f0 + A (x - x0) + B (u - u0),   f0 = f(x0, u0).
 
 The offset ``f0`` is part of the result and is never dropped: at a point that is not an
-equilibrium (``f0 != 0``, e.g. the bicycle driving straight at speed v) :func:`linearize`
-warns with :class:`NonEquilibriumWarning` and the affine model is what is returned.
+equilibrium (``f0 != 0``, e.g. the bicycle driving straight at speed v) :func:`linearize` and
+:func:`linearize_symbolic` warn with :class:`NonEquilibriumWarning` and the affine model is
+what is returned.
 
 The Jacobians are differentiated symbolically from the model's ``f`` (no finite differences),
 so ``linearize_symbolic`` gives ``A(x0, u0, p)`` in closed form and :func:`linearize` evaluates
@@ -76,7 +77,7 @@ class Linearization:
     def is_equilibrium(self) -> bool:
         """Whether ``f(x0, u0) = 0`` (exactly when symbolic, to tolerance when numeric)."""
         if self.symbolic:
-            return all(sp.simplify(e) == 0 for e in self.f0)
+            return all(_is_zero(e, True) for e in self.f0)
         scale = 1.0 + float(np.max(np.abs(self.x0), initial=0.0))
         return float(np.max(np.abs(self.f0), initial=0.0)) <= EQUILIBRIUM_TOLERANCE * scale
 
@@ -138,7 +139,21 @@ class Linearization:
 
 
 def _is_zero(value: Any, symbolic: bool) -> bool:
-    return sp.simplify(value) == 0 if symbolic else value == 0
+    if symbolic:
+        return value == 0 or sp.simplify(value) == 0  # most entries are a plain 0: no simplify
+    return value == 0
+
+
+def _warn_non_equilibrium(lin: Linearization) -> None:
+    """Warn that ``lin`` is affine (``f0 != 0``), from the caller of the public function."""
+    moving = [n for n, v in zip(lin.state_names, lin.f0) if not _is_zero(v, lin.symbolic)]
+    warnings.warn(
+        f"model {lin.model!r}: the point is not an equilibrium (f0 != 0 in "
+        f"d/dt of {', '.join(moving)}); the linear model is affine, "
+        "x' = f0 + A (x - x0) + B (u - u0): keep Linearization.f0",
+        NonEquilibriumWarning,
+        stacklevel=3,
+    )
 
 
 def _jacobians(model: Model) -> tuple[sp.Matrix, sp.Matrix]:
@@ -175,6 +190,7 @@ def linearize_symbolic(
     u: PointValues | None = None,
     t: Any = 0,
     simplify: bool = True,
+    warn: bool = True,
 ) -> Linearization:
     """Exact ``A(x0, u0, p)``, ``B(x0, u0, p)`` and ``f0`` as sympy matrices.
 
@@ -190,6 +206,10 @@ def linearize_symbolic(
         Time of the point.
     simplify : bool
         Simplify each entry (exact zeros show as zeros).
+    warn : bool
+        Warn with :class:`NonEquilibriumWarning`, as :func:`linearize` does, when the point
+        (``at`` or ``x``/``u``) is not an equilibrium: ``f(x0, u0)`` is not identically zero
+        in the parameters. The general point (no ``at``, ``x`` or ``u``) never warns.
 
     Returns
     -------
@@ -221,10 +241,14 @@ def linearize_symbolic(
         out = m.xreplace(subs)
         return out.applyfunc(sp.simplify) if simplify else out
 
-    return Linearization(
+    lin = Linearization(
         model.name, model.state_names, model.input_names, at_point(A), at_point(B),
         at_point(f), x0, u0, None, sp.sympify(t), True,
     )  # fmt: skip
+    at_a_point = at is not None or x is not None or u is not None
+    if warn and at_a_point and not lin.is_equilibrium:
+        _warn_non_equilibrium(lin)
+    return lin
 
 
 def linearize(
@@ -289,12 +313,5 @@ def linearize(
         model.name, model.state_names, model.input_names, A, B, f0, x0, u0, values, float(t)
     )
     if warn and not lin.is_equilibrium:
-        moving = [n for n, v in zip(model.state_names, f0) if v != 0.0]
-        warnings.warn(
-            f"model {model.name!r}: the point is not an equilibrium (f0 != 0 in "
-            f"d/dt of {', '.join(moving)}); the linear model is affine, "
-            "x' = f0 + A (x - x0) + B (u - u0): keep Linearization.f0",
-            NonEquilibriumWarning,
-            stacklevel=2,
-        )
+        _warn_non_equilibrium(lin)
     return lin

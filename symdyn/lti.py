@@ -25,7 +25,8 @@ import numpy as np
 import sympy as sp
 from numpy.typing import ArrayLike
 
-from ._budget import check_budget, run_within_budget
+from . import _budget
+from ._budget import check_budget
 from .errors import (
     ModelError,
     NoClosedFormError,
@@ -122,7 +123,7 @@ def lti_response(
         forcing = matrix_B * signal.xreplace({time_: tau_})
         return _simplified(_response(matrix_A, initial, forcing, time_, tau_))
 
-    return run_within_budget(compute, seconds, "lti_response", _NUMERIC_ALTERNATIVE)
+    return _budget.run_within_budget(compute, seconds, "lti_response", _NUMERIC_ALTERNATIVE)
 
 
 def lti_response_of(
@@ -176,7 +177,7 @@ def lti_response_of(
     --------
     >>> import sympy as sp
     >>> from symdyn import load_model, linearize_symbolic
-    >>> lin = linearize_symbolic(load_model("bicycle"), "straight")  # x' = v: f0 = [v, 0, 0]
+    >>> lin = linearize_symbolic(load_model("bicycle"), "straight", warn=False)  # f0 = [v, 0, 0]
     >>> lti_response_of(lin, [0, 0, 0], 0, sp.Symbol("t")).T  # driving straight: x(t) = v t
     Matrix([[t*v, 0, 0]])
     """
@@ -201,7 +202,7 @@ def lti_response_of(
         forcing = matrix_B * deviation + offset
         return _simplified(point + _response(matrix_A, initial - point, forcing, time_, tau_))
 
-    return run_within_budget(compute, seconds, "lti_response_of", _NUMERIC_ALTERNATIVE)
+    return _budget.run_within_budget(compute, seconds, "lti_response_of", _NUMERIC_ALTERNATIVE)
 
 
 def superposition_gap(

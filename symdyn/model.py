@@ -7,6 +7,10 @@ immutable and checks itself when built:
 - names are identifiers, unique across states, inputs and parameters, and not ``t``;
 - ``f`` has one entry per state, holds no undefined functions, infinities or NaN, and every
   free symbol is a state, an input, a parameter or ``t``;
+- a symbol is a declared quantity by its name, whatever its sympy assumptions:
+  ``sympy.Symbol("m", positive=True)`` in an equation is the parameter ``m`` (every
+  expression is rewritten with the declarations' own symbols), and two symbols of one name
+  with contradictory assumptions (``positive=True``, ``negative=True``) are refused;
 - input bounds, operating points, constraints, singularities and events mention only declared
   names, and event names are unique;
 - the default parameter values satisfy the declared constraints (``m > 0``, a physical
@@ -181,6 +185,7 @@ class Model:
                 f"({len(self.states)}x1), got shape {f.shape}"
             )
         object.__setattr__(self, "f", sp.ImmutableMatrix(f))
+        self._adopt_declared_symbols()
         self._check_expression(self.f, "f", allowed=self._all_symbols)
         allowed_p = frozenset(self.p)
         for inp in self.inputs:
@@ -225,6 +230,71 @@ class Model:
         if not self.states:
             raise ModelError(f"model {self.name!r} has no states")
 
+    def _adopt_declared_symbols(self) -> None:
+        """Rewrite every expression with the declared symbols, matched by name.
+
+        sympy tells ``Symbol("m", positive=True)`` from the declaration's plain ``Symbol("m")``;
+        left alone, an equation written with assumptions would hold a second ``m`` that no
+        parameter value, Jacobian or printer reaches. Contradictory assumptions on one name
+        are an error that says what differs.
+        """
+        namespace = self.namespace
+        exprs: list[sp.Basic] = [self.f]
+        exprs += [b for i in self.inputs for b in (i.lower, i.upper) if isinstance(b, sp.Basic)]
+        exprs += [e for c in self.constraints for e in (c.expr, c.scale)
+                  if isinstance(e, (sp.Basic, sp.MatrixBase))]  # fmt: skip
+        exprs += [s.expr for s in self.singularities if isinstance(s.expr, sp.Basic)]
+        exprs += [e.expr for e in self.events if isinstance(e.expr, sp.Basic)]
+        exprs += [v for op in self.operating_points for v in (*op.x.values(), *op.u.values())]
+        found: dict[str, set[sp.Symbol]] = {}
+        for expr in exprs:
+            for symbol in expr.free_symbols:
+                # Dummy and Wild symbols are never a declared name, whatever they are called
+                if type(symbol) is sp.Symbol and symbol.name in namespace:
+                    found.setdefault(symbol.name, set()).add(symbol)
+        table: dict[sp.Basic, sp.Basic] = {}
+        for name, symbols in found.items():
+            self._check_assumptions(name, symbols)
+            table.update({s: namespace[name] for s in symbols if s != namespace[name]})
+        if not table:
+            return
+
+        def adopt(value: Any) -> Any:
+            if isinstance(value, (sp.Basic, sp.MatrixBase)):
+                return value.xreplace(table)
+            return value
+
+        object.__setattr__(self, "f", sp.ImmutableMatrix(self.f.xreplace(table)))
+        replaced = {
+            "inputs": [replace(i, lower=adopt(i.lower), upper=adopt(i.upper))
+                       for i in self.inputs],
+            "constraints": [replace(c, expr=adopt(c.expr), scale=adopt(c.scale))
+                            for c in self.constraints],
+            "singularities": [replace(s, expr=adopt(s.expr)) for s in self.singularities],
+            "events": [replace(e, expr=adopt(e.expr)) for e in self.events],
+            "operating_points": [
+                OperatingPoint(op.name, {k: adopt(v) for k, v in op.x.items()},
+                               {k: adopt(v) for k, v in op.u.items()}, op.description)
+                for op in self.operating_points
+            ],
+        }  # fmt: skip
+        for attr, values in replaced.items():
+            object.__setattr__(self, attr, tuple(values))
+
+    def _check_assumptions(self, name: str, symbols: set[sp.Symbol]) -> None:
+        ordered = sorted(symbols, key=sp.srepr)
+        for i, first in enumerate(ordered):
+            for second in ordered[i + 1 :]:
+                a, b = first.assumptions0, second.assumptions0
+                differ = sorted(k for k in a.keys() & b.keys() if a[k] != b[k])
+                if differ:
+                    raise ModelError(
+                        f"model {self.name!r}: the name {name!r} is written as two symbols with "
+                        f"contradictory assumptions, {sp.srepr(first)} and {sp.srepr(second)} "
+                        f"(they disagree on {', '.join(differ)}); a declared quantity is one "
+                        "symbol: give every use of it the same assumptions, or none"
+                    )
+
     def _check_expression(self, expr: sp.Basic, what: str, allowed: frozenset[sp.Symbol]) -> None:
         if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
             raise ModelError(f"model {self.name!r}: {what} contains an infinity or NaN")
@@ -237,11 +307,25 @@ class Model:
             )
         extra = expr.free_symbols - allowed
         if extra:
-            shown = ", ".join(sorted(map(str, extra)))
+            kinds = {TIME.name: "the time"}
+            for kind, decls in (("a state", self.states), ("an input", self.inputs),
+                                ("a parameter", self.params)):  # fmt: skip
+                kinds.update((d.name, kind) for d in decls)
+            # declared, but not allowed in this expression (a state in an input bound)
+            misplaced = sorted({s.name for s in extra if type(s) is sp.Symbol and s.name in kinds})
+            undeclared = sorted({str(s) for s in extra} - set(misplaced))
+            parts, hints = [], []
+            if undeclared:
+                parts.append(f"symbols that are not declared: {', '.join(undeclared)}")
+                hints.append("Declare them (e.g. as parameters with default values) or "
+                             "substitute them.")  # fmt: skip
+            if misplaced:
+                shown = ", ".join(f"{n} ({kinds[n]})" for n in misplaced)
+                parts.append(f"declared quantities that are not allowed there: {shown}")
+            allowed_names = ", ".join(sorted({str(s) for s in allowed})) or "none"
             raise UndeclaredSymbolError(
-                f"model {self.name!r}: {what} contains symbols that are not declared: {shown}. "
-                f"Allowed here: {', '.join(sorted(map(str, allowed))) or 'none'}. Declare them "
-                "(e.g. as parameters with default values) or substitute them."
+                f"model {self.name!r}: {what} contains {' and '.join(parts)}. "
+                f"Allowed here: {allowed_names}." + "".join(f" {h}" for h in hints)
             )
 
     def _check_events(self, allowed: frozenset[sp.Symbol]) -> None:

@@ -20,7 +20,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from .errors import ModelError, UnknownModelError
+from .errors import ModelError, ModelFileNotFoundError, UnknownModelError
 from .model import Model
 
 __all__ = ["ModelInfo", "builtin_models_dir", "list_models", "load_model", "model_path"]
@@ -68,10 +68,16 @@ def list_models() -> list[ModelInfo]:
 def model_path(name_or_path: str | Path) -> Path:
     """Resolve a built-in model name or a model file path to a file.
 
+    A name that has a path separator (``/``, or ``\\`` as on Windows) or ends in ``.py`` is
+    a path; any other is a built-in name.
+
     Raises
     ------
+    ModelFileNotFoundError
+        If ``name_or_path`` is a path and no file is there (an :class:`UnknownModelError`
+        and a ``FileNotFoundError``).
     UnknownModelError
-        If ``name_or_path`` is neither a built-in name nor an existing ``.py`` file.
+        If ``name_or_path`` is a name and no built-in model has it.
     """
     text = str(name_or_path)
     candidate = Path(text).expanduser()
@@ -79,7 +85,8 @@ def model_path(name_or_path: str | Path) -> Path:
     if looks_like_path:
         if candidate.is_file():
             return candidate.resolve()
-        raise UnknownModelError(text, tuple(m.name for m in list_models()))
+        available = tuple(m.name for m in list_models())
+        raise ModelFileNotFoundError(text, available, is_dir=candidate.is_dir())
     for info in list_models():
         if info.name == text:
             return info.path
@@ -123,8 +130,10 @@ def load_model(name_or_path: str | Path, **options: Any) -> Model:
 
     Raises
     ------
+    ModelFileNotFoundError
+        A path (with a separator, or ending in ``.py``) where there is no file.
     UnknownModelError
-        Unknown name or missing file.
+        An unknown built-in name (and the base of ``ModelFileNotFoundError``).
     ModelError
         A file without ``build``, an unknown option, or ``build`` not returning a Model.
 

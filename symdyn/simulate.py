@@ -14,7 +14,8 @@ Conventions:
   ``t_k + dt/2`` and ``t_k + dt``), on the stage state for closed-loop laws: the simulated
   system is the continuous-time closed loop ``x' = f(t, x, sat(u(t, x)))``;
 - saturation to the model's input bounds is applied to every evaluation (one-sided thrusters
-  never push back); the result records, per grid time, which inputs were saturated;
+  never push back); the result records, per grid time, which inputs were saturated, and a run
+  that was clipped warns once with :class:`SaturationWarning`;
 - a state that becomes non-finite stops the run with
   :class:`~symdyn.errors.DivergenceError`, which for an explicit method names the stability
   limit and the fastest mode of the model's Jacobian at the start.
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -39,12 +41,52 @@ from .model import Model
 from .operating_point import resolve_point
 from .trajectory import Trajectory
 
-__all__ = ["CASADI_METHODS", "HAND_WRITTEN_METHODS", "simulate", "time_grid", "initial_state"]
+__all__ = [
+    "CASADI_METHODS",
+    "HAND_WRITTEN_METHODS",
+    "SaturationWarning",
+    "simulate",
+    "time_grid",
+    "initial_state",
+]
 
 #: The project's own fixed-step methods.
 HAND_WRITTEN_METHODS: tuple[str, ...] = ("euler", "rk2", "rk4", "backward-euler")
 #: CasADi's integrators, on the same grid.
 CASADI_METHODS: tuple[str, ...] = ("casadi-rk", "cvodes", "idas", "collocation")
+
+
+class SaturationWarning(UserWarning):
+    """A simulation clipped its inputs to the model's bounds: the run is of the saturated system.
+
+    Emitted once per :func:`simulate` call; ``Trajectory.saturated`` says which input was
+    clipped at which grid time, ``Trajectory.u_saturated`` at how many.
+    """
+
+
+def _warn_saturation(traj: Trajectory) -> None:
+    """Warn, from simulate's caller, if any input of ``traj`` was clipped."""
+    counts = np.atleast_1d(traj.u_saturated)
+    if not counts.any():
+        return
+    hit = traj.saturated.reshape(-1, len(traj.input_names)).any(axis=0)
+    inputs = ", ".join(n for n, h in zip(traj.input_names, hit) if h)
+    if traj.is_batch:
+        runs = int(np.count_nonzero(counts))
+        where = (
+            f"in {runs} of {counts.size} runs, at up to {int(counts.max())} of {traj.t.size} "
+            "grid times"
+        )
+        see = "traj.u_saturated (per run) and traj.saturated (per grid time, run and input)"
+    else:
+        where = f"at {int(counts[0])} of {traj.t.size} grid times"
+        see = "traj.u_saturated and traj.saturated (per grid time and input)"
+    warnings.warn(
+        f"model {traj.model!r}: inputs clipped to their bounds {where} ({inputs}); the run is "
+        f"of the saturated system, not of the commanded law. Details: {see}",
+        SaturationWarning,
+        stacklevel=3,
+    )
 
 
 def time_grid(t_final: float, dt: float) -> tuple[np.ndarray, int]:
@@ -147,7 +189,8 @@ def simulate(
     at : str, optional
         Operating point supplying unnamed initial states and the default input.
     saturate : bool
-        Clip inputs to the model's bounds (recorded in the result).
+        Clip inputs to the model's bounds (recorded in the result, and a
+        :class:`SaturationWarning` when it happens).
     post_step : callable, optional
         ``x = post_step(t, x)`` after each step (e.g. angle wrapping); hand-written methods only.
     tolerance : float
@@ -163,6 +206,12 @@ def simulate(
     Returns
     -------
     Trajectory
+
+    Warns
+    -----
+    SaturationWarning
+        Once, if the inputs were clipped to the model's bounds at any grid time: on how many,
+        which inputs, and where to look (``Trajectory.saturated``, ``Trajectory.u_saturated``).
 
     Raises
     ------
@@ -198,7 +247,9 @@ def simulate(
             raise ModelError("post_step hooks run only with the hand-written methods")
         if event is not None:
             raise EventError("events stop the hand-written methods only, not CasADi's")
-        return simulate_casadi(model, x_start, law, grid, method, params, tolerance)
+        traj = simulate_casadi(model, x_start, law, grid, method, params, tolerance)
+        _warn_saturation(traj)
+        return traj
     stepper = get_stepper(method)
     f = numpy_rhs(model, params)
 
@@ -229,7 +280,7 @@ def simulate(
         grid, X, notes = _locate_event(event, stop, g, rhs, grid, X, float(dt))
     wall = time.perf_counter() - start
     U, mask = _record_inputs(law, grid, X)
-    return Trajectory(
+    traj = Trajectory(
         t=grid, x=X, u=U,
         state_names=model.state_names, input_names=model.input_names,
         state_units=tuple(s.unit for s in model.states),
@@ -237,6 +288,8 @@ def simulate(
         model=model.name, method=stepper.name, dt=float(dt), saturated=mask,
         n_evals=int(n_evals), wall_time=wall, notes=notes,
     )  # fmt: skip
+    _warn_saturation(traj)
+    return traj
 
 
 def _event_stop(

@@ -5,18 +5,15 @@ grid, ``x`` of shape (K+1, N, n). It writes CSV (long format for a batch) and NP
 pickles: names and metadata are stored as string arrays) and reads NPZ back exactly, and
 plots its states grouped by unit.
 
-Files are written atomically: to a temporary file in the target directory, then renamed, so a
-failed write never leaves a partial file.
+Files are written atomically (:func:`symdyn.files.atomic_write`: a temporary file in the
+target directory, then renamed), so a failed write never leaves a partial file.
 """
 
 from __future__ import annotations
 
-import contextlib
-import errno
 import os
 import sys
-import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -24,6 +21,7 @@ from typing import IO, Any
 import numpy as np
 
 from .errors import ModelError, ShapeError, TrajectoryFileError
+from .files import atomic_write
 
 __all__ = ["Trajectory", "TrajectoryFileError", "NPZ_FORMAT"]
 
@@ -39,30 +37,6 @@ def _readonly(value: Any, dtype: type) -> np.ndarray:
     arr = np.array(value, dtype=dtype)  # a copy: the trajectory owns its data
     arr.setflags(write=False)
     return arr
-
-
-def _write_atomically(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> Path:
-    target = Path(path)
-    if target.is_dir():
-        raise IsADirectoryError(errno.EISDIR, "cannot write a file over a directory", str(target))
-    folder = target.parent
-    if not folder.is_dir():
-        raise FileNotFoundError(
-            errno.ENOENT, f"directory {str(folder)!r} does not exist", str(target)
-        )
-    try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
-    except OSError as exc:
-        raise type(exc)(exc.errno, f"cannot write in {str(folder)!r}", str(target)) from exc
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return target
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -213,7 +187,7 @@ class Trajectory:
             np.savetxt(fh, table, fmt="%.17g", delimiter=",", header=",".join(header),
                        comments="", encoding="utf-8")  # fmt: skip
 
-        return _write_atomically(path, write)
+        return atomic_write(path, write)
 
     def to_npz(self, path: str | os.PathLike[str]) -> Path:
         """Write an NPZ file (exactly at ``path``: no ``.npz`` is appended) that
@@ -228,7 +202,7 @@ class Trajectory:
         arrays |= {name: np.asarray(getattr(self, name)) for name in _ARRAYS}
         arrays |= {name: np.array(getattr(self, name), dtype=str) for name in _NAMES}
         arrays |= {name: np.array(getattr(self, name)) for name in _SCALARS}
-        return _write_atomically(path, lambda fh: np.savez(fh, **arrays))
+        return atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
     @classmethod
     def from_npz(cls, path: str | os.PathLike[str]) -> Trajectory:

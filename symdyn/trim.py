@@ -1,9 +1,12 @@
 """Trim: inputs (and optionally some states) that make the state derivatives vanish.
 
 ``trim(model, x={...}, free_states=[...])`` solves ``f(x, u) = 0`` for the inputs and the
-named free states, the other states held at given values (0 by default). It tries sympy first
-(exact and symbolic in the parameters: the quadrotor's hover gives ``T_i = m g / 4``) under a
-time budget, then scipy's bounded least squares. Unknowns that the equations leave free (the
+named free states, the other states held at given values (0 by default). Where the equations
+are linear in the unknowns, sympy solves them exactly and symbolically in the parameters (the
+quadrotor's hover gives ``T_i = m g / 4``); otherwise scipy's bounded least squares does. The
+choice is made by that structure alone, never by how long sympy takes, so a trim is the same
+on every machine; sympy's ``solve`` on nonlinear equations is used only when asked for
+(``method="symbolic"``), under a time guard that raises rather than changes the answer. Unknowns that the equations leave free (the
 point-mass spacecraft's opposing thrusters) are set to their lower bound, the least actuation.
 
 There is no silent failure: inconsistent equations (no trim exists), a trim that needs an
@@ -21,8 +24,9 @@ import numpy as np
 import sympy as sp
 from scipy.optimize import least_squares
 
-from ._budget import check_budget, run_within_budget
-from .errors import ModelError, SymbolicBudgetExceeded, TrimError
+from . import _budget
+from ._budget import check_budget
+from .errors import ModelError, TrimError, UnknownMethodError
 from .model import TIME, Model, OperatingPoint
 from .operating_point import PointValues, resolve_point
 
@@ -107,15 +111,19 @@ def _bounds(model: Model, unknowns: list[sp.Symbol], params: Mapping[str, float]
     return lo, hi
 
 
+def _is_linear(eqs: list[sp.Expr], unknowns: list[sp.Symbol]) -> bool:
+    try:
+        sp.linear_eq_to_matrix(eqs, unknowns)
+    except (ValueError, sp.polys.polyerrors.PolynomialError):  # sympy's NonlinearError
+        return False
+    return True
+
+
 def _solve_symbolic(
     eqs: list[sp.Expr], unknowns: list[sp.Symbol]
 ) -> tuple[list[dict[sp.Symbol, sp.Expr]], bool]:
     """All solutions as dicts, and whether the system is linear (an empty answer is proof)."""
-    try:
-        sp.linear_eq_to_matrix(eqs, unknowns)
-        linear = True
-    except (ValueError, sp.polys.polyerrors.PolynomialError):  # sympy's NonlinearError
-        linear = False
+    linear = _is_linear(eqs, unknowns)
     if linear:
         solutions = [dict(zip(unknowns, sol)) for sol in sp.linsolve(eqs, unknowns)]
     else:
@@ -170,9 +178,11 @@ def trim(
     params : mapping of str to float, optional
         Parameter values (checked) for the bounds check and the numeric search.
     method : {"auto", "symbolic", "numeric"}
-        ``"auto"`` tries sympy under ``budget`` seconds, then scipy.
-    budget : float
-        Seconds allowed for the symbolic solve.
+        ``"auto"``: sympy where the equations are linear in the unknowns, scipy otherwise.
+        ``"symbolic"``: sympy in every case (``solve`` for nonlinear equations).
+    budget : float or None
+        Seconds allowed for a symbolic solve (``None``: no limit). Running past it raises
+        :class:`~symdyn.errors.SymbolicBudgetExceeded`; it never switches methods.
 
     Returns
     -------
@@ -182,6 +192,10 @@ def trim(
     ------
     TrimError
         No trim exists, a trim needs inputs outside their bounds, or none was found.
+    SymbolicBudgetExceeded
+        A symbolic solve ran past ``budget``.
+    UnknownMethodError
+        ``method`` is not one of the three.
 
     Examples
     --------
@@ -219,18 +233,18 @@ def trim(
     solved: dict[sp.Symbol, sp.Expr] | None = None
     free: list[sp.Symbol] = []
     used: Literal["symbolic", "numeric"] = "numeric"
-    if method in ("auto", "symbolic"):
-        try:
-            solutions, linear = run_within_budget(
-                lambda: _solve_symbolic(eqs, unknowns),
-                check_budget(budget),
-                f"symbolic trim of {model.name!r}",
-                "trim(..., method='numeric')",
-            )
-        except SymbolicBudgetExceeded:
-            if method == "symbolic":
-                raise
-            solutions, linear = [], False
+    if method not in ("auto", "symbolic", "numeric"):
+        raise UnknownMethodError(
+            f"unknown trim method {method!r}; valid methods are: auto, symbolic, numeric"
+        )
+    seconds = check_budget(budget)
+    if method == "symbolic" or (method == "auto" and _is_linear(eqs, unknowns)):
+        solutions, linear = _budget.run_within_budget(
+            lambda: _solve_symbolic(eqs, unknowns),
+            seconds,
+            f"symbolic trim of {model.name!r}",
+            "trim(..., method='numeric')",
+        )
         if linear and not solutions:
             raise TrimError(
                 f"no trim of {model.name!r} exists: f = 0 has no solution for "

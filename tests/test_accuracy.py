@@ -13,9 +13,11 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+import symdyn.accuracy
 from symdyn import list_models, load_model
 from symdyn.accuracy import compare_to_golden, linearization_accuracy
 
@@ -85,14 +87,15 @@ def test_a_worse_linearisation_fails_the_golden_comparison():
     report = linearization_accuracy(load_model("bicycle"), "straight")
     golden = json.loads((GOLDEN / "bicycle-straight.json").read_text())
     assert compare_to_golden(report, golden) == []
+    # 10x the error plus 10x its noise floor: what a dropped term does, far beyond a libm's ulps
     worse = dataclasses.replace(
         report,
         directions=tuple(
             dataclasses.replace(
                 d,
-                error_at_reference=2 * d.error_at_reference + 1e-9,
+                error_at_reference=10 * (d.error_at_reference + d.error_noise),
                 envelope=0.5 * d.envelope,
-                response_error=2 * d.response_error + 1e-9,
+                response_error=10 * (d.response_error + d.response_noise),
             )  # fmt: skip
             for d in report.directions
         ),
@@ -101,6 +104,58 @@ def test_a_worse_linearisation_fails_the_golden_comparison():
     assert any("error" in p and "exceeds golden" in p for p in problems)
     assert any("envelope" in p and "below golden" in p for p in problems)
     assert any("response error" in p for p in problems)
+
+
+def test_noise_level_differences_pass_the_golden_comparison():
+    """The case that failed on a second machine: mars_entry's h response error 9.486e-10 against
+    a golden 9.404e-10, and an exact direction's remainder of one ulp of 5800 against another
+    ulp. Both are noise by the code's own classification, so they pass; every golden file
+    states its tolerances."""
+    golden = json.loads((GOLDEN / "mars_entry-entry.json").read_text())
+    assert golden["tolerances"] == dict(symdyn.accuracy.TOLERANCES)
+    g = {d["name"]: d for d in golden["directions"]}
+    report = linearization_accuracy(load_model("mars_entry"), "entry")
+    noisier = dataclasses.replace(
+        report,
+        directions=tuple(
+            dataclasses.replace(
+                d,
+                error_at_reference=g[d.name]["error_at_reference"] + 2 * math.ulp(5800.0),
+                response_error=g[d.name]["response_error"] * 1.01,
+            )
+            if d.expected_order is None
+            else d
+            for d in report.directions
+        ),
+    )
+    assert compare_to_golden(noisier, golden) == []
+
+
+@pytest.mark.parametrize(
+    ("name", "point", "row", "column"),
+    [("bicycle", "straight", "y", "theta"), ("quadrotor", "hover", "vy", "phi"),
+     ("mars_entry", "entry", "gamma", "V")],
+)  # fmt: skip
+def test_a_wrong_sign_in_A_fails_the_golden_comparison(name, point, row, column, monkeypatch):
+    """Mutation test: the golden check must catch a real regression (one entry of A with the
+    wrong sign) on every model, whatever headroom it leaves for noise."""
+    model = load_model(name)
+    i, j = model.state_names.index(row), model.state_names.index(column)
+    exact = symdyn.accuracy.linearize
+
+    def wrong(*args, **kwargs):
+        lin = exact(*args, **kwargs)
+        A = np.array(lin.A, dtype=float)
+        assert A[i, j] != 0
+        A[i, j] = -A[i, j]
+        return dataclasses.replace(lin, A=A)
+
+    monkeypatch.setattr(symdyn.accuracy, "linearize", wrong)
+    report = linearization_accuracy(model, point, directions=[column])
+    golden = json.loads((GOLDEN / f"{name}-{point}.json").read_text())
+    golden["directions"] = [d for d in golden["directions"] if d["name"] == column]
+    problems = compare_to_golden(report, golden)
+    assert any(f"direction {column}: error" in p for p in problems), problems
 
 
 def test_bad_accuracy_requests():

@@ -108,6 +108,23 @@ def test_unknown_model_exits_2_and_names_the_valid_models() -> None:
     assert all(name in result.output for name in BUILTIN)
 
 
+def test_missing_model_file_exits_2_saying_no_such_file() -> None:
+    result = run("show", "path/to/file.py")
+    assert result.exit_code == 2
+    assert "no such model file: path/to/file.py" in result.output
+    assert "unknown model" not in result.output
+
+
+def test_help_first_line_says_what_the_tool_does() -> None:
+    """The group's first help line lists the stages, not only models and show."""
+    result = run("--help")
+    assert result.exit_code == 0
+    lines = result.output.splitlines()
+    first = next(line for line in lines[1:] if line.strip())  # after "Usage: ..."
+    for word in ("linearis", "discretis", "simulate", "generate", "Monte-Carlo"):
+        assert word in first, (word, first)
+
+
 def test_option_layout_x_moves_the_rotor_arms() -> None:
     plus, cross = show_json("quadrotor"), show_json("quadrotor", "-o", "layout=x")
     assert not any("sqrt(2)" in f for f in plus["f"])

@@ -59,6 +59,17 @@ def test_linearize_non_equilibrium_warns_on_stderr():
     assert json.loads(result.stdout)["f0"] == [1.0, 0.0, 0.0]
 
 
+def test_linearize_symbolic_non_equilibrium_warns_as_the_numeric_one():
+    """The bicycle driving straight (x' = v) is no equilibrium, exact or numeric."""
+    args = ("linearize", "bicycle", "--at", "straight", "--format", "json")
+    numeric = CliRunner().invoke(main, list(args))
+    symbolic = CliRunner().invoke(main, [*args, "--symbolic"])
+    assert symbolic.exit_code == 0, symbolic.output
+    assert "not an equilibrium" in symbolic.stderr
+    assert symbolic.stderr == numeric.stderr
+    assert json.loads(symbolic.stdout)["f0"] == ["v", 0.0, 0.0]
+
+
 def test_linearize_symbolic_json_has_expressions():
     result = run("linearize", "bicycle", "--at", "straight", "--symbolic", "--format", "json")
     assert result.exit_code == 0, result.output

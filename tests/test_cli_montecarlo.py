@@ -16,7 +16,7 @@ from click.testing import CliRunner
 
 from symdyn import load_model
 from symdyn.cli import main
-from symdyn.montecarlo import load_campaign, load_spec, run_campaign
+from symdyn.montecarlo import load_campaign, load_spec, run_campaign, storage
 
 SPEC = """\
 seed = 11
@@ -150,3 +150,106 @@ def test_report_by_a_discrete_column(tmp_path):
     # ten samples of a continuous column: ten groups of one, too few for a footprint
     bad = _invoke("report", str(out), "--by", "params.beta")
     assert bad.exit_code == 2 and "at least 3 points" in bad.output
+
+
+@pytest.fixture(scope="module")
+def edl_campaign(tmp_path_factory) -> Path:
+    """A small campaign of the README's built-in spec whose event-fixed h varies by rounding.
+
+    The parachute deploys at h = 10 km; the README's 10 000-sample run (C backend) ended 9999
+    samples there exactly and one (sample 7235) one ulp above. This campaign's h is set the
+    same way: every 7th sample one ulp above 10 km, through the storage API.
+    """
+    out = tmp_path_factory.mktemp("edl") / "edl"
+    run = _invoke("run", "mars_entry", "--spec", "mars_entry_edl", "--n", "60", "--out",
+                  str(out), "--backend", "numpy", "--no-progress")  # fmt: skip
+    assert run.exit_code == 0, run.output
+    path = storage.chunk_path(out, 0)
+    with np.load(path) as chunk:
+        columns = {name: chunk[name] for name in chunk.files}
+    assert (columns["status"] == 0).all()
+    # 4 eps: the located h is 10 km to a few roundings (see stats.CONSTANT_EPS), whatever the
+    # backend; the ulp steps set below are the variation under test
+    np.testing.assert_allclose(columns["h"], 10_000.0, rtol=4 * np.finfo(float).eps)
+    columns["h"] = np.full_like(columns["h"], 10_000.0)
+    columns["h"][::7] = np.nextafter(10_000.0, np.inf)
+    storage.write_chunk(out, 0, columns)
+    return out
+
+
+def test_report_of_a_rounding_constant_column(edl_campaign, tmp_path):
+    """h varies by one ulp: the plot is written, and its statistics show zero spread."""
+    h = load_campaign(edl_campaign).columns["h"]
+    assert np.ptp(h) > 0
+    plot = tmp_path / "footprint.png"
+    drawn = _invoke("report", str(edl_campaign), "--plot", str(plot))
+    assert drawn.exit_code == 0, drawn.output
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    row = next(line.split() for line in drawn.stdout.splitlines() if line.split()[:1] == ["h"])
+    assert row[1:4] == ["m", "10000", "0"]  # unit, mean, std
+    assert set(row[4:]) == {"10000"}  # min, percentiles, max
+    report = json.loads(_invoke("report", str(edl_campaign), "--format", "json").output)
+    column = report["columns"]["h"]
+    assert column["std"] == 0.0
+    assert column["min"] == column["max"] == column["mean"] == 10_000.0
+    assert column["percentiles"] == [10_000.0] * len(report["percentiles"])
+    names = report["covariance"]["names"]
+    matrix = np.array(report["covariance"]["matrix"])
+    np.testing.assert_array_equal(matrix[names.index("h")], 0.0)
+
+
+def test_report_footprint_on_a_rounding_constant_column_exits_2(edl_campaign):
+    result = _invoke("report", str(edl_campaign), "--footprint", "s,h")
+    assert result.exit_code == 2, result.output
+    assert "'h' is constant" in result.output
+
+
+def test_plotting_failure_exits_1_not_2(edl_campaign, tmp_path, monkeypatch):
+    """A failure inside matplotlib is no usage error: exit 1, the cause named."""
+    from symdyn.montecarlo import plots
+
+    def broken(*args, **kwargs):
+        raise ValueError("Too many bins for data range. Cannot create 50 finite-sized bins.")
+
+    monkeypatch.setattr(plots, "plot_histograms", broken)
+    plot = tmp_path / "f.png"
+    result = _invoke("report", str(edl_campaign), "--plot", str(plot))
+    assert result.exit_code == 1, result.output
+    assert "cannot plot the report: " in result.output and "Too many bins" in result.output
+    assert "Usage:" not in result.output and not plot.exists()
+    # the usage errors stay usage errors
+    bad_dir = _invoke("report", str(tmp_path / "nothing"), "--plot", str(plot))
+    assert bad_dir.exit_code == 2 and "no manifest.json" in bad_dir.output
+    bad_by = _invoke("report", str(edl_campaign), "--by", "nothing", "--plot", str(plot))
+    assert bad_by.exit_code == 2 and "no column 'nothing'" in bad_by.output
+
+
+@pytest.mark.parametrize("h_up", [False, True], ids=["exact", "one-ulp"])
+def test_report_figure_shows_a_constant_end_state_as_its_value(edl_campaign, tmp_path,
+                                                               monkeypatch, h_up):  # fmt: skip
+    """h exactly 10 km, or one ulp above in some samples: either way a panel 'h: constant',
+    beside the histograms of the other end states."""
+    import shutil
+
+    from symdyn.montecarlo import plots
+
+    out = tmp_path / "copy"
+    shutil.copytree(edl_campaign, out)
+    if not h_up:
+        with np.load(storage.chunk_path(out, 0)) as chunk:
+            columns = {name: chunk[name] for name in chunk.files}
+        columns["h"] = np.full_like(columns["h"], 10_000.0)
+        storage.write_chunk(out, 0, columns)
+    titles: list[str] = []
+    real = plots.plot_histograms
+
+    def spy(*args, **kwargs):
+        axes = real(*args, **kwargs)
+        titles.extend(ax.get_title() for ax in axes)
+        return axes
+
+    monkeypatch.setattr(plots, "plot_histograms", spy)
+    result = _invoke("report", str(out), "--plot", str(tmp_path / "f.png"))
+    assert result.exit_code == 0, result.output
+    assert [t.split(":")[0] for t in titles] == ["t_end", "h", "V", "gamma", "s"]
+    assert titles[1] == "h: constant"

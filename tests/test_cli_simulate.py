@@ -184,6 +184,15 @@ def test_negative_thrust_is_saturated_to_free_fall():
     np.testing.assert_allclose(others, 0.0, atol=1e-12)
 
 
+def test_saturation_is_reported_once_naming_the_inputs():
+    """The API's SaturationWarning is the report: on stderr, once, not a second own line."""
+    result = run(*FALLING)
+    assert result.exit_code == 0, result.output
+    assert result.output.count("101 of 101 grid times") == 1  # stdout and stderr together
+    assert "101 of 101 grid times" in result.stderr and "(T1, T2, T3, T4)" in result.stderr
+    assert "saturated" not in result.stdout and "clipped" not in result.stdout
+
+
 def test_free_fall_with_the_default_linear_drag():
     # m vz' = m g - D vz from rest: vz = (m g / D)(1 - e^(-D t / m)),
     # z = (m g / D)(t - (m / D)(1 - e^(-D t / m)))

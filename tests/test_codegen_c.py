@@ -291,6 +291,24 @@ def test_zoh_keeps_the_offset_of_a_non_equilibrium(compiled):
     assert_close(got.offset, expected.offset, 1e-12)
 
 
+@pytest.mark.parametrize("dt", [0.01, 0.1, 1.0])
+def test_zoh_without_closed_form_is_the_series_everywhere(compiled, dt):
+    """mars_entry's h, V, gamma form a cycle, so no closed form is attempted (a decision by
+    structure, not by how long sympy takes); the series alone must still give the ZOH.
+    Reference: discretize_linearization of the numeric linearisation (Van Loan, scipy's expm),
+    offset included. Both are double-precision exponentials of the same matrix: 1e-12 of the
+    largest entry leaves three orders of magnitude above their rounding (~1e-15)."""
+    lib = compiled("mars_entry")
+    header = (lib.library.parent / "mars_entry.h").read_text()
+    assert "#define MARS_ENTRY_HAS_ZOH 1" in header
+    assert "No closed form is used: the block of states h, V, gamma, s has a cycle" in header
+    lin = symdyn.linearize(lib.model, "entry", warn=False)
+    expected = symdyn.discretize_linearization(lin, dt)
+    got = lib.zoh(dt=dt)
+    for part in ("Ad", "Bd", "offset"):
+        assert_close(getattr(got, part), getattr(expected, part), 1e-12)
+
+
 # ------------------------------------------------------------------------ the files
 
 

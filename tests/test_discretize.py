@@ -202,9 +202,10 @@ def test_symbolic_zoh_double_integrator_is_the_lecture_closed_form():
 
 def test_symbolic_zoh_hover_matches_numeric():
     """Exact ZOH of the 12x12 hover model at the default values and dt = 0.05 equals the
-    numeric (Van Loan) ZOH to 1e-12. budget=20 bounds its time (about a second)."""
+    numeric (Van Loan) ZOH to 1e-12. budget=None: it takes seconds (3 s measured on a
+    loaded 2-core machine), and how many is no part of this test's verdict."""
     A, B = hover_AB()
-    d = discretize_symbolic(A, B, dt, "zoh", budget=20)
+    d = discretize_symbolic(A, B, dt, "zoh", budget=None)
     values = HOVER_VALUES | {dt: sp.Rational(1, 20)}
     ref = discretize(numeric(A, HOVER_VALUES), numeric(B, HOVER_VALUES), DT)
     np.testing.assert_allclose(numeric(d.Ad, values), ref.Ad, rtol=0, atol=1e-12)

@@ -42,7 +42,9 @@ def test_symbolic_hover_zoh_evaluates_to_the_numeric_one():
     """The headline: exact Ad(dt, p), Bd(dt, p) of the quadrotor hover model."""
     model = load_model("quadrotor")
     dt = sp.Symbol("dt", positive=True)
-    d = discretize_linearization(linearize_symbolic(model, "hover"), dt)
+    # budget=None: the exact 12x12 ZOH takes seconds (3 s measured on a loaded 2-core
+    # machine, a sixth of the default budget), and how many is no part of the verdict
+    d = discretize_linearization(linearize_symbolic(model, "hover"), dt, budget=None)
     assert d.offset is None and d.Ad.free_symbols <= {dt, *model.p}
     values = {s: sp.Rational(repr(v)) for s, v in zip(model.p, model.defaults.values())}
     values[dt] = sp.Rational(1, 50)
@@ -138,7 +140,9 @@ def test_evaluating_the_exact_hover_zoh_and_its_generic_singularity():
     """Ad(dt, p) holds m/D terms: valid for D != 0; at D = 0 evaluate() refuses instead of nan."""
     model = load_model("quadrotor")
     dt = sp.Symbol("dt", positive=True)
-    d = discretize_linearization(linearize_symbolic(model, "hover"), dt)
+    # budget=None: the exact 12x12 ZOH takes seconds (3 s measured on a loaded 2-core
+    # machine, a sixth of the default budget), and how many is no part of the verdict
+    d = discretize_linearization(linearize_symbolic(model, "hover"), dt, budget=None)
     numeric = d.evaluate({**model.defaults, "dt": 0.02})
     lin = linearize(model, "hover")
     ref = discretize(lin.A, lin.B, 0.02)

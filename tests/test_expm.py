@@ -8,6 +8,7 @@ the defining ODE d/dt e^{At} = A e^{At}, e^{A 0} = I.
 
 from __future__ import annotations
 
+import re
 import signal
 import threading
 import time
@@ -47,6 +48,16 @@ def at_values(E: sp.Matrix, values: dict, time_: float = T) -> np.ndarray:
 
 
 def scipy_reference(A: sp.Matrix, values: dict, time_: float = T) -> np.ndarray:
+    """scipy's expm at the same values. Its error is what the tolerances of the comparisons
+    with at_values (exact to 30 digits) must cover. Scaling and squaring with a Pade
+    approximant is backward stable, and these matrices (|A t|_1 <= 3.7) are well
+    conditioned, so any BLAS/LAPACK, CPU or rounding of its products is off by a few ulps:
+    measured <= 1 ulp of max |E| here (4.4e-16 absolute for the hover, whose entries reach
+    3.6, 2.2e-16 for the upper triangular case, less for the rest). 1e-14 (45 ulps of 1;
+    1e-12 for the hover) leaves a wide margin. The structural zeros of triangular cases stay
+    exactly zero on every machine (products of triangular matrices are triangular, and the
+    Pade denominator, close to I, is factored without row exchanges), which the rtol-only
+    comparisons rely on."""
     return scipy.linalg.expm(np.array(A.xreplace(values), dtype=float) * time_)
 
 
@@ -144,12 +155,12 @@ def test_block_diagonal_mix_is_decoupled():
     assert E[0, 1] == 0 and E[1, 2] == 0  # no coupling appears between blocks
 
 
-def test_hover_quadrotor_12x12_is_exact_and_fast():
+def test_hover_quadrotor_12x12_is_exact():
     """The linearised quadrotor at hover with drag (eigenvalues 0 and -D/m): against scipy at
-    D = 0.1, m = 1, g = 9.81, t = 0.37, and the defining ODE. budget=10 makes "completes in a
-    few seconds" part of the test (it takes well under one)."""
+    D = 0.1, m = 1, g = 9.81, t = 0.37, and the defining ODE. budget=None: how long sympy
+    takes depends on the machine and its load, and is no part of this test's verdict."""
     A = hover_A(D, m, g)
-    E = expm_symbolic(A, t, budget=10)
+    E = expm_symbolic(A, t, budget=None)
     values = {D: 0.1, m: 1.0, g: 9.81}
     np.testing.assert_allclose(at_values(E, values), scipy_reference(A, values), atol=1e-12)
     assert is_zero(E.diff(t) - A * E)
@@ -195,6 +206,8 @@ def test_symbolic_matrix_to_expm_numeric_is_refused():
     with pytest.raises(SymbolicMatrixError, match="t is symbolic"):
         expm_numeric([[0.0, 1.0], [0.0, 0.0]], t)
     numbers_only = sp.Matrix([[0, sp.Rational(1, 2)], [0, sp.pi]])
+    # rtol 1e-15 is no cross-machine comparison: float(pi) is the correctly rounded double,
+    # as np.pi, so both sides are scipy's expm of the same doubles in the same process
     np.testing.assert_allclose(
         expm_numeric(numbers_only, T),
         scipy.linalg.expm(np.array([[0, 0.5], [0, np.pi]]) * T),
@@ -267,23 +280,45 @@ def dense_symbolic(n: int) -> sp.Matrix:
 
 def test_budget_stops_a_hard_case_and_restores_the_previous_handler():
     """A dense 5x5 symbolic matrix (a quintic characteristic polynomial) cannot finish; with
-    budget=0.5 it stops within about a second, and the caller's SIGALRM handler and timer are
-    back in place afterwards."""
+    budget=0.5 it is stopped, and the caller's SIGALRM handler and timer are back in place
+    afterwards (the timer resumed, charged with the time that passed).
+
+    Robust on a slow or loaded machine: the stop is checked by what the error reports and
+    by the state of the handler and timer, and the only bound on elapsed time is a generous
+    one (below)."""
     fired = []
 
     def previous_handler(signum, frame):
         fired.append(signum)
 
+    caller_delay = 600.0  # the caller's own timer: far longer than this test can take
     old = signal.signal(signal.SIGALRM, previous_handler)
     try:
-        signal.setitimer(signal.ITIMER_REAL, 30.0)  # the caller's own, longer timer
         start = time.monotonic()
-        with pytest.raises(SymbolicBudgetExceeded, match=r"ran 0\.\d+ s .* use expm_numeric"):
+        signal.setitimer(signal.ITIMER_REAL, caller_delay)
+        with pytest.raises(
+            SymbolicBudgetExceeded,
+            match=r"expm_symbolic ran \d+\.\d\d s and was stopped at its budget of 0\.5 s: "
+            r"use expm_numeric",
+        ) as info:
             expm_symbolic(dense_symbolic(5), t, budget=0.5)
-        assert time.monotonic() - start < 2.0
-        assert signal.getsignal(signal.SIGALRM) is previous_handler
         remaining, _ = signal.getitimer(signal.ITIMER_REAL)
-        assert 25.0 < remaining <= 30.0
+        elapsed = time.monotonic() - start
+        # the reported run time: not before the budget (SIGALRM never comes early), and no
+        # longer than the call took (0.005: the message's rounding to 2 decimals)
+        reported = float(re.search(r"ran (\d+\.\d\d) s", str(info.value)).group(1))
+        assert 0.5 - 0.005 <= reported <= elapsed + 0.005
+        # Promptness is the feature, so it keeps a bound, sized for any machine: unguarded,
+        # this case runs for hours; guarded, the alarm lands at 0.5 s and is acted on at the
+        # next bytecode (a long C call inside sympy can delay that). 60 s = 120 budgets is
+        # crossed only by a guard that failed, never by a slow or loaded machine.
+        assert elapsed < 60.0
+        assert signal.getsignal(signal.SIGALRM) is previous_handler
+        # resumed, not restarted: charged at least the budget's 0.5 s; and not charged more
+        # than the time that passed (2 * elapsed covers the few statements between the
+        # module's clock reading and its pause of the timer, however the machine stretches
+        # them); 0.01 s for the timer's and the clock's granularity
+        assert caller_delay - 2 * elapsed - 0.01 <= remaining <= caller_delay - 0.5 + 0.01
         assert fired == []
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
@@ -320,8 +355,16 @@ def test_a_caller_timer_due_during_the_computation_fires_just_after():
     old = signal.signal(signal.SIGALRM, lambda signum, frame: fired.append(signum))
     try:
         signal.setitimer(signal.ITIMER_REAL, 1e-3)
-        E = expm_symbolic(hover_A(D, m, g), t, budget=10)
-        time.sleep(0.05)
+        # A finite budget, so that the guard (which pauses the caller's timer) is in force,
+        # but one that no machine runs out of: this test is about the caller's timer, not
+        # speed. The hover case takes far longer than 1 ms: were the timer not paused, it
+        # would fall due into the guard's handler and end the call with
+        # SymbolicBudgetExceeded.
+        E = expm_symbolic(hover_A(D, m, g), t, budget=3600)
+        # resumed with at least 1 ms left: wait for it (the 60 s only bounds a broken timer)
+        deadline = time.monotonic() + 60.0
+        while not fired and time.monotonic() < deadline:
+            time.sleep(1e-3)
         assert fired == [signal.SIGALRM]
         assert E[0, 0] == 1
     finally:

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+import ast
 import builtins
 import sys
-import time
 
 import pytest
 import sympy as sp
 
-from symdyn import SymdynError, UndeclaredSymbolError
+from symdyn import SymdynError, UndeclaredSymbolError, expressions
 from symdyn.expressions import (
     DEFAULT_FUNCTIONS,
     MAX_DEPTH,
@@ -284,16 +284,29 @@ def test_depth_limit_but_long_sums_are_fine():
     assert parse_expression(terms, NAMES) == 400 * x + 400 * y
 
 
-def test_huge_exact_powers_are_refused_quickly():
-    """Reference: 9**9**9 has 370 million digits; computing it would hang the caller."""
-    start = time.perf_counter()
+def test_huge_exact_powers_are_refused_before_any_work(monkeypatch):
+    """Reference: 9**9**9 has 370 million digits; computing it would hang the caller. A bound
+    on work, not on seconds (which depend on the machine): every exact power the reader does
+    compute is recorded, and none may exceed 10**6 bits (a millisecond's work anywhere)."""
+    real_pow = expressions._BINARY[ast.Pow]
+    computed_bits = []
+
+    def counting_pow(base, exponent):
+        if base.is_Rational and exponent.is_Rational and base not in (0, 1, -1):
+            p, q = sp.fraction(base)
+            size = abs(float(exponent)) * max(int(p).bit_length(), int(q).bit_length())
+            assert size <= 10**6, f"the reader computed {base}**{exponent} (~{size:.3g} bits)"
+            computed_bits.append(size)
+        return real_pow(base, exponent)
+
+    monkeypatch.setitem(expressions._BINARY, ast.Pow, counting_pow)
     for text in ("9**9**9", "10**10**6", "(10**100)**10000", "2**(10**6/3)"):
         with pytest.raises(ExpressionError, match="too large"):
             parse_expression(text, NAMES)
     assert parse_expression("2**100", NAMES) == sp.Integer(2) ** 100
     assert parse_expression("x**(10**10)", NAMES) == x ** (10**10)
     assert parse_expression("2.0**10**10", NAMES).is_Float
-    assert time.perf_counter() - start < 2.0
+    assert computed_bits  # the recorder saw the small powers (9**9, 10**100, ...): it is wired in
 
 
 @pytest.mark.parametrize("text", [1, 1.5, None, b"x", sp.Symbol("x")])

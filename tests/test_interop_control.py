@@ -1,4 +1,4 @@
-"""The hand-off to python-control: to_ss, to_nlsys and lqr.
+"""The hand-off to python-control: to_ss (continuous and discrete), to_nlsys, lqr and dlqr.
 
 References, per test: the Linearization itself (what to_ss must copy exactly); the hover
 eigenvalues by hand (A is block triangular: nine zeros and -D/m three times) and numpy's
@@ -6,7 +6,9 @@ eigvals; scipy's solve_ivp on the model's own f (model.evaluate), independent of
 python-control; the Taylor remainder of the linearisation, O(eps^2), seen as an error ratio of
 4 when eps halves; the closed-form circular arc of the kinematic bicycle at constant steering;
 the lecture's bicycle linearisation A = [[0, v], [0, 0]], B = [0, v/L]; the Riccati equation
-itself and scipy's solve_continuous_are; the PBH test done by hand for the parked bicycle.
+itself and scipy's solve_continuous_are; the PBH test done by hand for the parked bicycle;
+for discretisations python-control's own c2d of the continuous system, control.dlqr, the
+discrete Riccati equation itself and scipy's solve_discrete_are.
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
+import sympy as sp
 
+import symdyn
 from symdyn import (
     Input,
     Model,
@@ -29,11 +33,14 @@ from symdyn import (
     ParameterError,
     ShapeError,
     State,
+    SymbolicMatrixError,
+    discretize,
+    discretize_linearization,
     linearize,
     linearize_symbolic,
     load_model,
 )
-from symdyn.interop.control import OFFSET_INPUT, lqr, to_nlsys, to_ss
+from symdyn.interop.control import OFFSET_INPUT, dlqr, lqr, to_nlsys, to_ss
 
 # solve_ivp and python-control's input_output_response get the same tolerances, so they can
 # be compared to 1e-6 with three orders of magnitude to spare.
@@ -123,7 +130,7 @@ def test_to_ss_response_matches_the_nonlinear_model_to_second_order(quad, hover)
 
 
 def test_to_ss_refuses_a_symbolic_linearization(bicycle):
-    lin = linearize_symbolic(bicycle, "straight")
+    lin = linearize_symbolic(bicycle, "straight", warn=False)
     with pytest.raises(ModelError, match=r"symbolic.*linearize\(model"):
         to_ss(lin)
     with pytest.raises(ModelError, match="symbolic"):
@@ -305,6 +312,126 @@ def test_lqr_checks_the_weights(hover):
     # python-control returns K = 0 and the open-loop poles here, without an error
     with pytest.raises(ModelError, match="not seen by Q"):
         lqr(hover, np.zeros((12, 12)), np.eye(4))
+
+
+# ------------------------------------------------------------------- discrete: to_ss
+# python-control's c2d names of symdyn's methods; both call scipy's cont2discrete or the same
+# formulas, so Ad and Bd agree to round-off (1e-13 relative leaves a hundredfold margin).
+C2D = {"zoh": "zoh", "foh": "foh", "tustin": "tustin", "euler": "euler",
+       "backward-euler": "backward_diff"}  # fmt: skip
+DT = 0.01
+
+
+@pytest.mark.parametrize("method", list(C2D))
+def test_discrete_to_ss_is_c2d_of_the_continuous_system(hover, method):
+    """Reference: control.c2d(to_ss(lin), dt) for Ad and Bd. The outputs are the state itself
+    (C = I); D = 0, except first-order hold, whose state is xi = x - Bd1 u so that D = Bd1, as
+    c2d's Dd = D + C Gamma2. (For tustin and backward Euler, c2d pairs the same Ad, Bd with
+    the output of another state, see Discretization's notes: only Ad, Bd are compared.)"""
+    d = discretize_linearization(hover, DT, method)
+    sys_ = to_ss(d)
+    ref = control.c2d(to_ss(hover), DT, C2D[method])
+    assert sys_.dt == DT and sys_.isdtime(strict=True)
+    assert sys_.name == "quadrotor"
+    assert sys_.state_labels == sys_.output_labels == list(hover.state_names)
+    assert sys_.input_labels == list(hover.input_names)
+    scale = np.abs(ref.A).max() + np.abs(ref.B).max()
+    np.testing.assert_allclose(sys_.A, ref.A, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(sys_.B, ref.B, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_array_equal(sys_.C, np.eye(12))
+    if method in ("zoh", "foh", "euler"):  # the same output equation as c2d
+        np.testing.assert_allclose(sys_.C, ref.C, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(sys_.D, ref.D, rtol=0, atol=1e-13 * scale)
+    else:
+        np.testing.assert_array_equal(sys_.D, np.zeros((12, 4)))
+
+
+def test_discrete_to_ss_of_plain_matrices_has_python_controls_names():
+    """Reference: the lecture's double integrator, Ad = [[1, dt], [0, 1]], Bd = [dt^2/2, dt]."""
+    sys_ = to_ss(discretize([[0.0, 1.0], [0.0, 0.0]], [0.0, 1.0], 0.1))
+    assert sys_.dt == 0.1 and sys_.nstates == 2 and sys_.ninputs == 1
+    np.testing.assert_allclose(sys_.B, [[0.005], [0.1]], rtol=1e-15)
+
+
+def test_discrete_to_ss_refuses_the_offset_unless_carried(bicycle):
+    """The bicycle driving straight: the offset x_{k+1} = x_k + v dt is refused as in the
+    continuous to_ss; with allow_offset it is the input f0_offset held at 1, and then the whole
+    system is c2d of the continuous to_ss(lin, allow_offset=True) (the offset discretised as an
+    input held at 1, which is how discretize_linearization defines it)."""
+    lin = straight(bicycle, v=2.0)
+    d = discretize_linearization(lin, 0.5)
+    np.testing.assert_allclose(d.offset, [1.0, 0.0, 0.0], rtol=1e-15)
+    with pytest.raises(ModelError, match="not an equilibrium") as info:
+        to_ss(d)
+    assert "allow_offset=True" in str(info.value)
+    sys_ = to_ss(d, allow_offset=True)
+    assert sys_.input_labels == ["delta", OFFSET_INPUT] and sys_.dt == 0.5
+    np.testing.assert_array_equal(sys_.B[:, 1], d.offset)
+    ref = control.c2d(to_ss(lin, allow_offset=True), 0.5, "zoh")
+    np.testing.assert_allclose(sys_.A, ref.A, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(sys_.B, ref.B, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(sys_.D, np.zeros((3, 2)))
+    at_rest = to_ss(discretize_linearization(linearize(bicycle, "straight", params={"v": 0.0}),
+                                             0.5), allow_offset=True)  # fmt: skip
+    assert at_rest.input_labels == ["delta", OFFSET_INPUT]  # the shape follows the argument
+    np.testing.assert_array_equal(at_rest.B[:, 1], 0.0)
+
+
+def test_discrete_to_ss_asks_to_evaluate_a_symbolic_discretization():
+    """Reference: c2d of the numeric linearisation at the same values (m = 2, dt = 0.1)."""
+    model = load_model("double_integrator")
+    d = discretize_linearization(linearize_symbolic(model, "rest"), sp.Symbol("dt", positive=True))
+    with pytest.raises(SymbolicMatrixError, match=r"evaluate\(") as info:
+        to_ss(d)
+    assert "dt" in str(info.value) and "m" in str(info.value)
+    with pytest.raises(SymbolicMatrixError, match="evaluate"):
+        dlqr(d, np.eye(2), np.eye(1))
+    sys_ = to_ss(d.evaluate({"m": 2.0, "dt": 0.1}))
+    ref = control.c2d(to_ss(linearize(model, "rest", params={"m": 2.0})), 0.1)
+    assert sys_.dt == 0.1 and sys_.state_labels == ["x", "v"] and sys_.input_labels == ["u"]
+    np.testing.assert_allclose(sys_.A, ref.A, rtol=1e-15)
+    np.testing.assert_allclose(sys_.B, ref.B, rtol=1e-15)
+
+
+# ------------------------------------------------------------------------------ dlqr
+def test_dlqr_at_hover_solves_the_discrete_riccati_equation(hover):
+    """References: control.dlqr, scipy's solve_discrete_are, the Riccati residual itself, and
+    numpy's eigenvalues of Ad - Bd K (inside the unit circle)."""
+    d = discretize_linearization(hover, DT)
+    Ad, Bd, Q, R = np.asarray(d.Ad), np.asarray(d.Bd), np.eye(12), np.eye(4)
+    K, S, E = dlqr(d, Q, R)
+    K_ref, S_ref, _ = control.dlqr(Ad, Bd, Q, R)
+    np.testing.assert_array_equal(K, K_ref)  # the checked wrapper, the same numbers
+    S_scipy = scipy.linalg.solve_discrete_are(Ad, Bd, Q, R)
+    # the ARE solvers agree to ~1e-8 of |S| here (S ~ 1e4: Ad has eigenvalues at 1)
+    np.testing.assert_allclose(S, S_scipy, rtol=0, atol=1e-8 * np.abs(S_scipy).max())
+    G = R + Bd.T @ S @ Bd
+    residual = Ad.T @ S @ Ad - S - Ad.T @ S @ Bd @ np.linalg.solve(G, Bd.T @ S @ Ad) + Q
+    assert np.abs(residual).max() <= 1e-8 * np.abs(S).max()
+    np.testing.assert_allclose(K, np.linalg.solve(G, Bd.T @ S @ Ad), rtol=0,
+                               atol=1e-8 * np.abs(K).max())  # fmt: skip
+    closed = np.linalg.eigvals(Ad - Bd @ K)
+    assert np.abs(closed).max() < 1.0
+    np.testing.assert_allclose(np.sort_complex(E), np.sort_complex(closed), atol=1e-9)
+    assert symdyn.dlqr is dlqr
+
+
+def test_dlqr_refuses_what_lqr_refuses(bicycle, hover):
+    with pytest.raises(ModelError, match="not an equilibrium"):
+        dlqr(discretize_linearization(straight(bicycle), DT), np.eye(3), np.eye(1))
+    # a parked bicycle: Ad = I, Bd = 0, no input reaches any state (PBH at z = 1)
+    parked = discretize_linearization(linearize(bicycle, "straight", params={"v": 0.0}), DT)
+    with pytest.raises(ModelError, match=r"not stabilizable.*states x, y, theta"):
+        dlqr(parked, np.eye(3), np.eye(1))
+    d = discretize_linearization(hover, DT)
+    with pytest.raises(ShapeError, match=r"Q must have shape \(12, 12\)"):
+        dlqr(d, np.eye(3), np.eye(4))
+    with pytest.raises(ModelError, match="R must be positive definite"):
+        dlqr(d, np.eye(12), -np.eye(4))
+    with pytest.raises(ModelError, match="not seen by Q"):
+        dlqr(d, np.zeros((12, 12)), np.eye(4))
+    with pytest.raises(ModelError, match="first-order hold"):
+        dlqr(discretize_linearization(hover, DT, "foh"), np.eye(12), np.eye(4))
 
 
 # ----------------------------------------------------------------------------- imports

@@ -134,12 +134,35 @@ def test_non_equilibrium_warns_and_keeps_the_offset():
         linearize(bike, "straight", warn=False)
 
 
+def test_symbolic_non_equilibrium_warns_as_the_numeric_path():
+    """Reference: the bicycle driving straight has x' = v, so f0 = [v, 0, 0] != 0 (lecture 2):
+    linearize_symbolic keeps f0 and says so with linearize's own warning, word for word."""
+    bike = load_model("bicycle")
+    with pytest.warns(NonEquilibriumWarning) as numeric:
+        linearize(bike, "straight")
+    with pytest.warns(NonEquilibriumWarning) as symbolic:
+        lin = linearize_symbolic(bike, "straight")
+    assert lin.f0 == sp.Matrix([bike.symbol("v"), 0, 0])
+    assert [str(w.message) for w in symbolic] == [str(w.message) for w in numeric]
+    assert symbolic[0].filename == __file__  # points at the caller, as linearize's does
+
+
+def test_symbolic_linearization_is_silent_at_an_equilibrium_or_when_asked(quad):
+    """Hover is an equilibrium exactly (f0 = 0 in closed form); the general point is no point."""
+    bike = load_model("bicycle")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert linearize_symbolic(quad, "hover").is_equilibrium
+        linearize_symbolic(bike)
+        assert not linearize_symbolic(bike, "straight", warn=False).is_equilibrium
+
+
 def test_bicycle_equals_lecture_on_the_reduced_state():
     """Lecture: about straight driving,
     d/dt [y, theta] = [[0, v], [0, 0]] [y, theta] + [0, v/L] delta."""
     bike = load_model("bicycle")
     v, L = bike.symbol("v"), bike.symbol("L")
-    lin = linearize_symbolic(bike, "straight").reduce(["y", "theta"])
+    lin = linearize_symbolic(bike, "straight", warn=False).reduce(["y", "theta"])
     assert lin.A == sp.Matrix([[0, v], [0, 0]])
     assert lin.B == sp.Matrix([0, v / L])
     assert lin.is_equilibrium
@@ -150,7 +173,7 @@ def test_bicycle_equals_lecture_on_the_reduced_state():
     np.testing.assert_array_equal(small.B, [[0.0], [1.5]])
     with pytest.raises(ModelError, match="d\\(x\\)/dt on theta"):
         linearize_symbolic(bike, x={"x": 0, "y": 0, "theta": sp.Rational(1, 10)},
-                           u={"delta": 0}).reduce(["x", "y"])  # fmt: skip
+                           u={"delta": 0}, warn=False).reduce(["x", "y"])  # fmt: skip
 
 
 def test_general_point_jacobian_is_symbolic_in_states():

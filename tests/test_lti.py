@@ -50,7 +50,7 @@ def bicycle() -> symdyn.Model:
 @pytest.fixture(scope="module")
 def straight(bicycle: symdyn.Model) -> symdyn.Linearization:
     """The bicycle linearised at "straight", all three states (x' = v: an offset f0)."""
-    return symdyn.linearize_symbolic(bicycle, "straight")
+    return symdyn.linearize_symbolic(bicycle, "straight", warn=False)
 
 
 @pytest.fixture(scope="module")
@@ -186,7 +186,7 @@ def test_linearisation_about_a_non_zero_point_uses_deviations(bicycle):
     # Dropping u0, x0 or f0 would lose or double one of these terms.
     theta_l, delta_l = sp.Rational(1, 10), sp.Rational(1, 5)
     lin = symdyn.linearize_symbolic(
-        bicycle, x={"x": 0, "y": 0, "theta": theta_l}, u={"delta": delta_l}
+        bicycle, x={"x": 0, "y": 0, "theta": theta_l}, u={"delta": delta_l}, warn=False
     )
     response = lti_response_of(lin, [0, y0, theta0], delta_l, t)
     rate = v * sp.tan(delta_l) / L

@@ -22,6 +22,8 @@ from symdyn import (
     UndeclaredSymbolError,
     UnknownModelError,
     inertia_tensor,
+    linearize,
+    linearize_symbolic,
     load_model,
     rigid_body_6dof,
 )
@@ -216,6 +218,53 @@ def test_names_colliding_with_sympy_builtins_are_ordinary_symbols():
     assert not parsed.has(sp.I) and not parsed.has(sp.E)
     with pytest.raises(UndeclaredSymbolError, match="not declared: w"):
         model.parse("w + I")
+
+
+def test_symbols_with_assumptions_are_the_declared_quantities():
+    """sp.Symbol("m", positive=True) is another sympy symbol than the declaration's plain m;
+    the model maps it to the declared one by name, everywhere. References: the closed forms
+    f = [v, u/m - k x], A = [[0, 1], [-k, 0]], B = [0, 1/m] (a mass on a spring)."""
+    m_pos, k_pos = sp.symbols("m k", positive=True)
+    x_real, u_real = sp.Symbol("x", real=True), sp.Symbol("u", real=True)
+    model = small_model(
+        inputs=[Input("u", "N", upper=10 * m_pos)],
+        params=[Parameter("m", 2.0, positive=True), Parameter("k", 3.0)],
+        f=[v, u_real / m_pos - k_pos * x_real],
+        operating_points=[OperatingPoint("rest", {"x": 0, "v": 0}, {"u": 0 * m_pos})],
+    )
+    assert model.f.free_symbols == {model.symbol(n) for n in ("v", "u", "m", "k", "x")}
+    assert model.evaluate([1.0, 0.0], [4.0])[1] == pytest.approx(4.0 / 2.0 - 3.0)
+    assert model.evaluate([1.0, 0.0], [4.0], {"m": 4.0})[1] == pytest.approx(1.0 - 3.0)
+    assert model.input_bounds({"m": 4.0})[1][0] == 40.0
+    lin = linearize(model, "rest", params={"m": 4.0})
+    np.testing.assert_array_equal(lin.A, [[0.0, 1.0], [-3.0, 0.0]])
+    np.testing.assert_array_equal(lin.B, [[0.0], [0.25]])
+    exact = linearize_symbolic(model, "rest")
+    assert exact.B == sp.Matrix([0, 1 / model.symbol("m")])
+    assert exact.A == sp.Matrix([[0, 1], [-model.symbol("k"), 0]])
+
+
+def test_a_name_with_contradictory_assumptions_is_refused_saying_what_differs():
+    m_pos, m_neg = sp.Symbol("m", positive=True), sp.Symbol("m", negative=True)
+    with pytest.raises(ModelError, match="'m'") as info:
+        small_model(f=[v, u / m_pos + u / m_neg])
+    message = str(info.value)
+    assert "positive=True" in message and "negative=True" in message
+    assert "Allowed here" not in message
+
+
+def test_undeclared_and_misplaced_symbols_are_never_allowed_and_missing_at_once():
+    """A name is either undeclared or declared but not allowed where it is used: the message
+    says which, and never lists a name both as missing and as allowed."""
+    a_pos = sp.Symbol("a", positive=True)
+    with pytest.raises(UndeclaredSymbolError, match="not declared: a") as info:
+        small_model(f=[v, u / m + a_pos])
+    assert "a," not in str(info.value).split("Allowed here:")[1]
+    with pytest.raises(UndeclaredSymbolError) as info:
+        small_model(inputs=[Input("u", upper=sp.Symbol("x", real=True))])
+    message = str(info.value)
+    assert "x (a state)" in message and "not declared" not in message
+    assert "x" not in message.split("Allowed here:")[1].split(".")[0]
 
 
 @pytest.mark.parametrize("bound", ["10", "print('x')", True, [1.0]])

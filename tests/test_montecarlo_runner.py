@@ -30,6 +30,7 @@ from symdyn.montecarlo import (
     load_spec,
     run_campaign,
 )
+from symdyn.montecarlo import runner as runner_module
 from symdyn.montecarlo.storage import chunk_path
 
 GOLDEN = Path(__file__).parent / "golden" / "montecarlo"
@@ -100,6 +101,13 @@ def _same_bits(a: dict, b: dict) -> None:
         assert a[k].tobytes() == b[k].tobytes(), f"column {k} differs"
 
 
+def _tripwire(what: str):
+    def tripped(*args, **kwargs):
+        raise AssertionError(f"{what} was reached")
+
+    return tripped
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_result_does_not_depend_on_the_chunk_size(model, spec, tmp_path, backend):
     one = _run(model, spec, tmp_path / "one", 40, chunk=40, backend=backend)
@@ -116,6 +124,9 @@ def test_result_does_not_depend_on_the_chunk_size(model, spec, tmp_path, backend
 def test_kernel_and_numpy_agree_to_rounding(model, spec, tmp_path):
     c = load_campaign(_run(model, spec, tmp_path / "c", 24, backend="c").out).columns
     py = load_campaign(_run(model, spec, tmp_path / "py", 24, backend="numpy").out).columns
+    # two code paths (NumPy's ufuncs, the fast C build with FMA and libmvec's 4-ulp vector
+    # sin/cos/exp): measured <= 2.7e-15 relative over 256 samples, and as much between the
+    # strict and fast C builds at x86-64 v2/v3/baseline; 1e-12 leaves 370 times that
     for k in ("t_end", "V", "gamma", "s"):
         np.testing.assert_allclose(c[k], py[k], rtol=1e-12, atol=0)
 
@@ -225,15 +236,24 @@ def test_sigint_stops_the_cli_and_resume_finishes(model, spec_file, spec, tmp_pa
         "numpy",
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
+    # a guard against a hang, not a speed test: start-up and two chunks take seconds; 300 s
+    # (as the resume's limit below) is far beyond what a slow or loaded machine needs
+    deadline = time.monotonic() + 300
     while not chunk_path(out, 1).exists():
         assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "no chunk written within 60 s"
+        assert time.monotonic() < deadline, "no chunk written within 300 s"
         time.sleep(0.05)
-    sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    assert time.monotonic() - sent < 5.0
+    # Promptness after Ctrl-C is the feature, so it keeps a bound: the CLI finishes the chunk
+    # in hand (2 samples, well under a second here) and writes nothing more. 60 s is sized
+    # for a slow or loaded machine, many times that chunk's work; only a CLI that ignored
+    # the signal and ran on through its 60 chunks (or hung) would exceed it.
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("the CLI was still running 60 s after SIGINT")
     assert proc.returncode == 130, err
     assert "--resume" in err
     names = [p.name for p in (out / "chunks").iterdir()]
@@ -305,9 +325,23 @@ def test_footprint_statistics_regression(model, spec, tmp_path, update_golden):
             pytest.fail(f"wrote the missing golden file {path}; commit it")
     want = json.loads(path.read_text())
     assert got["n"] == want["n"]
-    # the batch kernel and NumPy agree to ~1e-15 relative; the regression demands 1e-9
+    # The golden file was written on another machine, by whichever engine "auto" found there;
+    # here it may be NumPy or the C kernel, built strict or fast at any x86-64 level, with
+    # any libm. Measured (AMD EPYC, AVX2, glibc 2.36, gcc 12, NumPy 2.4, scipy 1.17): the
+    # statistics of the numpy engine, the strict C build and the fast C builds at x86-64 v3,
+    # v2 and baseline (FMA or not, libmvec or scalar libm) differ from this file by at most
+    # 4.5e-15 relative, every sample by at most 2.7e-15 (so no sample changes status, and
+    # every statistic, percentiles included, is continuous in the samples' values). The
+    # draws go through ndtri and truncnorm.ppf, which depend on libm and the scipy version:
+    # they are within 1 ulp of the exact quantiles here (checked against mpmath), and
+    # moving every draw by 1 ulp moves the statistics by 4.5e-15 at most (a relative
+    # change delta of every draw moves them by 16 delta). rtol 1e-12 is 200 times that
+    # noise floor, and would still hold with every draw off by 6e-14 relative (~280 ulps,
+    # against <= 1 ulp for an accurate ppf). Any change of the integrator, the step, the
+    # event location or the sampling moves the statistics far more (RK4's own error in
+    # t_end is ~1e-6 s, 5e-9 relative).
     for key in ("mean", "cov", "t_end_percentiles"):
-        np.testing.assert_allclose(got[key], want[key], rtol=1e-9, atol=0, err_msg=key)
+        np.testing.assert_allclose(got[key], want[key], rtol=1e-12, atol=0, err_msg=key)
     # the summary's own footprint ellipses agree with the statistics above
     fp = campaign_summary(data).footprint
     np.testing.assert_allclose(fp[0].center, got["mean"], rtol=1e-12)
@@ -316,7 +350,7 @@ def test_footprint_statistics_regression(model, spec, tmp_path, update_golden):
 # ---------------------------------------------------------------------------- bad input
 
 
-def test_bad_counts_and_folders(model, spec, tmp_path):
+def test_bad_counts_and_folders(model, spec, tmp_path, monkeypatch):
     for n in (0, -3, 2.5, True):
         with pytest.raises(CampaignError, match="n must be an integer"):
             _run(model, spec, tmp_path / "x", n)
@@ -324,10 +358,13 @@ def test_bad_counts_and_folders(model, spec, tmp_path):
         _run(model, spec, tmp_path / "x", 10, chunk=0)
     blocker = tmp_path / "file.txt"
     blocker.write_text("not a folder")
-    started = time.perf_counter()
-    with pytest.raises(CampaignError, match="cannot write to the output folder"):
-        _run(model, spec, blocker / "sub", 10)
-    assert time.perf_counter() - started < 1.0  # before any work (no compile, no sample)
+    # refused before any work: a bound on work, not on seconds (the engine, which compiles,
+    # and the sampling are tripwires here; the refusal must come before either)
+    with monkeypatch.context() as patch:
+        for where, name in ((runner_module, "select_engine"), (type(spec.dispersion), "sample")):
+            patch.setattr(where, name, _tripwire(f"{where.__name__}.{name}"))
+        with pytest.raises(CampaignError, match="cannot write to the output folder"):
+            _run(model, spec, blocker / "sub", 10)
     with pytest.raises(CampaignError, match="no campaign to resume"):
         _run(model, spec, tmp_path / "empty", 10, resume=True)
     (tmp_path / "busy").mkdir()

@@ -158,6 +158,105 @@ def test_footprint_accepts_very_different_scales():
     assert e.contains(xy).mean() == pytest.approx(0.6827, abs=0.05)
 
 
+# ---------------------------------------------------------------- constant columns
+EPS = np.finfo(float).eps
+H_EVENT = 10000.0  # a column fixed by a terminal event (h at parachute deployment, m)
+# One ulp above it: sample 7235 of the README's 10 000-sample mars_entry_edl campaign (C
+# backend) ended there, the other 9999 at 10000.0 exactly.
+H_EVENT_UP = float(np.nextafter(H_EVENT, np.inf))
+
+
+def test_constant_value_of_exactly_constant_and_rounding_columns():
+    """Exactly constant columns, and ones that vary by an ulp, are one value: the median."""
+    constant_value = stats.constant_value
+    np.testing.assert_array_equal(constant_value(np.full(7, H_EVENT)), H_EVENT)
+    np.testing.assert_array_equal(constant_value(np.zeros(5)), 0.0)
+    np.testing.assert_array_equal(constant_value(np.array([-0.0, 0.0])), 0.0)
+    one_ulp = np.array([H_EVENT] * 9 + [H_EVENT_UP])
+    assert np.ptp(one_ulp) > 0
+    assert constant_value(one_ulp) == H_EVENT  # the median: a value the samples hold
+    assert constant_value(-one_ulp) == -H_EVENT
+
+
+def test_constant_value_bound_is_k_eps_of_the_largest_magnitude():
+    """The bound max - min <= k eps max|x|, at its edge: 1 + j eps is exactly representable
+    for integer j < 2**52, so a spread of k eps is constant and one of (k + 1) eps is not."""
+    k = stats.CONSTANT_EPS
+    # an integer, at least a few roundings and far below any dispersion (1e-6 is 4.5e9 eps)
+    assert k == int(k) and 4 <= k <= 64
+    assert not np.isnan(stats.constant_value(np.array([1.0, 1.0 + k * EPS])))
+    assert np.isnan(stats.constant_value(np.array([1.0, 1.0 + (k + 1) * EPS])))
+    assert not np.isnan(stats.constant_value(np.array([-2.0, -2.0 - 2 * k * EPS])))
+
+
+def test_constant_value_is_relative_to_the_columns_own_scale():
+    """Tiny values that vary relative to their own size vary: no absolute floor calls them
+    constant (a column in units of 1e-20 is as resolvable as one in units of 1e4)."""
+    constant_value = stats.constant_value
+    rng = np.random.default_rng(4)
+    tiny = 1e-20 * rng.random(200)
+    assert np.isnan(constant_value(tiny))
+    assert np.isnan(constant_value(np.array([-1e-300, 1e-300])))
+    assert np.isnan(constant_value(np.array([5e-324, 1e-323])))  # subnormals: 1 vs 2 ulps
+    # a physical dispersion (1e-6 relative, 4.5e9 eps) is nowhere near rounding noise
+    assert np.isnan(constant_value(H_EVENT * (1.0 + 1e-6 * rng.standard_normal(50))))
+    # one value per column of a table
+    near = np.r_[H_EVENT_UP, np.full(199, H_EVENT)]
+    value = constant_value(np.column_stack([np.full(200, H_EVENT), tiny, near]))
+    assert value.shape == (3,)
+    assert value[0] == H_EVENT and np.isnan(value[1]) and value[2] == H_EVENT
+
+
+def test_constant_value_errors():
+    constant_value = stats.constant_value
+    with pytest.raises(ShapeError):
+        constant_value(np.empty(0))
+    with pytest.raises(ShapeError):
+        constant_value(np.ones((2, 2, 2)))
+    with pytest.raises(NonFiniteError):
+        constant_value(np.array([1.0, np.nan]))
+
+
+def test_summarize_shows_a_rounding_constant_column_with_zero_spread():
+    """h varies by one ulp across the samples: its std, covariance and spread are exactly 0 and
+    every statistic is the one value; the other columns keep numpy's statistics."""
+    cols, status, units = campaign()
+    n = len(status)
+    cols["h"] = np.full(n, H_EVENT)
+    cols["h"][::7] = H_EVENT_UP
+    ok = status == 0
+    assert np.ptp(cols["h"][ok]) > 0  # the rounding variation reaches the status-0 rows
+    s = summarize(cols, status, NAMES, units=units, footprint=("s", "V"))
+    j = s.names.index("h")
+    assert s.std[j] == 0.0
+    assert s.mean[j] == s.min[j] == s.max[j] == H_EVENT
+    np.testing.assert_array_equal(s.percentile_values[:, j], H_EVENT)
+    np.testing.assert_array_equal(s.cov[j, :], 0.0)
+    np.testing.assert_array_equal(s.cov[:, j], 0.0)
+    others = [i for i in range(len(s.names)) if i != j]
+    data = np.column_stack([cols[name][ok] for name in s.names])
+    # 1e-13: the same reduction over a subset of the columns, summed in another order
+    np.testing.assert_allclose(s.std[others], data[:, others].std(axis=0, ddof=1), rtol=1e-13)
+    d = s.to_dict()["columns"]["h"]
+    assert d["std"] == 0.0 and d["min"] == d["max"] == d["mean"] == H_EVENT
+    assert d["percentiles"] == [H_EVENT] * len(s.percentiles)
+    row = next(line for line in s.format_text().splitlines() if line.split()[:1] == ["h"])
+    assert row.split()[3] == "0"  # column, unit, mean, std
+
+
+def test_footprint_with_a_rounding_constant_axis_is_degenerate():
+    """A footprint axis that varies by an ulp has a covariance of rounding noise: refused as a
+    constant axis, like an exactly constant one, not drawn as a 1e-12 m wide ellipse."""
+    rng = np.random.default_rng(8)
+    h = np.full(300, H_EVENT)
+    h[::5] = H_EVENT_UP
+    xy = np.column_stack([rng.normal(5.7e5, 2.7e4, 300), h])
+    with pytest.raises(CampaignError, match="degenerate footprint: 'h' is constant"):
+        footprint_ellipses(xy, names=("s", "h"))
+    with pytest.raises(CampaignError, match="all 300 points coincide"):
+        footprint_ellipses(np.column_stack([h, h[::-1]]), names=("h", "h2"))
+
+
 # ---------------------------------------------------------------- summaries
 def campaign(n=400, seed=7):
     """Columns and statuses; the failed rows hold NaN and absurd values that must not count."""
@@ -306,6 +405,43 @@ def test_plot_histograms(plt):
         plots.plot_histograms(cols, ["V"])  # the failed rows hold NaN
 
 
+def test_plot_histograms_shows_constant_columns_as_text(plt):
+    """An exactly constant column and one varying by an ulp get a text panel with their value,
+    not a histogram (numpy cannot make 50 bins of a one-ulp range)."""
+    n = 200
+    rng = np.random.default_rng(6)
+    near = np.full(n, H_EVENT)
+    near[17] = H_EVENT_UP
+    cols = {"h": near, "h_exact": np.full(n, H_EVENT), "V": rng.normal(500.0, 100.0, n)}
+    axes = plots.plot_histograms(cols, ["h", "h_exact", "V"], {"h": "m"}, bins=50)
+    for ax, value in zip(axes[:2], ["h = 10000 m", "h_exact = 10000"]):
+        assert not ax.patches  # no bars
+        assert [t.get_text() for t in ax.texts] == [f"{value}\n(constant over {n} samples)"]
+        assert ax.get_title() == f"{value.split()[0]}: constant"
+    assert sum(p.get_height() for p in axes[2].patches) == n
+
+
+def test_plot_histograms_of_a_column_resolved_by_a_few_ulps(plt):
+    """A column that varies (over 4 k ulps of 1.0, above the k eps constant bound) but over
+    fewer representable values than bins gets the bins that exist (one per ulp at most), not
+    numpy's 'Too many bins'."""
+    steps = 4 * stats.CONSTANT_EPS
+    values = 1.0 + EPS * np.arange(0, steps + 1, dtype=float)
+    assert np.isnan(stats.constant_value(values))
+    (ax,) = plots.plot_histograms({"x": values}, ["x"], bins=200)
+    assert 1 <= len(ax.patches) <= steps
+    assert sum(p.get_height() for p in ax.patches) == len(values)
+
+
+def test_report_figure_with_a_rounding_constant_column(tmp_path):
+    cols, status, units = campaign()
+    cols["h"] = np.full(len(status), H_EVENT)
+    cols["h"][::3] = H_EVENT_UP
+    out = plots.report_figure(cols, tmp_path / "report.png", status=status, units=units,
+                              histograms=["t_event", "h", "V"])  # fmt: skip
+    assert out.read_bytes().startswith(b"\x89PNG")
+
+
 @pytest.mark.parametrize("ext, magic", [("png", b"\x89PNG"), ("pdf", b"%PDF"), ("svg", b"<?xml")])
 def test_report_figure_writes_each_format(tmp_path, ext, magic):
     cols, status, units = campaign()
@@ -352,5 +488,6 @@ def test_public_api():
         "footprint_ellipses",
         "Summary",
         "summarize",
+        "constant_value",
     }
     assert set(plots.__all__) == {"plot_footprint", "plot_histograms", "report_figure"}

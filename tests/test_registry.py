@@ -11,7 +11,15 @@ from pathlib import Path
 
 import pytest
 
-from symdyn import Model, ModelError, UnknownModelError, list_models, load_model
+from symdyn import (
+    Model,
+    ModelError,
+    ModelFileNotFoundError,
+    SymdynError,
+    UnknownModelError,
+    list_models,
+    load_model,
+)
 from symdyn.registry import builtin_models_dir
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -79,6 +87,21 @@ def test_model_file_without_build(tmp_path):
 def test_missing_model_file(tmp_path):
     with pytest.raises(UnknownModelError, match="built-in models are"):
         load_model(tmp_path / "missing.py")
+
+
+@pytest.mark.parametrize("text", ["path/to/file.py", "file.py", "path/to/model"])
+def test_a_path_that_does_not_exist_is_no_such_file_not_an_unknown_name(text):
+    """A name with a path separator or ending in .py is a path; a missing one is a missing
+    file (FileNotFoundError and SymdynError), not an unknown built-in model."""
+    with pytest.raises(ModelFileNotFoundError) as info:
+        load_model(text)
+    assert isinstance(info.value, FileNotFoundError) and isinstance(info.value, SymdynError)
+    assert isinstance(info.value, UnknownModelError)  # what the CLI and callers catch
+    message = str(info.value)
+    assert message.startswith(f"no such model file: {text}")
+    assert "unknown model" not in message and info.value.filename == text
+    with pytest.raises(UnknownModelError, match="unknown model 'hexacopter'"):
+        load_model("hexacopter")  # no separator, no .py: a name
 
 
 def test_no_top_level_models_package_is_importable_from_the_library():

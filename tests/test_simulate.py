@@ -8,6 +8,7 @@ hand-written RK4 itself for CasADi's 'rk' (the same method, so the same numbers)
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from symdyn import (
     ModelError,
     Parameter,
     Sampled,
+    SaturationWarning,
     State,
     TimeStepError,
     UnknownMethodError,
@@ -165,12 +167,53 @@ def test_one_sided_thrust_saturates_and_is_reported():
     K, _, _ = lqr(lin, np.eye(12), np.eye(4))
     law = LinearFeedback(lin.u0, K, lin.x0)
     x0 = {"z": -3.0, "phi": 0.5}
-    clipped = simulate(quad, x0, law, t_final=2.0, dt=0.01)
+    with pytest.warns(SaturationWarning):
+        clipped = simulate(quad, x0, law, t_final=2.0, dt=0.01)
     assert clipped.u.min() >= 0.0
     assert clipped.u_saturated > 0 and clipped.saturated.any()
     free = simulate(quad, x0, law, t_final=2.0, dt=0.01, saturate=False)
     assert free.u.min() < 0.0  # the linear law alone would push down
     assert not np.allclose(free.x, clipped.x)
+
+
+def test_saturation_warns_once_saying_how_often_which_inputs_and_where_to_look():
+    """A high-gain LQR law asks the rotors for negative thrust (T >= 0) for a good part of the
+    run; the API says so once per call, as the CLI does."""
+    quad = load_model("quadrotor")
+    lin = linearize(quad, "hover")
+    K, _, _ = lqr(lin, 1e3 * np.eye(12), np.eye(4))
+    law = LinearFeedback(lin.u0, K, lin.x0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        traj = simulate(quad, {"z": -3.0, "phi": 0.5}, law, t_final=0.5, dt=0.001)
+    saturation = [w for w in caught if issubclass(w.category, SaturationWarning)]
+    assert len(saturation) == 1 and issubclass(SaturationWarning, UserWarning)
+    message = str(saturation[0].message)
+    assert traj.u_saturated > 100  # the scenario does saturate
+    assert f"{traj.u_saturated} of {traj.t.size} grid times" in message
+    clipped = [n for n, hit in zip(quad.input_names, traj.saturated.any(axis=0)) if hit]
+    assert f"({', '.join(clipped)})" in message and "u_saturated" in message
+    assert saturation[0].filename == __file__  # points at the caller
+
+
+def test_an_unsaturated_run_does_not_warn():
+    quad = load_model("quadrotor")
+    lin = linearize(quad, "hover")
+    K, _, _ = lqr(lin, np.eye(12), np.eye(4))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SaturationWarning)
+        traj = simulate(quad, {"z": -0.01}, LinearFeedback(lin.u0, K, lin.x0), t_final=1.0,
+                        dt=0.01)  # fmt: skip
+    assert traj.u_saturated == 0
+
+
+def test_a_saturated_batch_warns_once_counting_runs():
+    """Free fall under negative thrust commands: every grid time of every run is clipped."""
+    quad = load_model("quadrotor")
+    starts = np.zeros((3, 12))
+    with pytest.warns(SaturationWarning, match="in 3 of 3 runs") as caught:
+        simulate(quad, starts, [-1.0] * 4, t_final=0.1, dt=0.01)
+    assert len([w for w in caught if w.category is SaturationWarning]) == 1
 
 
 def test_post_step_hook_wraps_the_heading():

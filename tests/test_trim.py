@@ -12,7 +12,16 @@ import math
 import numpy as np
 import pytest
 
-from symdyn import ModelError, Trim, TrimError, load_model, trim
+import symdyn._budget
+from symdyn import (
+    ModelError,
+    SymbolicBudgetExceeded,
+    Trim,
+    TrimError,
+    UnknownMethodError,
+    load_model,
+    trim,
+)
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +50,10 @@ def test_steady_forward_flight_with_a_free_pitch_angle(quad):
     """Level flight at vx = V: the thrust tilts forward to cancel drag."""
     V, D, m, g = 5.0, 0.1, 1.0, 9.81
     rows = [n for n in quad.state_names if n not in ("x", "y", "z")]
+    # budget=None: sympy's solve takes ~8 s here, and a verdict must not depend on the machine
     for method in ("symbolic", "numeric"):
-        result = trim(quad, x={"vx": V}, free_states=["theta"], rows=rows, method=method)
+        result = trim(quad, x={"vx": V}, free_states=["theta"], rows=rows, method=method,
+                      budget=None)  # fmt: skip
         assert result.x["theta"] == pytest.approx(-math.atan(D * V / (m * g)), abs=1e-12)
         assert sum(result.u.values()) == pytest.approx(math.hypot(m * g, D * V), rel=1e-12)
         assert result.x["vx"] == V
@@ -101,3 +112,30 @@ def test_bad_trim_requests(quad):
         trim(quad, rows=["w"])
     with pytest.raises(ModelError, match="nothing to trim"):
         trim(quad, free_inputs=[])
+
+
+def test_auto_chooses_by_structure_not_by_time(quad, monkeypatch):
+    """Reference: the structure of f = 0 in the unknowns. Linear (hover: the thrusts) is solved
+    by sympy, nonlinear (forward flight: sin and cos of theta) by scipy, whatever the clock
+    says; an expired timer raises instead of switching methods."""
+    rows = [n for n in quad.state_names if n not in ("x", "y", "z")]
+    forward = trim(quad, x={"vx": 5.0}, free_states=["theta"], rows=rows)
+    assert forward.method == "numeric" and forward.expressions is None
+    assert trim(quad).method == "symbolic"
+
+    def expired(compute, seconds, what, alternative):
+        if seconds is None:
+            return compute()
+        raise SymbolicBudgetExceeded(f"{what} was stopped at its budget of {seconds:g} s")
+
+    monkeypatch.setattr(symdyn._budget, "run_within_budget", expired)
+    again = trim(quad, x={"vx": 5.0}, free_states=["theta"], rows=rows)
+    assert again.method == "numeric" and again.x == forward.x and again.u == forward.u
+    with pytest.raises(SymbolicBudgetExceeded, match="budget of 10 s"):
+        trim(quad)  # linear: sympy's, and the guard raises rather than answer otherwise
+    assert trim(quad, budget=None).expressions["T1"] == quad.parse("g*m/4")
+
+
+def test_unknown_trim_method(quad):
+    with pytest.raises(UnknownMethodError, match="unknown trim method 'foo'.*auto, symbolic"):
+        trim(quad, method="foo")

@@ -46,7 +46,9 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_c0 CASADI_PREFIX(c0)
+#define casadi_clear CASADI_PREFIX(clear)
 #define casadi_copy CASADI_PREFIX(copy)
+#define casadi_densify CASADI_PREFIX(densify)
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f2 CASADI_PREFIX(f2)
@@ -55,6 +57,15 @@ extern "C" {
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
+#define casadi_f8 CASADI_PREFIX(f8)
+#define casadi_f9 CASADI_PREFIX(f9)
+#define casadi_fabs CASADI_PREFIX(fabs)
+#define casadi_fill CASADI_PREFIX(fill)
+#define casadi_fmax CASADI_PREFIX(fmax)
+#define casadi_mmax CASADI_PREFIX(mmax)
+#define casadi_mtimes CASADI_PREFIX(mtimes)
+#define casadi_mtimes_dense_sparse CASADI_PREFIX(mtimes_dense_sparse)
+#define casadi_project CASADI_PREFIX(project)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -62,7 +73,11 @@ extern "C" {
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
+#define casadi_s7 CASADI_PREFIX(s7)
+#define casadi_s8 CASADI_PREFIX(s8)
+#define casadi_s9 CASADI_PREFIX(s9)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_vfmax CASADI_PREFIX(vfmax)
 #define casadi_zeros CASADI_PREFIX(zeros)
 
 /* Symbol visibility in DLLs */
@@ -93,6 +108,159 @@ void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
   }
 }
 
+void casadi_clear(casadi_real* x, casadi_int n) {
+  casadi_int i;
+  if (x) {
+    for (i=0; i<n; ++i) *x++ = 0;
+  }
+}
+
+void casadi_fill(casadi_real* x, casadi_int n, casadi_real alpha) {
+  casadi_int i;
+  if (x) {
+    for (i=0; i<n; ++i) *x++ = alpha;
+  }
+}
+
+casadi_real casadi_fabs(casadi_real x) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>0 ? x : -x;
+#else
+  return fabs(x);
+#endif
+}
+
+void casadi_mtimes_dense_sparse(const casadi_real* x, casadi_int nrow_x,
+    const casadi_real* y, const casadi_int* sp_y, casadi_real* z) {
+  casadi_int j, kk, i, ncol_y;
+  const casadi_int *colind_y, *row_y;
+  ncol_y = sp_y[1];
+  colind_y = sp_y + 2;
+  row_y = sp_y + 2 + ncol_y + 1;
+  for (j = 0; j < ncol_y; ++j) {
+    casadi_real* zj = z + j * nrow_x;
+    for (kk = colind_y[j]; kk < colind_y[j + 1]; ++kk) {
+      casadi_int rr = row_y[kk];
+      casadi_real yk = y[kk];
+      const casadi_real* x_col = x + rr * nrow_x;
+      for (i = 0; i < nrow_x; ++i) zj[i] += x_col[i] * yk;
+    }
+  }
+}
+
+casadi_real casadi_fmax(casadi_real x, casadi_real y) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>y ? x : y;
+#else
+  return fmax(x, y);
+#endif
+}
+
+casadi_real casadi_vfmax(const casadi_real* x, casadi_int n, casadi_real r) {
+  casadi_int i;
+  for (i=0; i<n; ++i) r = casadi_fmax(r, x[i]);
+  return r;
+}
+
+#ifndef casadi_inf
+  #define casadi_inf INFINITY
+#endif
+
+casadi_real casadi_mmax(const casadi_real* x, casadi_int n, casadi_int is_dense) {
+  casadi_real r = is_dense ? -casadi_inf : 0;
+  if (!x) return r;
+  return casadi_vfmax(x, n, r);
+}
+
+void casadi_project(const casadi_real* x, const casadi_int* sp_x, casadi_real* y, const casadi_int* sp_y, casadi_real* w) {
+  casadi_int ncol_x, ncol_y, i, el;
+  const casadi_int *colind_x, *row_x, *colind_y, *row_y;
+  ncol_x = sp_x[1];
+  colind_x = sp_x+2; row_x = sp_x + 2 + ncol_x+1;
+  ncol_y = sp_y[1];
+  colind_y = sp_y+2; row_y = sp_y + 2 + ncol_y+1;
+  for (i=0; i<ncol_x; ++i) {
+    for (el=colind_y[i]; el<colind_y[i+1]; ++el) w[row_y[el]] = 0;
+    for (el=colind_x[i]; el<colind_x[i+1]; ++el) w[row_x[el]] = x[el];
+    for (el=colind_y[i]; el<colind_y[i+1]; ++el) y[el] = w[row_y[el]];
+  }
+}
+
+void casadi_mtimes(const casadi_real* x, const casadi_int* sp_x, const casadi_real* y, const casadi_int* sp_y, casadi_real* z, const casadi_int* sp_z, casadi_real* w, casadi_int tr) {
+  casadi_int ncol_x, ncol_y, ncol_z, cc;
+  const casadi_int *colind_x, *row_x, *colind_y, *row_y, *colind_z, *row_z;
+  ncol_x = sp_x[1];
+  colind_x = sp_x+2; row_x = sp_x + 2 + ncol_x+1;
+  ncol_y = sp_y[1];
+  colind_y = sp_y+2; row_y = sp_y + 2 + ncol_y+1;
+  ncol_z = sp_z[1];
+  colind_z = sp_z+2; row_z = sp_z + 2 + ncol_z+1;
+  if (tr) {
+    for (cc=0; cc<ncol_z; ++cc) {
+      casadi_int kk;
+      for (kk=colind_y[cc]; kk<colind_y[cc+1]; ++kk) {
+        w[row_y[kk]] = y[kk];
+      }
+      for (kk=colind_z[cc]; kk<colind_z[cc+1]; ++kk) {
+        casadi_int kk1;
+        casadi_int rr = row_z[kk];
+        for (kk1=colind_x[rr]; kk1<colind_x[rr+1]; ++kk1) {
+          z[kk] += x[kk1] * w[row_x[kk1]];
+        }
+      }
+    }
+  } else {
+    for (cc=0; cc<ncol_y; ++cc) {
+      casadi_int kk;
+      for (kk=colind_z[cc]; kk<colind_z[cc+1]; ++kk) {
+        w[row_z[kk]] = z[kk];
+      }
+      for (kk=colind_y[cc]; kk<colind_y[cc+1]; ++kk) {
+        casadi_int kk1;
+        casadi_int rr = row_y[kk];
+        for (kk1=colind_x[rr]; kk1<colind_x[rr+1]; ++kk1) {
+          w[row_x[kk1]] += x[kk1]*y[kk];
+        }
+      }
+      for (kk=colind_z[cc]; kk<colind_z[cc+1]; ++kk) {
+        z[kk] = w[row_z[kk]];
+      }
+    }
+  }
+}
+
+#define CASADI_CAST(x,y) ((x) y)
+
+void casadi_densify(const casadi_real* x, const casadi_int* sp_x, casadi_real* y, casadi_int tr) {
+  casadi_int nrow_x, ncol_x, i, el;
+  const casadi_int *colind_x, *row_x;
+  if (!y) return;
+  nrow_x = sp_x[0]; ncol_x = sp_x[1];
+  colind_x = sp_x+2; row_x = sp_x+ncol_x+3;
+  casadi_clear(y, nrow_x*ncol_x);
+  if (!x) return;
+  if (tr) {
+    for (i=0; i<ncol_x; ++i) {
+      for (el=colind_x[i]; el!=colind_x[i+1]; ++el) {
+        y[i + row_x[el]*ncol_x] = CASADI_CAST(casadi_real, *x++);
+      }
+    }
+  } else {
+    for (i=0; i<ncol_x; ++i) {
+      for (el=colind_x[i]; el!=colind_x[i+1]; ++el) {
+        y[row_x[el]] = CASADI_CAST(casadi_real, *x++);
+      }
+      y += nrow_x;
+    }
+  }
+}
+
+#ifndef casadi_nan
+  #define casadi_nan NAN
+#endif
+
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void mars_entry_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -110,6 +278,21 @@ static const casadi_int casadi_s4[1000] =
   {0};
 static const casadi_int casadi_s5[3] = {1, 1000, 1};
 static const casadi_int casadi_s6[3] = {4, 1000, 1};
+static const casadi_int casadi_s7[33] = 
+  {6, 6, 0, 4, 8, 12, 16, 20,
+  24, 0, 1, 2, 3, 0, 1, 2,
+  3, 0, 1, 2, 3, 0, 1, 2,
+  3, 0, 1, 2, 3, 0, 1, 2,
+  3};
+static const casadi_int casadi_s8[15] = 
+  {6, 6, 0, 1, 2, 3, 4, 5,
+  6, 0, 1, 2, 3, 4, 5};
+static const casadi_int casadi_s9[35] = 
+  {6, 6, 0, 4, 8, 12, 16, 21,
+  26, 0, 1, 2, 3, 0, 1, 2,
+  3, 0, 1, 2, 3, 0, 1, 2,
+  3, 0, 1, 2, 3, 4, 0, 1,
+  2, 3, 5};
 
 static const casadi_real casadi_c0[1000] = 
   {0., 1., 2., 3., 4., 5., 6., 7.,
@@ -1778,6 +1961,1186 @@ CASADI_SYMBOL_EXPORT int mars_entry_trajectory_work_bytes(casadi_int *sz_arg, ca
   if (sz_res) *sz_res = 5*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 15716*sizeof(casadi_real);
+  return 0;
+}
+
+/* augmented:(i0[8])->(o0[6x6,24nz]) */
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=-5.3447675215651369e-01;
+  a02=arg[0]? arg[0][6] : 0;
+  a01=(a01*a02);
+  a03=125000.;
+  a04=arg[0]? arg[0][5] : 0;
+  a05=(a03+a04);
+  a06=casadi_sq(a05);
+  a06=(a05*a06);
+  a01=(a01/a06);
+  a07=16820000.;
+  a08=arg[0]? arg[0][4] : 0;
+  a07=(a07*a08);
+  a09=arg[0]? arg[0][2] : 0;
+  a07=(a07*a09);
+  a10=-125000.;
+  a11=arg[0]? arg[0][3] : 0;
+  a12=(a10/a11);
+  a12=exp(a12);
+  a07=(a07*a12);
+  a13=arg[0]? arg[0][0] : 0;
+  a14=(a11*a13);
+  a07=(a07/a14);
+  a01=(a01+a07);
+  if (res[0]!=0) res[0][1]=a01;
+  a01=-6.9863207857625163e+08;
+  a01=(a01/a06);
+  a07=3.3228636317538722e-04;
+  a07=(a07*a02);
+  a07=(a07/a06);
+  a01=(a01+a07);
+  a07=-5.5890566286100129e+03;
+  a14=(a07*a04);
+  a14=(a14/a06);
+  a01=(a01+a14);
+  a14=-1450.;
+  a06=arg[0]? arg[0][1] : 0;
+  a15=(a14*a06);
+  a15=(a15*a08);
+  a15=(a15*a09);
+  a15=(a15*a12);
+  a16=(a11*a13);
+  a15=(a15/a16);
+  a01=(a01+a15);
+  if (res[0]!=0) res[0][2]=a01;
+  a07=(a07*a04);
+  a01=casadi_sq(a05);
+  a07=(a07/a01);
+  if (res[0]!=0) res[0][3]=a07;
+  a07=-2.6723837607825685e-01;
+  if (res[0]!=0) res[0][4]=a07;
+  a07=-5800.;
+  a07=(a07*a08);
+  a07=(a07*a09);
+  a07=(a07*a12);
+  a07=(a07/a13);
+  if (res[0]!=0) res[0][5]=a07;
+  a07=1.2045380665107787e+05;
+  a07=(a07/a01);
+  a15=9.6363045320862295e-01;
+  a16=(a15*a04);
+  a16=(a16/a01);
+  a07=(a07+a16);
+  a16=2.8645376135809243e-08;
+  a16=(a16*a02);
+  a16=(a16/a01);
+  a07=(a07+a16);
+  a16=(a06*a08);
+  a16=(a16*a09);
+  a16=(a16*a12);
+  a12=4.;
+  a12=(a12*a13);
+  a16=(a16/a12);
+  a07=(a07+a16);
+  if (res[0]!=0) res[0][6]=a07;
+  a07=(a15*a04);
+  a07=(a07/a05);
+  if (res[0]!=0) res[0][7]=a07;
+  a07=5.5890566286100129e+03;
+  if (res[0]!=0) res[0][8]=a07;
+  a15=(a15*a02);
+  a15=(a15/a01);
+  a15=(-a15);
+  if (res[0]!=0) res[0][9]=a15;
+  a15=2.6723837607825685e-01;
+  a16=725000000.;
+  a12=5800.;
+  a12=(a12*a04);
+  a16=(a16+a12);
+  a12=-1.7241379310344826e-04;
+  a12=(a12*a02);
+  a16=(a16+a12);
+  a16=(a15*a16);
+  a16=(a16/a01);
+  if (res[0]!=0) res[0][10]=a16;
+  a16=1.5499825812538897e+03;
+  a16=(a16*a04);
+  a16=(a16/a05);
+  if (res[0]!=0) res[0][11]=a16;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  a16=1.7320508075688772e+00;
+  a14=(a14*a06);
+  a14=(a14*a08);
+  a14=(a14*a09);
+  a16=(a16*a14);
+  a10=(a10/a11);
+  a10=exp(a10);
+  a16=(a16*a10);
+  a16=(a16/a13);
+  if (res[0]!=0) res[0][18]=a16;
+  if (res[0]!=0) res[0][19]=a00;
+  a00=-1.5499825812538897e+03;
+  if (res[0]!=0) res[0][20]=a00;
+  a15=(a15*a02);
+  a03=(a03+a04);
+  a00=casadi_sq(a03);
+  a15=(a15/a00);
+  a16=-16820000.;
+  a16=(a16*a08);
+  a16=(a16*a09);
+  a16=(a16*a10);
+  a16=(a16/a13);
+  a15=(a15+a16);
+  if (res[0]!=0) res[0][21]=a15;
+  a15=6.9863207857625163e+08;
+  a15=(a15/a00);
+  a16=(a07*a04);
+  a16=(a16/a00);
+  a15=(a15+a16);
+  a16=-1.6614318158769361e-04;
+  a16=(a16*a02);
+  a16=(a16/a00);
+  a15=(a15+a16);
+  a16=1450.;
+  a16=(a16*a06);
+  a16=(a16*a08);
+  a16=(a16*a09);
+  a16=(a16*a10);
+  a16=(a16/a13);
+  a15=(a15+a16);
+  if (res[0]!=0) res[0][22]=a15;
+  a07=(a07*a04);
+  a07=(a07/a03);
+  if (res[0]!=0) res[0][23]=a07;
+  return 0;
+}
+
+/* mars_entry_zoh:(p[8],dt)->(Ad[4x4],Bd[4],offset[4]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_int i;
+  casadi_real **res1=res+3, *rr, w000, *w001=w+17, *w002=w+23, *w004=w+29, w005, *w006=w+53, w007, *w008=w+77, w009, *w010=w+103;
+  casadi_real w011, *w012=w+129, w013, *w014=w+155, w015, *w016=w+181, w017, *w018=w+207, w019, *w020=w+233, w021, *w022=w+259;
+  casadi_real w023, *w024=w+285, w025, *w026=w+311, w027, *w028=w+337, w029, *w030=w+363, w031, *w032=w+389, w033, *w034=w+415;
+  casadi_real w035, *w036=w+441, w037, *w038=w+467, w039, *w040=w+493, w041, *w042=w+519, w043, *w044=w+545, w045, *w046=w+571;
+  casadi_real w047, *w048=w+597, w049, *w050=w+623, w051, *w052=w+649, w053, *w054=w+675, w055, *w056=w+701, w057, *w058=w+727;
+  casadi_real w059, *w060=w+753, w061, *w062=w+779, w063, *w064=w+805, w065, *w066=w+831, w067, *w068=w+857, w069, *w070=w+883;
+  casadi_real w071, *w072=w+909, w073, *w074=w+935, w075, *w076=w+961, w077, *w078=w+987, w079, *w080=w+1013, w081, *w082=w+1039;
+  casadi_real w083, *w084=w+1065, w085, *w086=w+1091, *w087=w+1117, w088, *w089=w+1143, *w090=w+1169, *w091=w+1193, *w092=w+1219, *w093=w+1243, *w094=w+1269;
+  casadi_real *w095=w+1293, *w096=w+1319, *w097=w+1343, *w098=w+1369, *w099=w+1393, *w100=w+1419, *w101=w+1443, *w102=w+1469, *w103=w+1493, *w104=w+1519, *w105=w+1543, *w106=w+1569;
+  casadi_real *w107=w+1593, *w108=w+1619, *w109=w+1643, *w110=w+1669, *w111=w+1693, *w112=w+1719, *w113=w+1743, *w114=w+1769, *w115=w+1793, *w116=w+1819, *w117=w+1843, *w118=w+1869;
+  casadi_real *w119=w+1893, *w120=w+1919, *w121=w+1955, *w122=w+1991, *w123=w+2007;
+  const casadi_real **arg1=arg+2, *cr, *cs, *ct, *wr003;
+  /* #0: @0 = 0 */
+  w000 = 0.;
+  /* #1: @1 = zeros(1x6) */
+  casadi_clear(w001, 6);
+  /* #2: @2 = ones(1x6) */
+  casadi_fill(w002, 6, 1.);
+  /* #3: @3 = input[0][0] */
+  wr003 = arg[0] ? arg[0] : casadi_zeros;
+  /* #4: @4 = augmented(@3) */
+  arg1[0]=wr003;
+  res1[0]=w004;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #5: @5 = input[1][0] */
+  w005 = arg[1] ? arg[1][0] : 0;
+  /* #6: @4 = (@4*@5) */
+  for (i=0, rr=w004; i<24; ++i) (*rr++) *= w005;
+  /* #7: @6 = fabs(@4) */
+  for (i=0, rr=w006, cs=w004; i<24; ++i) *rr++ = casadi_fabs( *cs++ );
+  /* #8: @1 = mac(@2,@6,@1) */
+  casadi_mtimes_dense_sparse(w002, 1, w006, casadi_s7, w001);
+  /* #9: @5 = max(@1) */
+  w005 = casadi_mmax(w001, 6, 1);
+  /* #10: @5 = (2.*@5) */
+  w005 = (2.* w005 );
+  /* #11: @5 = log(@5) */
+  w005 = log( w005 );
+  /* #12: @7 = 0.693147 */
+  w007 = 6.9314718055994529e-01;
+  /* #13: @5 = (@5/@7) */
+  w005 /= w007;
+  /* #14: @5 = ceil(@5) */
+  w005 = ceil( w005 );
+  /* #15: @0 = fmax(@0,@5) */
+  w000  = casadi_fmax(w000,w005);
+  /* #16: @5 = 40 */
+  w005 = 40.;
+  /* #17: @5 = (@0<=@5) */
+  w005  = (w000<=w005);
+  /* #18: @7 = 39 */
+  w007 = 39.;
+  /* #19: @7 = (@7<@0) */
+  w007  = (w007<w000);
+  /* #20: @8 = zeros(6x6,26nz) */
+  casadi_clear(w008, 26);
+  /* #21: @9 = 38 */
+  w009 = 38.;
+  /* #22: @9 = (@9<@0) */
+  w009  = (w009<w000);
+  /* #23: @10 = zeros(6x6,26nz) */
+  casadi_clear(w010, 26);
+  /* #24: @11 = 37 */
+  w011 = 37.;
+  /* #25: @11 = (@11<@0) */
+  w011  = (w011<w000);
+  /* #26: @12 = zeros(6x6,26nz) */
+  casadi_clear(w012, 26);
+  /* #27: @13 = 36 */
+  w013 = 36.;
+  /* #28: @13 = (@13<@0) */
+  w013  = (w013<w000);
+  /* #29: @14 = zeros(6x6,26nz) */
+  casadi_clear(w014, 26);
+  /* #30: @15 = 35 */
+  w015 = 35.;
+  /* #31: @15 = (@15<@0) */
+  w015  = (w015<w000);
+  /* #32: @16 = zeros(6x6,26nz) */
+  casadi_clear(w016, 26);
+  /* #33: @17 = 34 */
+  w017 = 34.;
+  /* #34: @17 = (@17<@0) */
+  w017  = (w017<w000);
+  /* #35: @18 = zeros(6x6,26nz) */
+  casadi_clear(w018, 26);
+  /* #36: @19 = 33 */
+  w019 = 33.;
+  /* #37: @19 = (@19<@0) */
+  w019  = (w019<w000);
+  /* #38: @20 = zeros(6x6,26nz) */
+  casadi_clear(w020, 26);
+  /* #39: @21 = 32 */
+  w021 = 32.;
+  /* #40: @21 = (@21<@0) */
+  w021  = (w021<w000);
+  /* #41: @22 = zeros(6x6,26nz) */
+  casadi_clear(w022, 26);
+  /* #42: @23 = 31 */
+  w023 = 31.;
+  /* #43: @23 = (@23<@0) */
+  w023  = (w023<w000);
+  /* #44: @24 = zeros(6x6,26nz) */
+  casadi_clear(w024, 26);
+  /* #45: @25 = 30 */
+  w025 = 30.;
+  /* #46: @25 = (@25<@0) */
+  w025  = (w025<w000);
+  /* #47: @26 = zeros(6x6,26nz) */
+  casadi_clear(w026, 26);
+  /* #48: @27 = 29 */
+  w027 = 29.;
+  /* #49: @27 = (@27<@0) */
+  w027  = (w027<w000);
+  /* #50: @28 = zeros(6x6,26nz) */
+  casadi_clear(w028, 26);
+  /* #51: @29 = 28 */
+  w029 = 28.;
+  /* #52: @29 = (@29<@0) */
+  w029  = (w029<w000);
+  /* #53: @30 = zeros(6x6,26nz) */
+  casadi_clear(w030, 26);
+  /* #54: @31 = 27 */
+  w031 = 27.;
+  /* #55: @31 = (@31<@0) */
+  w031  = (w031<w000);
+  /* #56: @32 = zeros(6x6,26nz) */
+  casadi_clear(w032, 26);
+  /* #57: @33 = 26 */
+  w033 = 26.;
+  /* #58: @33 = (@33<@0) */
+  w033  = (w033<w000);
+  /* #59: @34 = zeros(6x6,26nz) */
+  casadi_clear(w034, 26);
+  /* #60: @35 = 25 */
+  w035 = 25.;
+  /* #61: @35 = (@35<@0) */
+  w035  = (w035<w000);
+  /* #62: @36 = zeros(6x6,26nz) */
+  casadi_clear(w036, 26);
+  /* #63: @37 = 24 */
+  w037 = 24.;
+  /* #64: @37 = (@37<@0) */
+  w037  = (w037<w000);
+  /* #65: @38 = zeros(6x6,26nz) */
+  casadi_clear(w038, 26);
+  /* #66: @39 = 23 */
+  w039 = 23.;
+  /* #67: @39 = (@39<@0) */
+  w039  = (w039<w000);
+  /* #68: @40 = zeros(6x6,26nz) */
+  casadi_clear(w040, 26);
+  /* #69: @41 = 22 */
+  w041 = 22.;
+  /* #70: @41 = (@41<@0) */
+  w041  = (w041<w000);
+  /* #71: @42 = zeros(6x6,26nz) */
+  casadi_clear(w042, 26);
+  /* #72: @43 = 21 */
+  w043 = 21.;
+  /* #73: @43 = (@43<@0) */
+  w043  = (w043<w000);
+  /* #74: @44 = zeros(6x6,26nz) */
+  casadi_clear(w044, 26);
+  /* #75: @45 = 20 */
+  w045 = 20.;
+  /* #76: @45 = (@45<@0) */
+  w045  = (w045<w000);
+  /* #77: @46 = zeros(6x6,26nz) */
+  casadi_clear(w046, 26);
+  /* #78: @47 = 19 */
+  w047 = 19.;
+  /* #79: @47 = (@47<@0) */
+  w047  = (w047<w000);
+  /* #80: @48 = zeros(6x6,26nz) */
+  casadi_clear(w048, 26);
+  /* #81: @49 = 18 */
+  w049 = 18.;
+  /* #82: @49 = (@49<@0) */
+  w049  = (w049<w000);
+  /* #83: @50 = zeros(6x6,26nz) */
+  casadi_clear(w050, 26);
+  /* #84: @51 = 17 */
+  w051 = 17.;
+  /* #85: @51 = (@51<@0) */
+  w051  = (w051<w000);
+  /* #86: @52 = zeros(6x6,26nz) */
+  casadi_clear(w052, 26);
+  /* #87: @53 = 16 */
+  w053 = 16.;
+  /* #88: @53 = (@53<@0) */
+  w053  = (w053<w000);
+  /* #89: @54 = zeros(6x6,26nz) */
+  casadi_clear(w054, 26);
+  /* #90: @55 = 15 */
+  w055 = 15.;
+  /* #91: @55 = (@55<@0) */
+  w055  = (w055<w000);
+  /* #92: @56 = zeros(6x6,26nz) */
+  casadi_clear(w056, 26);
+  /* #93: @57 = 14 */
+  w057 = 14.;
+  /* #94: @57 = (@57<@0) */
+  w057  = (w057<w000);
+  /* #95: @58 = zeros(6x6,26nz) */
+  casadi_clear(w058, 26);
+  /* #96: @59 = 13 */
+  w059 = 13.;
+  /* #97: @59 = (@59<@0) */
+  w059  = (w059<w000);
+  /* #98: @60 = zeros(6x6,26nz) */
+  casadi_clear(w060, 26);
+  /* #99: @61 = 12 */
+  w061 = 12.;
+  /* #100: @61 = (@61<@0) */
+  w061  = (w061<w000);
+  /* #101: @62 = zeros(6x6,26nz) */
+  casadi_clear(w062, 26);
+  /* #102: @63 = 11 */
+  w063 = 11.;
+  /* #103: @63 = (@63<@0) */
+  w063  = (w063<w000);
+  /* #104: @64 = zeros(6x6,26nz) */
+  casadi_clear(w064, 26);
+  /* #105: @65 = 10 */
+  w065 = 10.;
+  /* #106: @65 = (@65<@0) */
+  w065  = (w065<w000);
+  /* #107: @66 = zeros(6x6,26nz) */
+  casadi_clear(w066, 26);
+  /* #108: @67 = 9 */
+  w067 = 9.;
+  /* #109: @67 = (@67<@0) */
+  w067  = (w067<w000);
+  /* #110: @68 = zeros(6x6,26nz) */
+  casadi_clear(w068, 26);
+  /* #111: @69 = 8 */
+  w069 = 8.;
+  /* #112: @69 = (@69<@0) */
+  w069  = (w069<w000);
+  /* #113: @70 = zeros(6x6,26nz) */
+  casadi_clear(w070, 26);
+  /* #114: @71 = 7 */
+  w071 = 7.;
+  /* #115: @71 = (@71<@0) */
+  w071  = (w071<w000);
+  /* #116: @72 = zeros(6x6,26nz) */
+  casadi_clear(w072, 26);
+  /* #117: @73 = 6 */
+  w073 = 6.;
+  /* #118: @73 = (@73<@0) */
+  w073  = (w073<w000);
+  /* #119: @74 = zeros(6x6,26nz) */
+  casadi_clear(w074, 26);
+  /* #120: @75 = 5 */
+  w075 = 5.;
+  /* #121: @75 = (@75<@0) */
+  w075  = (w075<w000);
+  /* #122: @76 = zeros(6x6,26nz) */
+  casadi_clear(w076, 26);
+  /* #123: @77 = 4 */
+  w077 = 4.;
+  /* #124: @77 = (@77<@0) */
+  w077  = (w077<w000);
+  /* #125: @78 = zeros(6x6,26nz) */
+  casadi_clear(w078, 26);
+  /* #126: @79 = 3 */
+  w079 = 3.;
+  /* #127: @79 = (@79<@0) */
+  w079  = (w079<w000);
+  /* #128: @80 = zeros(6x6,26nz) */
+  casadi_clear(w080, 26);
+  /* #129: @81 = 2 */
+  w081 = 2.;
+  /* #130: @81 = (@81<@0) */
+  w081  = (w081<w000);
+  /* #131: @82 = zeros(6x6,26nz) */
+  casadi_clear(w082, 26);
+  /* #132: @83 = 1 */
+  w083 = 1.;
+  /* #133: @83 = (@83<@0) */
+  w083  = (w083<w000);
+  /* #134: @84 = zeros(6x6,26nz) */
+  casadi_clear(w084, 26);
+  /* #135: @85 = 0 */
+  w085 = 0.;
+  /* #136: @85 = (@85<@0) */
+  w085  = (w085<w000);
+  /* #137: @86 = zeros(6x6,26nz) */
+  casadi_clear(w086, 26);
+  /* #138: @1 = ones(6x6,6nz) */
+  casadi_fill(w001, 6, 1.);
+  /* #139: @87 = project(@1) */
+  casadi_project(w001, casadi_s8, w087, casadi_s9, w);
+  /* #140: @6 = zeros(6x6,24nz) */
+  casadi_clear(w006, 24);
+  /* #141: @88 = 2 */
+  w088 = 2.;
+  /* #142: @0 = (-@0) */
+  w000 = (- w000 );
+  /* #143: @88 = pow(@88,@0) */
+  w088  = pow(w088,w000);
+  /* #144: @4 = (@4*@88) */
+  for (i=0, rr=w004; i<24; ++i) (*rr++) *= w088;
+  /* #145: @89 = project(@1) */
+  casadi_project(w001, casadi_s8, w089, casadi_s9, w);
+  /* #146: @90 = zeros(6x6,24nz) */
+  casadi_clear(w090, 24);
+  /* #147: @91 = project(@1) */
+  casadi_project(w001, casadi_s8, w091, casadi_s9, w);
+  /* #148: @92 = zeros(6x6,24nz) */
+  casadi_clear(w092, 24);
+  /* #149: @93 = project(@1) */
+  casadi_project(w001, casadi_s8, w093, casadi_s9, w);
+  /* #150: @94 = zeros(6x6,24nz) */
+  casadi_clear(w094, 24);
+  /* #151: @95 = project(@1) */
+  casadi_project(w001, casadi_s8, w095, casadi_s9, w);
+  /* #152: @96 = zeros(6x6,24nz) */
+  casadi_clear(w096, 24);
+  /* #153: @97 = project(@1) */
+  casadi_project(w001, casadi_s8, w097, casadi_s9, w);
+  /* #154: @98 = zeros(6x6,24nz) */
+  casadi_clear(w098, 24);
+  /* #155: @99 = project(@1) */
+  casadi_project(w001, casadi_s8, w099, casadi_s9, w);
+  /* #156: @100 = zeros(6x6,24nz) */
+  casadi_clear(w100, 24);
+  /* #157: @101 = project(@1) */
+  casadi_project(w001, casadi_s8, w101, casadi_s9, w);
+  /* #158: @102 = zeros(6x6,24nz) */
+  casadi_clear(w102, 24);
+  /* #159: @103 = project(@1) */
+  casadi_project(w001, casadi_s8, w103, casadi_s9, w);
+  /* #160: @104 = zeros(6x6,24nz) */
+  casadi_clear(w104, 24);
+  /* #161: @105 = project(@1) */
+  casadi_project(w001, casadi_s8, w105, casadi_s9, w);
+  /* #162: @106 = zeros(6x6,24nz) */
+  casadi_clear(w106, 24);
+  /* #163: @107 = project(@1) */
+  casadi_project(w001, casadi_s8, w107, casadi_s9, w);
+  /* #164: @108 = zeros(6x6,24nz) */
+  casadi_clear(w108, 24);
+  /* #165: @109 = project(@1) */
+  casadi_project(w001, casadi_s8, w109, casadi_s9, w);
+  /* #166: @110 = zeros(6x6,24nz) */
+  casadi_clear(w110, 24);
+  /* #167: @111 = project(@1) */
+  casadi_project(w001, casadi_s8, w111, casadi_s9, w);
+  /* #168: @112 = zeros(6x6,24nz) */
+  casadi_clear(w112, 24);
+  /* #169: @113 = project(@1) */
+  casadi_project(w001, casadi_s8, w113, casadi_s9, w);
+  /* #170: @114 = zeros(6x6,24nz) */
+  casadi_clear(w114, 24);
+  /* #171: @115 = project(@1) */
+  casadi_project(w001, casadi_s8, w115, casadi_s9, w);
+  /* #172: @116 = zeros(6x6,24nz) */
+  casadi_clear(w116, 24);
+  /* #173: @117 = project(@1) */
+  casadi_project(w001, casadi_s8, w117, casadi_s9, w);
+  /* #174: @88 = 16 */
+  w088 = 16.;
+  /* #175: @118 = (@4/@88) */
+  for (i=0, rr=w118, cr=w004; i<24; ++i) (*rr++)  = ((*cr++)/w088);
+  /* #176: @119 = project(@118) */
+  casadi_project(w118, casadi_s7, w119, casadi_s9, w);
+  /* #177: @117 = (@117+@119) */
+  for (i=0, rr=w117, cs=w119; i<26; ++i) (*rr++) += (*cs++);
+  /* #178: @116 = mac(@4,@117,@116) */
+  casadi_mtimes(w004, casadi_s7, w117, casadi_s9, w116, casadi_s7, w, 0);
+  /* #179: @88 = 15 */
+  w088 = 15.;
+  /* #180: @116 = (@116/@88) */
+  for (i=0, rr=w116; i<24; ++i) (*rr++) /= w088;
+  /* #181: @117 = project(@116) */
+  casadi_project(w116, casadi_s7, w117, casadi_s9, w);
+  /* #182: @115 = (@115+@117) */
+  for (i=0, rr=w115, cs=w117; i<26; ++i) (*rr++) += (*cs++);
+  /* #183: @114 = mac(@4,@115,@114) */
+  casadi_mtimes(w004, casadi_s7, w115, casadi_s9, w114, casadi_s7, w, 0);
+  /* #184: @88 = 14 */
+  w088 = 14.;
+  /* #185: @114 = (@114/@88) */
+  for (i=0, rr=w114; i<24; ++i) (*rr++) /= w088;
+  /* #186: @115 = project(@114) */
+  casadi_project(w114, casadi_s7, w115, casadi_s9, w);
+  /* #187: @113 = (@113+@115) */
+  for (i=0, rr=w113, cs=w115; i<26; ++i) (*rr++) += (*cs++);
+  /* #188: @112 = mac(@4,@113,@112) */
+  casadi_mtimes(w004, casadi_s7, w113, casadi_s9, w112, casadi_s7, w, 0);
+  /* #189: @88 = 13 */
+  w088 = 13.;
+  /* #190: @112 = (@112/@88) */
+  for (i=0, rr=w112; i<24; ++i) (*rr++) /= w088;
+  /* #191: @113 = project(@112) */
+  casadi_project(w112, casadi_s7, w113, casadi_s9, w);
+  /* #192: @111 = (@111+@113) */
+  for (i=0, rr=w111, cs=w113; i<26; ++i) (*rr++) += (*cs++);
+  /* #193: @110 = mac(@4,@111,@110) */
+  casadi_mtimes(w004, casadi_s7, w111, casadi_s9, w110, casadi_s7, w, 0);
+  /* #194: @88 = 12 */
+  w088 = 12.;
+  /* #195: @110 = (@110/@88) */
+  for (i=0, rr=w110; i<24; ++i) (*rr++) /= w088;
+  /* #196: @111 = project(@110) */
+  casadi_project(w110, casadi_s7, w111, casadi_s9, w);
+  /* #197: @109 = (@109+@111) */
+  for (i=0, rr=w109, cs=w111; i<26; ++i) (*rr++) += (*cs++);
+  /* #198: @108 = mac(@4,@109,@108) */
+  casadi_mtimes(w004, casadi_s7, w109, casadi_s9, w108, casadi_s7, w, 0);
+  /* #199: @88 = 11 */
+  w088 = 11.;
+  /* #200: @108 = (@108/@88) */
+  for (i=0, rr=w108; i<24; ++i) (*rr++) /= w088;
+  /* #201: @109 = project(@108) */
+  casadi_project(w108, casadi_s7, w109, casadi_s9, w);
+  /* #202: @107 = (@107+@109) */
+  for (i=0, rr=w107, cs=w109; i<26; ++i) (*rr++) += (*cs++);
+  /* #203: @106 = mac(@4,@107,@106) */
+  casadi_mtimes(w004, casadi_s7, w107, casadi_s9, w106, casadi_s7, w, 0);
+  /* #204: @88 = 10 */
+  w088 = 10.;
+  /* #205: @106 = (@106/@88) */
+  for (i=0, rr=w106; i<24; ++i) (*rr++) /= w088;
+  /* #206: @107 = project(@106) */
+  casadi_project(w106, casadi_s7, w107, casadi_s9, w);
+  /* #207: @105 = (@105+@107) */
+  for (i=0, rr=w105, cs=w107; i<26; ++i) (*rr++) += (*cs++);
+  /* #208: @104 = mac(@4,@105,@104) */
+  casadi_mtimes(w004, casadi_s7, w105, casadi_s9, w104, casadi_s7, w, 0);
+  /* #209: @88 = 9 */
+  w088 = 9.;
+  /* #210: @104 = (@104/@88) */
+  for (i=0, rr=w104; i<24; ++i) (*rr++) /= w088;
+  /* #211: @105 = project(@104) */
+  casadi_project(w104, casadi_s7, w105, casadi_s9, w);
+  /* #212: @103 = (@103+@105) */
+  for (i=0, rr=w103, cs=w105; i<26; ++i) (*rr++) += (*cs++);
+  /* #213: @102 = mac(@4,@103,@102) */
+  casadi_mtimes(w004, casadi_s7, w103, casadi_s9, w102, casadi_s7, w, 0);
+  /* #214: @88 = 8 */
+  w088 = 8.;
+  /* #215: @102 = (@102/@88) */
+  for (i=0, rr=w102; i<24; ++i) (*rr++) /= w088;
+  /* #216: @103 = project(@102) */
+  casadi_project(w102, casadi_s7, w103, casadi_s9, w);
+  /* #217: @101 = (@101+@103) */
+  for (i=0, rr=w101, cs=w103; i<26; ++i) (*rr++) += (*cs++);
+  /* #218: @100 = mac(@4,@101,@100) */
+  casadi_mtimes(w004, casadi_s7, w101, casadi_s9, w100, casadi_s7, w, 0);
+  /* #219: @88 = 7 */
+  w088 = 7.;
+  /* #220: @100 = (@100/@88) */
+  for (i=0, rr=w100; i<24; ++i) (*rr++) /= w088;
+  /* #221: @101 = project(@100) */
+  casadi_project(w100, casadi_s7, w101, casadi_s9, w);
+  /* #222: @99 = (@99+@101) */
+  for (i=0, rr=w099, cs=w101; i<26; ++i) (*rr++) += (*cs++);
+  /* #223: @98 = mac(@4,@99,@98) */
+  casadi_mtimes(w004, casadi_s7, w099, casadi_s9, w098, casadi_s7, w, 0);
+  /* #224: @88 = 6 */
+  w088 = 6.;
+  /* #225: @98 = (@98/@88) */
+  for (i=0, rr=w098; i<24; ++i) (*rr++) /= w088;
+  /* #226: @99 = project(@98) */
+  casadi_project(w098, casadi_s7, w099, casadi_s9, w);
+  /* #227: @97 = (@97+@99) */
+  for (i=0, rr=w097, cs=w099; i<26; ++i) (*rr++) += (*cs++);
+  /* #228: @96 = mac(@4,@97,@96) */
+  casadi_mtimes(w004, casadi_s7, w097, casadi_s9, w096, casadi_s7, w, 0);
+  /* #229: @88 = 5 */
+  w088 = 5.;
+  /* #230: @96 = (@96/@88) */
+  for (i=0, rr=w096; i<24; ++i) (*rr++) /= w088;
+  /* #231: @97 = project(@96) */
+  casadi_project(w096, casadi_s7, w097, casadi_s9, w);
+  /* #232: @95 = (@95+@97) */
+  for (i=0, rr=w095, cs=w097; i<26; ++i) (*rr++) += (*cs++);
+  /* #233: @94 = mac(@4,@95,@94) */
+  casadi_mtimes(w004, casadi_s7, w095, casadi_s9, w094, casadi_s7, w, 0);
+  /* #234: @88 = 4 */
+  w088 = 4.;
+  /* #235: @94 = (@94/@88) */
+  for (i=0, rr=w094; i<24; ++i) (*rr++) /= w088;
+  /* #236: @95 = project(@94) */
+  casadi_project(w094, casadi_s7, w095, casadi_s9, w);
+  /* #237: @93 = (@93+@95) */
+  for (i=0, rr=w093, cs=w095; i<26; ++i) (*rr++) += (*cs++);
+  /* #238: @92 = mac(@4,@93,@92) */
+  casadi_mtimes(w004, casadi_s7, w093, casadi_s9, w092, casadi_s7, w, 0);
+  /* #239: @88 = 3 */
+  w088 = 3.;
+  /* #240: @92 = (@92/@88) */
+  for (i=0, rr=w092; i<24; ++i) (*rr++) /= w088;
+  /* #241: @93 = project(@92) */
+  casadi_project(w092, casadi_s7, w093, casadi_s9, w);
+  /* #242: @91 = (@91+@93) */
+  for (i=0, rr=w091, cs=w093; i<26; ++i) (*rr++) += (*cs++);
+  /* #243: @90 = mac(@4,@91,@90) */
+  casadi_mtimes(w004, casadi_s7, w091, casadi_s9, w090, casadi_s7, w, 0);
+  /* #244: @88 = 2 */
+  w088 = 2.;
+  /* #245: @90 = (@90/@88) */
+  for (i=0, rr=w090; i<24; ++i) (*rr++) /= w088;
+  /* #246: @91 = project(@90) */
+  casadi_project(w090, casadi_s7, w091, casadi_s9, w);
+  /* #247: @89 = (@89+@91) */
+  for (i=0, rr=w089, cs=w091; i<26; ++i) (*rr++) += (*cs++);
+  /* #248: @6 = mac(@4,@89,@6) */
+  casadi_mtimes(w004, casadi_s7, w089, casadi_s9, w006, casadi_s7, w, 0);
+  /* #249: @89 = project(@6) */
+  casadi_project(w006, casadi_s7, w089, casadi_s9, w);
+  /* #250: @87 = (@87+@89) */
+  for (i=0, rr=w087, cs=w089; i<26; ++i) (*rr++) += (*cs++);
+  /* #251: @86 = mac(@87,@87,@86) */
+  casadi_mtimes(w087, casadi_s9, w087, casadi_s9, w086, casadi_s9, w, 0);
+  /* #252: @86 = (@85?@86:0) */
+  for (i=0, rr=w086, cs=w086; i<26; ++i) (*rr++)  = (w085?cs[i]:0);
+  /* #253: @85 = (!@85) */
+  w085 = (! w085 );
+  /* #254: @87 = (@85?@87:0) */
+  for (i=0, rr=w087, cs=w087; i<26; ++i) (*rr++)  = (w085?cs[i]:0);
+  /* #255: @86 = (@86+@87) */
+  for (i=0, rr=w086, cs=w087; i<26; ++i) (*rr++) += (*cs++);
+  /* #256: @84 = mac(@86,@86,@84) */
+  casadi_mtimes(w086, casadi_s9, w086, casadi_s9, w084, casadi_s9, w, 0);
+  /* #257: @84 = (@83?@84:0) */
+  for (i=0, rr=w084, cs=w084; i<26; ++i) (*rr++)  = (w083?cs[i]:0);
+  /* #258: @83 = (!@83) */
+  w083 = (! w083 );
+  /* #259: @86 = (@83?@86:0) */
+  for (i=0, rr=w086, cs=w086; i<26; ++i) (*rr++)  = (w083?cs[i]:0);
+  /* #260: @84 = (@84+@86) */
+  for (i=0, rr=w084, cs=w086; i<26; ++i) (*rr++) += (*cs++);
+  /* #261: @82 = mac(@84,@84,@82) */
+  casadi_mtimes(w084, casadi_s9, w084, casadi_s9, w082, casadi_s9, w, 0);
+  /* #262: @82 = (@81?@82:0) */
+  for (i=0, rr=w082, cs=w082; i<26; ++i) (*rr++)  = (w081?cs[i]:0);
+  /* #263: @81 = (!@81) */
+  w081 = (! w081 );
+  /* #264: @84 = (@81?@84:0) */
+  for (i=0, rr=w084, cs=w084; i<26; ++i) (*rr++)  = (w081?cs[i]:0);
+  /* #265: @82 = (@82+@84) */
+  for (i=0, rr=w082, cs=w084; i<26; ++i) (*rr++) += (*cs++);
+  /* #266: @80 = mac(@82,@82,@80) */
+  casadi_mtimes(w082, casadi_s9, w082, casadi_s9, w080, casadi_s9, w, 0);
+  /* #267: @80 = (@79?@80:0) */
+  for (i=0, rr=w080, cs=w080; i<26; ++i) (*rr++)  = (w079?cs[i]:0);
+  /* #268: @79 = (!@79) */
+  w079 = (! w079 );
+  /* #269: @82 = (@79?@82:0) */
+  for (i=0, rr=w082, cs=w082; i<26; ++i) (*rr++)  = (w079?cs[i]:0);
+  /* #270: @80 = (@80+@82) */
+  for (i=0, rr=w080, cs=w082; i<26; ++i) (*rr++) += (*cs++);
+  /* #271: @78 = mac(@80,@80,@78) */
+  casadi_mtimes(w080, casadi_s9, w080, casadi_s9, w078, casadi_s9, w, 0);
+  /* #272: @78 = (@77?@78:0) */
+  for (i=0, rr=w078, cs=w078; i<26; ++i) (*rr++)  = (w077?cs[i]:0);
+  /* #273: @77 = (!@77) */
+  w077 = (! w077 );
+  /* #274: @80 = (@77?@80:0) */
+  for (i=0, rr=w080, cs=w080; i<26; ++i) (*rr++)  = (w077?cs[i]:0);
+  /* #275: @78 = (@78+@80) */
+  for (i=0, rr=w078, cs=w080; i<26; ++i) (*rr++) += (*cs++);
+  /* #276: @76 = mac(@78,@78,@76) */
+  casadi_mtimes(w078, casadi_s9, w078, casadi_s9, w076, casadi_s9, w, 0);
+  /* #277: @76 = (@75?@76:0) */
+  for (i=0, rr=w076, cs=w076; i<26; ++i) (*rr++)  = (w075?cs[i]:0);
+  /* #278: @75 = (!@75) */
+  w075 = (! w075 );
+  /* #279: @78 = (@75?@78:0) */
+  for (i=0, rr=w078, cs=w078; i<26; ++i) (*rr++)  = (w075?cs[i]:0);
+  /* #280: @76 = (@76+@78) */
+  for (i=0, rr=w076, cs=w078; i<26; ++i) (*rr++) += (*cs++);
+  /* #281: @74 = mac(@76,@76,@74) */
+  casadi_mtimes(w076, casadi_s9, w076, casadi_s9, w074, casadi_s9, w, 0);
+  /* #282: @74 = (@73?@74:0) */
+  for (i=0, rr=w074, cs=w074; i<26; ++i) (*rr++)  = (w073?cs[i]:0);
+  /* #283: @73 = (!@73) */
+  w073 = (! w073 );
+  /* #284: @76 = (@73?@76:0) */
+  for (i=0, rr=w076, cs=w076; i<26; ++i) (*rr++)  = (w073?cs[i]:0);
+  /* #285: @74 = (@74+@76) */
+  for (i=0, rr=w074, cs=w076; i<26; ++i) (*rr++) += (*cs++);
+  /* #286: @72 = mac(@74,@74,@72) */
+  casadi_mtimes(w074, casadi_s9, w074, casadi_s9, w072, casadi_s9, w, 0);
+  /* #287: @72 = (@71?@72:0) */
+  for (i=0, rr=w072, cs=w072; i<26; ++i) (*rr++)  = (w071?cs[i]:0);
+  /* #288: @71 = (!@71) */
+  w071 = (! w071 );
+  /* #289: @74 = (@71?@74:0) */
+  for (i=0, rr=w074, cs=w074; i<26; ++i) (*rr++)  = (w071?cs[i]:0);
+  /* #290: @72 = (@72+@74) */
+  for (i=0, rr=w072, cs=w074; i<26; ++i) (*rr++) += (*cs++);
+  /* #291: @70 = mac(@72,@72,@70) */
+  casadi_mtimes(w072, casadi_s9, w072, casadi_s9, w070, casadi_s9, w, 0);
+  /* #292: @70 = (@69?@70:0) */
+  for (i=0, rr=w070, cs=w070; i<26; ++i) (*rr++)  = (w069?cs[i]:0);
+  /* #293: @69 = (!@69) */
+  w069 = (! w069 );
+  /* #294: @72 = (@69?@72:0) */
+  for (i=0, rr=w072, cs=w072; i<26; ++i) (*rr++)  = (w069?cs[i]:0);
+  /* #295: @70 = (@70+@72) */
+  for (i=0, rr=w070, cs=w072; i<26; ++i) (*rr++) += (*cs++);
+  /* #296: @68 = mac(@70,@70,@68) */
+  casadi_mtimes(w070, casadi_s9, w070, casadi_s9, w068, casadi_s9, w, 0);
+  /* #297: @68 = (@67?@68:0) */
+  for (i=0, rr=w068, cs=w068; i<26; ++i) (*rr++)  = (w067?cs[i]:0);
+  /* #298: @67 = (!@67) */
+  w067 = (! w067 );
+  /* #299: @70 = (@67?@70:0) */
+  for (i=0, rr=w070, cs=w070; i<26; ++i) (*rr++)  = (w067?cs[i]:0);
+  /* #300: @68 = (@68+@70) */
+  for (i=0, rr=w068, cs=w070; i<26; ++i) (*rr++) += (*cs++);
+  /* #301: @66 = mac(@68,@68,@66) */
+  casadi_mtimes(w068, casadi_s9, w068, casadi_s9, w066, casadi_s9, w, 0);
+  /* #302: @66 = (@65?@66:0) */
+  for (i=0, rr=w066, cs=w066; i<26; ++i) (*rr++)  = (w065?cs[i]:0);
+  /* #303: @65 = (!@65) */
+  w065 = (! w065 );
+  /* #304: @68 = (@65?@68:0) */
+  for (i=0, rr=w068, cs=w068; i<26; ++i) (*rr++)  = (w065?cs[i]:0);
+  /* #305: @66 = (@66+@68) */
+  for (i=0, rr=w066, cs=w068; i<26; ++i) (*rr++) += (*cs++);
+  /* #306: @64 = mac(@66,@66,@64) */
+  casadi_mtimes(w066, casadi_s9, w066, casadi_s9, w064, casadi_s9, w, 0);
+  /* #307: @64 = (@63?@64:0) */
+  for (i=0, rr=w064, cs=w064; i<26; ++i) (*rr++)  = (w063?cs[i]:0);
+  /* #308: @63 = (!@63) */
+  w063 = (! w063 );
+  /* #309: @66 = (@63?@66:0) */
+  for (i=0, rr=w066, cs=w066; i<26; ++i) (*rr++)  = (w063?cs[i]:0);
+  /* #310: @64 = (@64+@66) */
+  for (i=0, rr=w064, cs=w066; i<26; ++i) (*rr++) += (*cs++);
+  /* #311: @62 = mac(@64,@64,@62) */
+  casadi_mtimes(w064, casadi_s9, w064, casadi_s9, w062, casadi_s9, w, 0);
+  /* #312: @62 = (@61?@62:0) */
+  for (i=0, rr=w062, cs=w062; i<26; ++i) (*rr++)  = (w061?cs[i]:0);
+  /* #313: @61 = (!@61) */
+  w061 = (! w061 );
+  /* #314: @64 = (@61?@64:0) */
+  for (i=0, rr=w064, cs=w064; i<26; ++i) (*rr++)  = (w061?cs[i]:0);
+  /* #315: @62 = (@62+@64) */
+  for (i=0, rr=w062, cs=w064; i<26; ++i) (*rr++) += (*cs++);
+  /* #316: @60 = mac(@62,@62,@60) */
+  casadi_mtimes(w062, casadi_s9, w062, casadi_s9, w060, casadi_s9, w, 0);
+  /* #317: @60 = (@59?@60:0) */
+  for (i=0, rr=w060, cs=w060; i<26; ++i) (*rr++)  = (w059?cs[i]:0);
+  /* #318: @59 = (!@59) */
+  w059 = (! w059 );
+  /* #319: @62 = (@59?@62:0) */
+  for (i=0, rr=w062, cs=w062; i<26; ++i) (*rr++)  = (w059?cs[i]:0);
+  /* #320: @60 = (@60+@62) */
+  for (i=0, rr=w060, cs=w062; i<26; ++i) (*rr++) += (*cs++);
+  /* #321: @58 = mac(@60,@60,@58) */
+  casadi_mtimes(w060, casadi_s9, w060, casadi_s9, w058, casadi_s9, w, 0);
+  /* #322: @58 = (@57?@58:0) */
+  for (i=0, rr=w058, cs=w058; i<26; ++i) (*rr++)  = (w057?cs[i]:0);
+  /* #323: @57 = (!@57) */
+  w057 = (! w057 );
+  /* #324: @60 = (@57?@60:0) */
+  for (i=0, rr=w060, cs=w060; i<26; ++i) (*rr++)  = (w057?cs[i]:0);
+  /* #325: @58 = (@58+@60) */
+  for (i=0, rr=w058, cs=w060; i<26; ++i) (*rr++) += (*cs++);
+  /* #326: @56 = mac(@58,@58,@56) */
+  casadi_mtimes(w058, casadi_s9, w058, casadi_s9, w056, casadi_s9, w, 0);
+  /* #327: @56 = (@55?@56:0) */
+  for (i=0, rr=w056, cs=w056; i<26; ++i) (*rr++)  = (w055?cs[i]:0);
+  /* #328: @55 = (!@55) */
+  w055 = (! w055 );
+  /* #329: @58 = (@55?@58:0) */
+  for (i=0, rr=w058, cs=w058; i<26; ++i) (*rr++)  = (w055?cs[i]:0);
+  /* #330: @56 = (@56+@58) */
+  for (i=0, rr=w056, cs=w058; i<26; ++i) (*rr++) += (*cs++);
+  /* #331: @54 = mac(@56,@56,@54) */
+  casadi_mtimes(w056, casadi_s9, w056, casadi_s9, w054, casadi_s9, w, 0);
+  /* #332: @54 = (@53?@54:0) */
+  for (i=0, rr=w054, cs=w054; i<26; ++i) (*rr++)  = (w053?cs[i]:0);
+  /* #333: @53 = (!@53) */
+  w053 = (! w053 );
+  /* #334: @56 = (@53?@56:0) */
+  for (i=0, rr=w056, cs=w056; i<26; ++i) (*rr++)  = (w053?cs[i]:0);
+  /* #335: @54 = (@54+@56) */
+  for (i=0, rr=w054, cs=w056; i<26; ++i) (*rr++) += (*cs++);
+  /* #336: @52 = mac(@54,@54,@52) */
+  casadi_mtimes(w054, casadi_s9, w054, casadi_s9, w052, casadi_s9, w, 0);
+  /* #337: @52 = (@51?@52:0) */
+  for (i=0, rr=w052, cs=w052; i<26; ++i) (*rr++)  = (w051?cs[i]:0);
+  /* #338: @51 = (!@51) */
+  w051 = (! w051 );
+  /* #339: @54 = (@51?@54:0) */
+  for (i=0, rr=w054, cs=w054; i<26; ++i) (*rr++)  = (w051?cs[i]:0);
+  /* #340: @52 = (@52+@54) */
+  for (i=0, rr=w052, cs=w054; i<26; ++i) (*rr++) += (*cs++);
+  /* #341: @50 = mac(@52,@52,@50) */
+  casadi_mtimes(w052, casadi_s9, w052, casadi_s9, w050, casadi_s9, w, 0);
+  /* #342: @50 = (@49?@50:0) */
+  for (i=0, rr=w050, cs=w050; i<26; ++i) (*rr++)  = (w049?cs[i]:0);
+  /* #343: @49 = (!@49) */
+  w049 = (! w049 );
+  /* #344: @52 = (@49?@52:0) */
+  for (i=0, rr=w052, cs=w052; i<26; ++i) (*rr++)  = (w049?cs[i]:0);
+  /* #345: @50 = (@50+@52) */
+  for (i=0, rr=w050, cs=w052; i<26; ++i) (*rr++) += (*cs++);
+  /* #346: @48 = mac(@50,@50,@48) */
+  casadi_mtimes(w050, casadi_s9, w050, casadi_s9, w048, casadi_s9, w, 0);
+  /* #347: @48 = (@47?@48:0) */
+  for (i=0, rr=w048, cs=w048; i<26; ++i) (*rr++)  = (w047?cs[i]:0);
+  /* #348: @47 = (!@47) */
+  w047 = (! w047 );
+  /* #349: @50 = (@47?@50:0) */
+  for (i=0, rr=w050, cs=w050; i<26; ++i) (*rr++)  = (w047?cs[i]:0);
+  /* #350: @48 = (@48+@50) */
+  for (i=0, rr=w048, cs=w050; i<26; ++i) (*rr++) += (*cs++);
+  /* #351: @46 = mac(@48,@48,@46) */
+  casadi_mtimes(w048, casadi_s9, w048, casadi_s9, w046, casadi_s9, w, 0);
+  /* #352: @46 = (@45?@46:0) */
+  for (i=0, rr=w046, cs=w046; i<26; ++i) (*rr++)  = (w045?cs[i]:0);
+  /* #353: @45 = (!@45) */
+  w045 = (! w045 );
+  /* #354: @48 = (@45?@48:0) */
+  for (i=0, rr=w048, cs=w048; i<26; ++i) (*rr++)  = (w045?cs[i]:0);
+  /* #355: @46 = (@46+@48) */
+  for (i=0, rr=w046, cs=w048; i<26; ++i) (*rr++) += (*cs++);
+  /* #356: @44 = mac(@46,@46,@44) */
+  casadi_mtimes(w046, casadi_s9, w046, casadi_s9, w044, casadi_s9, w, 0);
+  /* #357: @44 = (@43?@44:0) */
+  for (i=0, rr=w044, cs=w044; i<26; ++i) (*rr++)  = (w043?cs[i]:0);
+  /* #358: @43 = (!@43) */
+  w043 = (! w043 );
+  /* #359: @46 = (@43?@46:0) */
+  for (i=0, rr=w046, cs=w046; i<26; ++i) (*rr++)  = (w043?cs[i]:0);
+  /* #360: @44 = (@44+@46) */
+  for (i=0, rr=w044, cs=w046; i<26; ++i) (*rr++) += (*cs++);
+  /* #361: @42 = mac(@44,@44,@42) */
+  casadi_mtimes(w044, casadi_s9, w044, casadi_s9, w042, casadi_s9, w, 0);
+  /* #362: @42 = (@41?@42:0) */
+  for (i=0, rr=w042, cs=w042; i<26; ++i) (*rr++)  = (w041?cs[i]:0);
+  /* #363: @41 = (!@41) */
+  w041 = (! w041 );
+  /* #364: @44 = (@41?@44:0) */
+  for (i=0, rr=w044, cs=w044; i<26; ++i) (*rr++)  = (w041?cs[i]:0);
+  /* #365: @42 = (@42+@44) */
+  for (i=0, rr=w042, cs=w044; i<26; ++i) (*rr++) += (*cs++);
+  /* #366: @40 = mac(@42,@42,@40) */
+  casadi_mtimes(w042, casadi_s9, w042, casadi_s9, w040, casadi_s9, w, 0);
+  /* #367: @40 = (@39?@40:0) */
+  for (i=0, rr=w040, cs=w040; i<26; ++i) (*rr++)  = (w039?cs[i]:0);
+  /* #368: @39 = (!@39) */
+  w039 = (! w039 );
+  /* #369: @42 = (@39?@42:0) */
+  for (i=0, rr=w042, cs=w042; i<26; ++i) (*rr++)  = (w039?cs[i]:0);
+  /* #370: @40 = (@40+@42) */
+  for (i=0, rr=w040, cs=w042; i<26; ++i) (*rr++) += (*cs++);
+  /* #371: @38 = mac(@40,@40,@38) */
+  casadi_mtimes(w040, casadi_s9, w040, casadi_s9, w038, casadi_s9, w, 0);
+  /* #372: @38 = (@37?@38:0) */
+  for (i=0, rr=w038, cs=w038; i<26; ++i) (*rr++)  = (w037?cs[i]:0);
+  /* #373: @37 = (!@37) */
+  w037 = (! w037 );
+  /* #374: @40 = (@37?@40:0) */
+  for (i=0, rr=w040, cs=w040; i<26; ++i) (*rr++)  = (w037?cs[i]:0);
+  /* #375: @38 = (@38+@40) */
+  for (i=0, rr=w038, cs=w040; i<26; ++i) (*rr++) += (*cs++);
+  /* #376: @36 = mac(@38,@38,@36) */
+  casadi_mtimes(w038, casadi_s9, w038, casadi_s9, w036, casadi_s9, w, 0);
+  /* #377: @36 = (@35?@36:0) */
+  for (i=0, rr=w036, cs=w036; i<26; ++i) (*rr++)  = (w035?cs[i]:0);
+  /* #378: @35 = (!@35) */
+  w035 = (! w035 );
+  /* #379: @38 = (@35?@38:0) */
+  for (i=0, rr=w038, cs=w038; i<26; ++i) (*rr++)  = (w035?cs[i]:0);
+  /* #380: @36 = (@36+@38) */
+  for (i=0, rr=w036, cs=w038; i<26; ++i) (*rr++) += (*cs++);
+  /* #381: @34 = mac(@36,@36,@34) */
+  casadi_mtimes(w036, casadi_s9, w036, casadi_s9, w034, casadi_s9, w, 0);
+  /* #382: @34 = (@33?@34:0) */
+  for (i=0, rr=w034, cs=w034; i<26; ++i) (*rr++)  = (w033?cs[i]:0);
+  /* #383: @33 = (!@33) */
+  w033 = (! w033 );
+  /* #384: @36 = (@33?@36:0) */
+  for (i=0, rr=w036, cs=w036; i<26; ++i) (*rr++)  = (w033?cs[i]:0);
+  /* #385: @34 = (@34+@36) */
+  for (i=0, rr=w034, cs=w036; i<26; ++i) (*rr++) += (*cs++);
+  /* #386: @32 = mac(@34,@34,@32) */
+  casadi_mtimes(w034, casadi_s9, w034, casadi_s9, w032, casadi_s9, w, 0);
+  /* #387: @32 = (@31?@32:0) */
+  for (i=0, rr=w032, cs=w032; i<26; ++i) (*rr++)  = (w031?cs[i]:0);
+  /* #388: @31 = (!@31) */
+  w031 = (! w031 );
+  /* #389: @34 = (@31?@34:0) */
+  for (i=0, rr=w034, cs=w034; i<26; ++i) (*rr++)  = (w031?cs[i]:0);
+  /* #390: @32 = (@32+@34) */
+  for (i=0, rr=w032, cs=w034; i<26; ++i) (*rr++) += (*cs++);
+  /* #391: @30 = mac(@32,@32,@30) */
+  casadi_mtimes(w032, casadi_s9, w032, casadi_s9, w030, casadi_s9, w, 0);
+  /* #392: @30 = (@29?@30:0) */
+  for (i=0, rr=w030, cs=w030; i<26; ++i) (*rr++)  = (w029?cs[i]:0);
+  /* #393: @29 = (!@29) */
+  w029 = (! w029 );
+  /* #394: @32 = (@29?@32:0) */
+  for (i=0, rr=w032, cs=w032; i<26; ++i) (*rr++)  = (w029?cs[i]:0);
+  /* #395: @30 = (@30+@32) */
+  for (i=0, rr=w030, cs=w032; i<26; ++i) (*rr++) += (*cs++);
+  /* #396: @28 = mac(@30,@30,@28) */
+  casadi_mtimes(w030, casadi_s9, w030, casadi_s9, w028, casadi_s9, w, 0);
+  /* #397: @28 = (@27?@28:0) */
+  for (i=0, rr=w028, cs=w028; i<26; ++i) (*rr++)  = (w027?cs[i]:0);
+  /* #398: @27 = (!@27) */
+  w027 = (! w027 );
+  /* #399: @30 = (@27?@30:0) */
+  for (i=0, rr=w030, cs=w030; i<26; ++i) (*rr++)  = (w027?cs[i]:0);
+  /* #400: @28 = (@28+@30) */
+  for (i=0, rr=w028, cs=w030; i<26; ++i) (*rr++) += (*cs++);
+  /* #401: @26 = mac(@28,@28,@26) */
+  casadi_mtimes(w028, casadi_s9, w028, casadi_s9, w026, casadi_s9, w, 0);
+  /* #402: @26 = (@25?@26:0) */
+  for (i=0, rr=w026, cs=w026; i<26; ++i) (*rr++)  = (w025?cs[i]:0);
+  /* #403: @25 = (!@25) */
+  w025 = (! w025 );
+  /* #404: @28 = (@25?@28:0) */
+  for (i=0, rr=w028, cs=w028; i<26; ++i) (*rr++)  = (w025?cs[i]:0);
+  /* #405: @26 = (@26+@28) */
+  for (i=0, rr=w026, cs=w028; i<26; ++i) (*rr++) += (*cs++);
+  /* #406: @24 = mac(@26,@26,@24) */
+  casadi_mtimes(w026, casadi_s9, w026, casadi_s9, w024, casadi_s9, w, 0);
+  /* #407: @24 = (@23?@24:0) */
+  for (i=0, rr=w024, cs=w024; i<26; ++i) (*rr++)  = (w023?cs[i]:0);
+  /* #408: @23 = (!@23) */
+  w023 = (! w023 );
+  /* #409: @26 = (@23?@26:0) */
+  for (i=0, rr=w026, cs=w026; i<26; ++i) (*rr++)  = (w023?cs[i]:0);
+  /* #410: @24 = (@24+@26) */
+  for (i=0, rr=w024, cs=w026; i<26; ++i) (*rr++) += (*cs++);
+  /* #411: @22 = mac(@24,@24,@22) */
+  casadi_mtimes(w024, casadi_s9, w024, casadi_s9, w022, casadi_s9, w, 0);
+  /* #412: @22 = (@21?@22:0) */
+  for (i=0, rr=w022, cs=w022; i<26; ++i) (*rr++)  = (w021?cs[i]:0);
+  /* #413: @21 = (!@21) */
+  w021 = (! w021 );
+  /* #414: @24 = (@21?@24:0) */
+  for (i=0, rr=w024, cs=w024; i<26; ++i) (*rr++)  = (w021?cs[i]:0);
+  /* #415: @22 = (@22+@24) */
+  for (i=0, rr=w022, cs=w024; i<26; ++i) (*rr++) += (*cs++);
+  /* #416: @20 = mac(@22,@22,@20) */
+  casadi_mtimes(w022, casadi_s9, w022, casadi_s9, w020, casadi_s9, w, 0);
+  /* #417: @20 = (@19?@20:0) */
+  for (i=0, rr=w020, cs=w020; i<26; ++i) (*rr++)  = (w019?cs[i]:0);
+  /* #418: @19 = (!@19) */
+  w019 = (! w019 );
+  /* #419: @22 = (@19?@22:0) */
+  for (i=0, rr=w022, cs=w022; i<26; ++i) (*rr++)  = (w019?cs[i]:0);
+  /* #420: @20 = (@20+@22) */
+  for (i=0, rr=w020, cs=w022; i<26; ++i) (*rr++) += (*cs++);
+  /* #421: @18 = mac(@20,@20,@18) */
+  casadi_mtimes(w020, casadi_s9, w020, casadi_s9, w018, casadi_s9, w, 0);
+  /* #422: @18 = (@17?@18:0) */
+  for (i=0, rr=w018, cs=w018; i<26; ++i) (*rr++)  = (w017?cs[i]:0);
+  /* #423: @17 = (!@17) */
+  w017 = (! w017 );
+  /* #424: @20 = (@17?@20:0) */
+  for (i=0, rr=w020, cs=w020; i<26; ++i) (*rr++)  = (w017?cs[i]:0);
+  /* #425: @18 = (@18+@20) */
+  for (i=0, rr=w018, cs=w020; i<26; ++i) (*rr++) += (*cs++);
+  /* #426: @16 = mac(@18,@18,@16) */
+  casadi_mtimes(w018, casadi_s9, w018, casadi_s9, w016, casadi_s9, w, 0);
+  /* #427: @16 = (@15?@16:0) */
+  for (i=0, rr=w016, cs=w016; i<26; ++i) (*rr++)  = (w015?cs[i]:0);
+  /* #428: @15 = (!@15) */
+  w015 = (! w015 );
+  /* #429: @18 = (@15?@18:0) */
+  for (i=0, rr=w018, cs=w018; i<26; ++i) (*rr++)  = (w015?cs[i]:0);
+  /* #430: @16 = (@16+@18) */
+  for (i=0, rr=w016, cs=w018; i<26; ++i) (*rr++) += (*cs++);
+  /* #431: @14 = mac(@16,@16,@14) */
+  casadi_mtimes(w016, casadi_s9, w016, casadi_s9, w014, casadi_s9, w, 0);
+  /* #432: @14 = (@13?@14:0) */
+  for (i=0, rr=w014, cs=w014; i<26; ++i) (*rr++)  = (w013?cs[i]:0);
+  /* #433: @13 = (!@13) */
+  w013 = (! w013 );
+  /* #434: @16 = (@13?@16:0) */
+  for (i=0, rr=w016, cs=w016; i<26; ++i) (*rr++)  = (w013?cs[i]:0);
+  /* #435: @14 = (@14+@16) */
+  for (i=0, rr=w014, cs=w016; i<26; ++i) (*rr++) += (*cs++);
+  /* #436: @12 = mac(@14,@14,@12) */
+  casadi_mtimes(w014, casadi_s9, w014, casadi_s9, w012, casadi_s9, w, 0);
+  /* #437: @12 = (@11?@12:0) */
+  for (i=0, rr=w012, cs=w012; i<26; ++i) (*rr++)  = (w011?cs[i]:0);
+  /* #438: @11 = (!@11) */
+  w011 = (! w011 );
+  /* #439: @14 = (@11?@14:0) */
+  for (i=0, rr=w014, cs=w014; i<26; ++i) (*rr++)  = (w011?cs[i]:0);
+  /* #440: @12 = (@12+@14) */
+  for (i=0, rr=w012, cs=w014; i<26; ++i) (*rr++) += (*cs++);
+  /* #441: @10 = mac(@12,@12,@10) */
+  casadi_mtimes(w012, casadi_s9, w012, casadi_s9, w010, casadi_s9, w, 0);
+  /* #442: @10 = (@9?@10:0) */
+  for (i=0, rr=w010, cs=w010; i<26; ++i) (*rr++)  = (w009?cs[i]:0);
+  /* #443: @9 = (!@9) */
+  w009 = (! w009 );
+  /* #444: @12 = (@9?@12:0) */
+  for (i=0, rr=w012, cs=w012; i<26; ++i) (*rr++)  = (w009?cs[i]:0);
+  /* #445: @10 = (@10+@12) */
+  for (i=0, rr=w010, cs=w012; i<26; ++i) (*rr++) += (*cs++);
+  /* #446: @8 = mac(@10,@10,@8) */
+  casadi_mtimes(w010, casadi_s9, w010, casadi_s9, w008, casadi_s9, w, 0);
+  /* #447: @8 = (@7?@8:0) */
+  for (i=0, rr=w008, cs=w008; i<26; ++i) (*rr++)  = (w007?cs[i]:0);
+  /* #448: @7 = (!@7) */
+  w007 = (! w007 );
+  /* #449: @10 = (@7?@10:0) */
+  for (i=0, rr=w010, cs=w010; i<26; ++i) (*rr++)  = (w007?cs[i]:0);
+  /* #450: @8 = (@8+@10) */
+  for (i=0, rr=w008, cs=w010; i<26; ++i) (*rr++) += (*cs++);
+  /* #451: @8 = (@5?@8:0) */
+  for (i=0, rr=w008, cs=w008; i<26; ++i) (*rr++)  = (w005?cs[i]:0);
+  /* #452: @120 = dense(@8) */
+  casadi_densify(w008, casadi_s9, w120, 0);
+  /* #453: @5 = (!@5) */
+  w005 = (! w005 );
+  /* #454: @121 = nan(6x6) */
+  casadi_fill(w121, 36, casadi_nan);
+  /* #455: @121 = (@5?@121:0) */
+  for (i=0, rr=w121, cs=w121; i<36; ++i) (*rr++)  = (w005?cs[i]:0);
+  /* #456: @120 = (@120+@121) */
+  for (i=0, rr=w120, cs=w121; i<36; ++i) (*rr++) += (*cs++);
+  /* #457: @122 = @120[:24:6;:4] */
+  for (rr=w122, cs=w120+0; cs!=w120+24; cs+=6) for (ct=cs+0; ct!=cs+4; ct+=1) *rr++ = *ct;
+  /* #458: output[0][0] = @122 */
+  casadi_copy(w122, 16, res[0]);
+  /* #459: @123 = @120[24:28] */
+  for (rr=w123, cs=w120+24; cs!=w120+28; cs+=1) *rr++ = *cs;
+  /* #460: output[1][0] = @123 */
+  casadi_copy(w123, 4, res[1]);
+  /* #461: @123 = @120[30:34] */
+  for (rr=w123, cs=w120+30; cs!=w120+34; cs+=1) *rr++ = *cs;
+  /* #462: output[2][0] = @123 */
+  casadi_copy(w123, 4, res[2]);
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int mars_entry_zoh(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f8(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int mars_entry_zoh_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void mars_entry_zoh_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void mars_entry_zoh_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void mars_entry_zoh_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int mars_entry_zoh_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int mars_entry_zoh_n_out(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_real mars_entry_zoh_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* mars_entry_zoh_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "p";
+    case 1: return "dt";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* mars_entry_zoh_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Ad";
+    case 1: return "Bd";
+    case 2: return "offset";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* mars_entry_zoh_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* mars_entry_zoh_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int mars_entry_zoh_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 4;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 2011;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int mars_entry_zoh_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 4*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 2011*sizeof(casadi_real);
   return 0;
 }
 

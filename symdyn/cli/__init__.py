@@ -1,4 +1,5 @@
-"""The ``symdyn`` command line: models, show, linearize, discretize, envelope.
+"""The ``symdyn`` command line: models, show, linearize, discretize, envelope, simulate,
+compare, generate, pipeline and montecarlo.
 
 Each command lives in its own module and only parses arguments and prints; the rendering is
 :mod:`symdyn.printing`.
@@ -25,7 +26,13 @@ __all__ = ["main"]
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, "--version", "-V", prog_name="symdyn")
 def main() -> None:
-    """Symbolic vehicle models: list the built-in ones and show their equations."""
+    """Derive, linearise, discretise, simulate, generate code and run Monte-Carlo.
+
+    symdyn works on symbolic vehicle models (the built-in ones, or a model file): it shows
+    their equations, linearises and discretises them at an operating point, simulates them
+    and compares integrators, generates code, and runs Monte-Carlo campaigns. Each command's
+    --help says more.
+    """
 
 
 main.add_command(models)

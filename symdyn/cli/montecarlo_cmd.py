@@ -5,12 +5,15 @@ from __future__ import annotations
 import json
 from contextlib import nullcontext
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
-from ..errors import CampaignInterrupted
+from ..errors import CampaignInterrupted, SymdynError
 from ._common import build_option, load, usage_errors
+
+if TYPE_CHECKING:
+    from ..montecarlo import CampaignData
 
 __all__ = ["montecarlo"]
 
@@ -147,7 +150,7 @@ def report_command(
     Only samples whose status is 'event' (or 'no_event' for a campaign without an event)
     enter the statistics; the others are counted, never averaged.
     """
-    from ..montecarlo import campaign_figure, campaign_summaries, campaign_summary, load_campaign
+    from ..montecarlo import campaign_summaries, campaign_summary, load_campaign
 
     with usage_errors():
         data = load_campaign(out, allow_partial=partial)
@@ -160,8 +163,8 @@ def report_command(
             pair = (names[0], names[1])
         summary = campaign_summary(data, footprint=pair)
         groups = {} if by is None else campaign_summaries(data, by, footprint=pair)
-        if plot is not None:
-            campaign_figure(data, plot, footprint=pair)
+    if plot is not None:
+        _write_figure(data, plot, pair)
     if fmt == "json":
         report = summary.to_dict()
         if by is not None:
@@ -176,3 +179,18 @@ def report_command(
             click.echo(part.format_text())
     if plot is not None:
         click.echo(f"wrote {plot}", err=True)
+
+
+def _write_figure(data: CampaignData, plot: Path, footprint: tuple[str, str] | None) -> None:
+    """Write the report's figure: symdyn's refusals (the path, the columns) are usage errors
+    (exit 2); anything else that fails while drawing is not (exit 1, the cause named)."""
+    from ..montecarlo import campaign_figure
+
+    with usage_errors():
+        try:
+            campaign_figure(data, plot, footprint=footprint)
+        except SymdynError:
+            raise
+        except Exception as exc:  # matplotlib's, numpy's: whatever fails inside the drawing
+            cause = f"{type(exc).__name__}: {exc}"
+            raise click.ClickException(f"cannot plot the report: {cause}") from exc

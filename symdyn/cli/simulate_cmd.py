@@ -9,6 +9,7 @@ from typing import Any
 import click
 
 from ..compare import DEFAULT_METHODS, compare
+from ..files import save_figure
 from ..inputs import Expression
 from ..simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
 from ._common import build_option, load, param_option, parse_numbers, usage_errors, with_options
@@ -100,7 +101,7 @@ def simulate_command(
         traj.to_npz(out) if out.suffix.lower() == ".npz" else traj.to_csv(out)
     if plot is not None:
         axes = traj.plot()
-        axes[0].figure.savefig(plot, dpi=120, bbox_inches="tight")
+        save_figure(axes[0].figure, plot, dpi=120, tight=True)
     summary = {
         "model": model.name, "method": traj.method, "dt": dt, "t_final": t_final,
         "steps": traj.n_steps, "states": list(model.state_names),
@@ -117,8 +118,7 @@ def simulate_command(
     width = max(len(n) for n in model.state_names)
     for name, value in zip(model.state_names, traj.x_final):
         click.echo(f"  {name.ljust(width)}  {value: .10g}")
-    if traj.u_saturated:
-        click.echo(f"inputs saturated at {traj.u_saturated} of {traj.n_steps + 1} grid times")
+    # a clipped run was reported by simulate's SaturationWarning, on stderr (usage_errors)
 
 
 @click.command("compare")
@@ -171,10 +171,10 @@ def compare_command(
                          params=params, at=at, linearized_at=linearized_at)  # fmt: skip
     if plot is not None:
         ax = result.plot_trajectories(plot_x, plot_y)
-        ax.figure.savefig(plot, dpi=120, bbox_inches="tight")
+        save_figure(ax.figure, plot, dpi=120, tight=True)
     if plot_error is not None:
         ax = result.plot_error()
-        ax.figure.savefig(plot_error, dpi=120, bbox_inches="tight")
+        save_figure(ax.figure, plot_error, dpi=120, tight=True)
     if fmt == "json":
         click.echo(json.dumps(result.to_dict(), indent=2, allow_nan=False))
     else:

@@ -1,5 +1,6 @@
-"""The hand-off to python-control: ``StateSpace`` from a linearisation, ``NonlinearIOSystem``
-from a model, and LQR with the checks python-control leaves out.
+"""The hand-off to python-control: ``StateSpace`` from a linearisation or a discretisation,
+``NonlinearIOSystem`` from a model, and LQR (continuous and discrete) with the checks
+python-control leaves out.
 
 python-control is imported inside the functions, never at module level: symdyn's core (and
 ``import symdyn.interop``) must work, and stay fast, without it.
@@ -13,7 +14,8 @@ Two coordinate systems meet here, and the two systems differ on purpose:
 python-control's ``StateSpace`` is ``dx' = A dx + B du``; it has no affine term, so the offset
 ``f0 = f(x0, u0)`` of a point that is not an equilibrium cannot be carried silently. :func:`to_ss`
 refuses such a point unless asked (``allow_offset=True``) to carry ``f0`` as an extra input
-column, :data:`OFFSET_INPUT`, to be held at 1.
+column, :data:`OFFSET_INPUT`, to be held at 1. A :class:`~symdyn.discretize.Discretization`
+follows the same policy with its discrete offset, ``dx_{k+1} = Ad dx_k + Bd du_k + offset``.
 """
 
 from __future__ import annotations
@@ -22,15 +24,17 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+import sympy as sp
 
-from ..errors import ModelError, ShapeError
+from ..discretize import Discretization
+from ..errors import ModelError, ShapeError, SymbolicMatrixError
 from ..linearize import EQUILIBRIUM_TOLERANCE, Linearization
 from ..model import Model
 
 if TYPE_CHECKING:  # annotations only: the import itself is deferred to the functions
     import control
 
-__all__ = ["OFFSET_INPUT", "lqr", "to_nlsys", "to_ss"]
+__all__ = ["OFFSET_INPUT", "dlqr", "lqr", "to_nlsys", "to_ss"]
 
 #: Name of the extra input that carries ``f0`` in ``to_ss(..., allow_offset=True)``.
 OFFSET_INPUT = "f0_offset"
@@ -48,6 +52,37 @@ def _numeric(lin: Linearization, what: str) -> None:
             "symbolic (from linearize_symbolic); use symdyn.linearize(model, ...) with "
             "numeric parameter values instead"
         )
+
+
+def _numeric_discretization(d: Discretization, what: str) -> Discretization:
+    """``d`` with float matrices; a symbolic one is refused while it holds free symbols."""
+    parts = (d.Ad, d.Bd, d.Bd1, d.offset, d.dt)
+    exact = [part for part in parts if isinstance(part, (sp.Basic, sp.MatrixBase))]
+    free = sorted({str(s) for part in exact for s in part.free_symbols})
+    if free:
+        example = ", ".join(f"{name!r}: ..." for name in free)
+        raise SymbolicMatrixError(
+            f"{what} needs numbers, but this Discretization is symbolic in {', '.join(free)}: "
+            f"evaluate it first, d.evaluate({{{example}}}), or discretise a numeric "
+            "symdyn.linearize(model, ...)"
+        )
+    return d.evaluate({}) if exact else d
+
+
+def _discrete_offset_rows(d: Discretization) -> list[int]:
+    """Rows of a non-zero offset, judged as the continuous :func:`to_ss` judges ``f0``.
+
+    From a numeric linearisation the rows are those of ``f0`` beyond the tolerance of
+    ``Linearization.is_equilibrium`` (round-off at a trimmed point is no offset); otherwise
+    (a symbolic linearisation, whose offset exists only where ``f0`` is not identically zero,
+    or none) the rows where the offset is not exactly zero.
+    """
+    if d.offset is None:
+        return []
+    lin = d.linearization
+    if lin is not None and not lin.symbolic:
+        return _offset_rows(lin)
+    return [i for i, v in enumerate(np.asarray(d.offset, dtype=float)) if v != 0.0]
 
 
 def _offset_rows(lin: Linearization) -> list[int]:
@@ -88,8 +123,25 @@ def _not_equilibrium_message(lin: Linearization, moving: list[int]) -> str:
     )
 
 
+def _discrete_offset_message(d: Discretization, model: str | None, moving: list[int]) -> str:
+    lin = d.linearization
+    reduce_hint = ""
+    if lin is not None and not lin.symbolic:
+        keep = _unaffected_states(lin, moving)
+        if keep:
+            reduce_hint = f"discretise lin.reduce({keep!r}) (the states the offset misses), "
+    return (
+        f"model {model!r}: the discretised point is not an equilibrium, dx_(k+1) = Ad dx_k + "
+        f"Bd du_k + offset with offset = {np.array2string(np.asarray(d.offset), precision=6)}; "
+        "a python-control StateSpace has no affine term, so the offset cannot be handed over "
+        f"without losing it. Discretise a linearisation at a trimmed point (symdyn.trim), "
+        f"{reduce_hint}or pass allow_offset=True to carry the offset as the extra input "
+        f"{OFFSET_INPUT!r} held at 1"
+    )
+
+
 def to_ss(
-    lin: Linearization,
+    lin: Linearization | Discretization,
     *,
     outputs: Literal["states"] = "states",
     allow_offset: bool = False,
@@ -100,10 +152,22 @@ def to_ss(
     (``C = I``, ``D = 0``); its states, inputs and outputs carry the model's state and input
     names (the outputs are named like the states), and its name is the model's.
 
+    A :class:`~symdyn.discretize.Discretization` gives the discrete-time system
+    ``dx_{k+1} = Ad dx_k + Bd du_k``, ``y_k = dx_k`` with ``dt`` set: ``C = I`` and ``D = 0``,
+    except first-order hold, whose state is ``xi_k = x_k - Bd1 u_k`` so that ``D = Bd1``
+    (as ``control.c2d(sys, dt, "foh")``). For ``"tustin"`` and ``"backward-euler"`` the
+    output is the state itself with the input held over each step (symdyn's convention, see
+    ``Discretization``), where ``control.c2d`` pairs the same ``Ad``, ``Bd`` with another
+    ``C``, ``D``. Names come from the linearisation it was made from
+    (:func:`symdyn.discretize_linearization`); :func:`symdyn.discretize` of bare matrices
+    gets python-control's default names.
+
     Parameters
     ----------
-    lin : Linearization
-        From :func:`symdyn.linearize` (numbers, not symbols).
+    lin : Linearization or Discretization
+        From :func:`symdyn.linearize` (numbers, not symbols), or from
+        :func:`symdyn.discretize_linearization` or :func:`symdyn.discretize`; a symbolic
+        discretisation must be evaluated at numbers first (``Discretization.evaluate``).
     outputs : {"states"}
         What the outputs are; only the full state ``dx`` for now.
     allow_offset : bool
@@ -113,12 +177,15 @@ def to_ss(
         ``dx' = f0 + A dx + B du``. The column is added whenever ``allow_offset=True``, at an
         equilibrium too (then it is ``f0``, zero to tolerance), so the shape of the result
         does not depend on the point. Do not design feedback on that input: it is a known
-        constant, not a control (:func:`lqr` refuses such points).
+        constant, not a control (:func:`lqr` refuses such points). For a discretisation the
+        column is its ``offset`` (the discretised ``f0``), and it is refused where ``f0`` is
+        (first-order hold with an offset is refused outright: its ``D`` column is not kept).
 
     Returns
     -------
     control.StateSpace
-        ``n`` states, ``m`` inputs (``m + 1`` with ``allow_offset=True``) and ``n`` outputs.
+        ``n`` states, ``m`` inputs (``m + 1`` with ``allow_offset=True``) and ``n`` outputs;
+        continuous time, or discrete with ``dt`` the time step of a discretisation.
 
     Raises
     ------
@@ -126,6 +193,8 @@ def to_ss(
         For a symbolic linearisation; at a point that is not an equilibrium (``f0 != 0`` beyond
         the tolerance of ``Linearization.is_equilibrium``) unless ``allow_offset=True``; for an
         ``outputs`` other than ``"states"``; if the model has an input called ``"f0_offset"``.
+    SymbolicMatrixError
+        For a discretisation that still holds free symbols (evaluate it first).
 
     Notes
     -----
@@ -146,36 +215,57 @@ def to_ss(
     ['delta', 'f0_offset']
     >>> to_ss(lin.reduce(["y", "theta"])).A.tolist()
     [[0.0, 1.0], [0.0, 0.0]]
+    >>> from symdyn import discretize_linearization
+    >>> sysd = to_ss(discretize_linearization(lin.reduce(["y", "theta"]), 0.1))
+    >>> sysd.dt, sysd.B.ravel().round(6).tolist()   # [v dt^2 / (2 L), v dt / L], v = L = 1
+    (0.1, [0.005, 0.1])
     """
     import control
 
-    _numeric(lin, "to_ss")
     if outputs != "states":
         raise ModelError(f"outputs must be 'states' (y = x - x0), not {outputs!r}")
-    A = np.array(lin.A, dtype=float)
-    B = np.array(lin.B, dtype=float).reshape(A.shape[0], len(lin.input_names))
-    inputs = list(lin.input_names)
-    moving = _offset_rows(lin)
-    if moving and not allow_offset:
-        raise ModelError(_not_equilibrium_message(lin, moving))
+    if isinstance(lin, Discretization):
+        d = _numeric_discretization(lin, "to_ss")
+        A, B = np.array(d.Ad, dtype=float), np.array(d.Bd, dtype=float)
+        n, m = B.shape
+        D = np.zeros((n, m)) if d.Bd1 is None else np.array(d.Bd1, dtype=float)
+        source = d.linearization
+        model = source.model if source is not None else None
+        states = list(source.state_names) if source is not None else [f"x[{i}]" for i in range(n)]
+        inputs = list(source.input_names) if source is not None else [f"u[{i}]" for i in range(m)]
+        offset = np.zeros(n) if d.offset is None else np.asarray(d.offset, dtype=float)
+        moving = _discrete_offset_rows(d)
+        if moving and not allow_offset:
+            raise ModelError(_discrete_offset_message(d, model, moving))
+        if moving and d.Bd1 is not None:
+            raise ModelError(
+                f"model {model!r}: a first-order hold with an offset cannot be handed over (the "
+                "offset's D column, its Gamma2, is not kept); discretise with method='zoh'"
+            )
+        dt: float = float(d.dt)
+    else:
+        _numeric(lin, "to_ss")
+        A = np.array(lin.A, dtype=float)
+        B = np.array(lin.B, dtype=float).reshape(A.shape[0], len(lin.input_names))
+        n = A.shape[0]
+        D = np.zeros(B.shape)
+        model, states, inputs = lin.model, list(lin.state_names), list(lin.input_names)
+        offset = np.asarray(lin.f0, dtype=float)
+        moving = _offset_rows(lin)
+        if moving and not allow_offset:
+            raise ModelError(_not_equilibrium_message(lin, moving))
+        dt = 0.0  # python-control's continuous time
     if allow_offset:
         if OFFSET_INPUT in inputs:
             raise ModelError(
-                f"model {lin.model!r} has an input called {OFFSET_INPUT!r}, the name to_ss "
+                f"model {model!r} has an input called {OFFSET_INPUT!r}, the name to_ss "
                 "gives the offset input; rename that input to use allow_offset=True"
             )
-        B = np.column_stack([B, np.asarray(lin.f0, dtype=float)])
+        B = np.column_stack([B, offset])
+        D = np.column_stack([D, np.zeros(n)])
         inputs.append(OFFSET_INPUT)
-    n = A.shape[0]
     return control.ss(
-        A,
-        B,
-        np.eye(n),
-        np.zeros((n, len(inputs))),
-        states=list(lin.state_names),
-        inputs=inputs,
-        outputs=list(lin.state_names),
-        name=lin.model,
+        A, B, np.eye(n), D, dt, states=states, inputs=inputs, outputs=list(states), name=model
     )
 
 
@@ -260,14 +350,22 @@ def _weight(value: Any, size: int, name: str, *, definite: bool) -> np.ndarray:
     return M
 
 
-def _check_stabilizable(A: np.ndarray, B: np.ndarray, lin: Linearization) -> None:
-    """PBH test: every eigenvalue with Re >= 0 must have rank [A - lambda I, B] = n."""
+def _check_stabilizable(
+    A: np.ndarray, B: np.ndarray, model: str, state_names: list[str], *, discrete: bool = False
+) -> None:
+    """PBH test: every unstable eigenvalue (Re >= 0, or |z| >= 1 when ``discrete``) must have
+    rank [A - lambda I, B] = n."""
     n = A.shape[0]
     scale = max(1.0, float(np.linalg.norm(np.hstack([A, B]), 2)))
     problems: list[str] = []
     seen: list[complex] = []
     for lam in np.linalg.eigvals(A):
-        if lam.real < -_PBH_TOLERANCE * scale or any(abs(lam - s) <= 1e-6 * scale for s in seen):
+        stable = (
+            abs(lam) < 1.0 - _PBH_TOLERANCE * scale
+            if discrete
+            else lam.real < -_PBH_TOLERANCE * scale
+        )
+        if stable or any(abs(lam - s) <= 1e-6 * scale for s in seen):
             continue
         seen.append(lam)
         U, sigma, _ = np.linalg.svd(np.hstack([A - lam * np.eye(n), B]))
@@ -277,21 +375,22 @@ def _check_stabilizable(A: np.ndarray, B: np.ndarray, lin: Linearization) -> Non
         if null.shape[1] == 0:
             continue
         weight = np.abs(null).max(axis=1)
-        states = [lin.state_names[i] for i in np.flatnonzero(weight > 0.1 * weight.max())]
+        states = [state_names[i] for i in np.flatnonzero(weight > 0.1 * weight.max())]
         problems.append(f"eigenvalue {complex(lam):.6g} (states {', '.join(states)})")
     if problems:
         raise ModelError(
-            f"model {lin.model!r}: (A, B) is not stabilizable, no input reaches the mode(s) with "
-            f"{'; '.join(problems)} and Re >= 0, so no LQR gain exists. Reduce the "
-            "linearisation to the controllable states (lin.reduce([...])) or change the point "
-            "or the parameters"
+            f"model {model!r}: (A, B) is not stabilizable, no input reaches the mode(s) with "
+            f"{'; '.join(problems)} and {'|z| >= 1' if discrete else 'Re >= 0'}, so no LQR "
+            "gain exists. Reduce the linearisation to the controllable states "
+            "(lin.reduce([...])) or change the point or the parameters"
         )
 
 
-def _undetectable_message(lin: Linearization, what: str) -> str:
+def _undetectable_message(model: str, what: str, *, discrete: bool = False) -> str:
+    where = "the unit circle" if discrete else "the imaginary axis"
     return (
-        f"model {lin.model!r}: no stabilizing LQR solution ({what}); (A, B) is stabilizable, "
-        "so a mode on the imaginary axis is not seen by Q (A, Q not detectable): weight those "
+        f"model {model!r}: no stabilizing LQR solution ({what}); (A, B) is stabilizable, "
+        f"so a mode on {where} is not seen by Q (A, Q not detectable): weight those "
         "states in Q"
     )
 
@@ -354,14 +453,105 @@ def lqr(
     A, B = np.asarray(sys.A), np.asarray(sys.B)
     Qm = _weight(Q, A.shape[0], "Q", definite=False)
     Rm = _weight(R, B.shape[1], "R", definite=True)
-    _check_stabilizable(A, B, lin)
+    _check_stabilizable(A, B, lin.model, list(lin.state_names))
     scale = max(1.0, float(np.linalg.norm(np.hstack([A, B]), 2)))
     try:
         K, S, E = control.lqr(A, B, Qm, Rm)
     except np.linalg.LinAlgError as exc:
-        raise ModelError(_undetectable_message(lin, str(exc))) from exc
+        raise ModelError(_undetectable_message(lin.model, str(exc))) from exc
     # With a mode on the imaginary axis that Q does not see, python-control (scipy's ARE
     # solver) may return K = 0 and the open-loop poles without any error: check the result.
     if np.asarray(E).real.max(initial=-np.inf) >= -_PBH_TOLERANCE * scale:
-        raise ModelError(_undetectable_message(lin, f"closed-loop eigenvalues {np.asarray(E)}"))
+        raise ModelError(
+            _undetectable_message(lin.model, f"closed-loop eigenvalues {np.asarray(E)}")
+        )
+    return np.asarray(K), np.asarray(S), np.asarray(E)
+
+
+def dlqr(
+    d: Discretization, Q: np.ndarray, R: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The discrete LQR gain of a discretisation: ``control.dlqr`` after the checks of :func:`lqr`.
+
+    Minimises ``sum_k (dx_k' Q dx_k + du_k' R du_k)`` for ``dx_{k+1} = Ad dx_k + Bd du_k``;
+    the control law, held over each step, is ``u_k = u0 - K (x_k - x0)``. As :func:`lqr`, it
+    refuses (through :func:`to_ss`) a symbolic discretisation or one at a point that is not an
+    equilibrium, weights that are not symmetric (semi)definite, an ``(Ad, Bd)`` that is not
+    stabilizable (modes with ``|z| >= 1`` that no input reaches, named by their states), and
+    checks that the closed loop is stable (python-control does not).
+
+    Parameters
+    ----------
+    d : Discretization
+        Numeric, from :func:`symdyn.discretize_linearization` at an equilibrium (or
+        :func:`symdyn.discretize`), by any method but ``"foh"``: the first-order hold's state
+        is ``xi_k = x_k - Bd1 u_k``, not ``x_k``, so ``u_k = u0 - K (x_k - x0)`` would not be
+        the law the gain was designed for.
+    Q : array_like, shape (n, n)
+        State weight, symmetric positive semidefinite, in the order of the state names.
+    R : array_like, shape (m, m)
+        Input weight, symmetric positive definite, in the order of the input names.
+
+    Returns
+    -------
+    K : ndarray, shape (m, n)
+        Gain; rows follow the inputs, columns the states.
+    S : ndarray, shape (n, n)
+        Stabilizing solution of ``Ad' S Ad - S - Ad' S Bd (R + Bd' S Bd)^-1 Bd' S Ad + Q = 0``.
+    E : ndarray, shape (n,)
+        Closed-loop eigenvalues, of ``Ad - Bd K`` (inside the unit circle).
+
+    Raises
+    ------
+    ModelError
+        A first-order hold, a non-equilibrium point, weights that are not (semi)definite or
+        symmetric, ``(Ad, Bd)`` not stabilizable, or no stabilizing solution (a mode on the
+        unit circle that ``Q`` does not weight).
+    SymbolicMatrixError
+        A discretisation that still holds free symbols (``Discretization.evaluate`` it).
+    ShapeError
+        Weights of the wrong shape.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symdyn import discretize_linearization, linearize, load_model
+    >>> d = discretize_linearization(linearize(load_model("quadrotor"), "hover"), 0.01)
+    >>> K, S, E = dlqr(d, np.eye(12), np.eye(4))
+    >>> K.shape, bool((np.abs(E) < 1).all())
+    ((4, 12), True)
+
+    The same gain straight from python-control, without the checks:
+    ``control.dlqr(to_ss(d), Q, R)``.
+    """
+    import control
+
+    if not isinstance(d, Discretization):
+        raise ModelError(
+            f"dlqr needs a Discretization (symdyn.discretize_linearization(lin, dt)), not "
+            f"{type(d).__name__}; for a continuous linearisation use symdyn.lqr"
+        )
+    sys = to_ss(d)
+    if d.Bd1 is not None:
+        raise ModelError(
+            f"model {sys.name!r}: dlqr needs the state x_k itself, but a first-order hold's "
+            "state is xi_k = x_k - Bd1 u_k; discretise with method='zoh' (the input held over "
+            "each step, as u_k = u0 - K (x_k - x0) is)"
+        )
+    A, B = np.asarray(sys.A), np.asarray(sys.B)
+    Qm = _weight(Q, A.shape[0], "Q", definite=False)
+    Rm = _weight(R, B.shape[1], "R", definite=True)
+    _check_stabilizable(A, B, sys.name, list(sys.state_labels), discrete=True)
+    scale = max(1.0, float(np.linalg.norm(np.hstack([A, B]), 2)))
+    try:
+        K, S, E = control.dlqr(A, B, Qm, Rm)
+    except np.linalg.LinAlgError as exc:
+        raise ModelError(_undetectable_message(sys.name, str(exc), discrete=True)) from exc
+    # as in lqr: a mode on the unit circle that Q does not see may come back unmoved, silently
+    if np.abs(np.asarray(E)).max(initial=0.0) >= 1.0 - _PBH_TOLERANCE * scale:
+        raise ModelError(
+            _undetectable_message(
+                sys.name, f"closed-loop eigenvalues {np.asarray(E)}", discrete=True
+            )
+        )
     return np.asarray(K), np.asarray(S), np.asarray(E)

@@ -18,8 +18,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import CampaignError, NonFiniteError, ShapeError
-from ..trajectory import _pyplot, _write_atomically
-from .stats import Ellipse, footprint_ellipses
+from ..files import save_figure
+from ..trajectory import _pyplot
+from .stats import Ellipse, constant_value, footprint_ellipses
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -136,6 +137,11 @@ def plot_histograms(
 ) -> list[Axes]:
     """One histogram per named column, titled with its mean and standard deviation.
 
+    A column constant to rounding (:func:`~symdyn.montecarlo.stats.constant_value`, e.g. ``h``
+    fixed by a terminal event) gets a text panel with its value instead: a histogram of
+    rounding noise says nothing, and numpy cannot make 50 bins of a one-ulp range. A column
+    that varies over fewer representable values than ``bins`` gets the bins that exist.
+
     Parameters
     ----------
     columns : mapping of str to array_like, shape (N,)
@@ -177,8 +183,15 @@ def plot_histograms(
         raise ShapeError(f"got {len(axes)} axes for {len(names)} columns")
     for ax, name in zip(axes, names):
         values = selected[name]
-        ax.hist(values, bins=bins, color="C0", alpha=0.8)
+        value = float(constant_value(values)) if values.size else np.nan
+        if not np.isnan(value):
+            _constant_panel(ax, name, value, units.get(name, ""), values.size)
+            continue
         if values.size:
+            # edges that rounding merges are merged: a column resolved by a few ulps gets
+            # fewer bins than asked instead of numpy's "Too many bins for data range"
+            edges = np.unique(np.linspace(values.min(), values.max(), bins + 1))
+            ax.hist(values, bins=edges, color="C0", alpha=0.8)
             mean = values.mean()
             ax.axvline(mean, color="k", ls="--", lw=1)
             spread = f", std {values.std(ddof=1):.4g}" if values.size > 1 else ""
@@ -191,7 +204,18 @@ def plot_histograms(
     return list(axes)
 
 
-def _check_target(path: str | os.PathLike[str]) -> tuple[Path, str]:
+def _constant_panel(ax: Axes, name: str, value: float, unit: str, n: int) -> None:
+    """Write a constant column's value where its histogram would be."""
+    text = f"{name} = {value:.6g}" + (f" {unit}" if unit else "")
+    samples = f"{n} sample{'' if n == 1 else 's'}"
+    ax.text(0.5, 0.5, f"{text}\n(constant over {samples})", transform=ax.transAxes,
+            ha="center", va="center", fontsize="large")  # fmt: skip
+    ax.set_title(f"{name}: constant", fontsize="medium")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def _check_target(path: str | os.PathLike[str]) -> Path:
     target = Path(path)
     fmt = target.suffix.lower().lstrip(".")
     if fmt not in FORMATS:
@@ -212,7 +236,7 @@ def _check_target(path: str | os.PathLike[str]) -> tuple[Path, str]:
         raise CampaignError(
             f"cannot write {str(target)!r}: directory {str(folder)!r} is not writable"
         )
-    return target, fmt
+    return target
 
 
 def report_figure(
@@ -273,7 +297,7 @@ def report_figure(
     """
     from matplotlib.figure import Figure
 
-    target, fmt = _check_target(path)
+    target = _check_target(path)
     units = dict(units or {})
     names = list(columns) if histograms is None else list(histograms)
     if footprint is None and not names:
@@ -308,6 +332,6 @@ def report_figure(
         title = f"{title}: {n_ok} of {n} samples with status 0"
     fig.suptitle(title)
     try:
-        return _write_atomically(target, lambda fh: fig.savefig(fh, format=fmt))
+        return save_figure(fig, target)
     except OSError as exc:
         raise CampaignError(f"cannot write {str(target)!r}: {exc.strerror or exc}") from exc

@@ -138,11 +138,9 @@ def campaign_figure(
     status, _ = _ok_status(data)
     states = [c["name"] for c in data.manifest["columns"]
               if c["description"].startswith("at the end")]  # fmt: skip
-    ok = status == 0
-    varying = [c for c in ["t_end", *states]
-               if ok.any() and np.ptp(data.columns[c][ok]) > 0]  # fmt: skip
+    # a column constant to rounding (h fixed by the event) is drawn as its value, not binned
     return report_figure(
         {k: v for k, v in data.columns.items() if k not in _BOOKKEEPING}, path,
-        status=status, footprint=pair, histograms=varying, units=data.units,
+        status=status, footprint=pair, histograms=["t_end", *states], units=data.units,
         title=f"Monte-Carlo campaign: {data.manifest['model']['name']}",
     )  # fmt: skip

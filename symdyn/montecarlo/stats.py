@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 from ..errors import CampaignError, NonFiniteError, ShapeError
 
 __all__ = [
+    "constant_value",
     "sigma_probability",
     "ellipse_scale",
     "Ellipse",
@@ -42,6 +43,69 @@ DEFAULT_PERCENTILES: tuple[float, ...] = (1.0, 5.0, 50.0, 95.0, 99.0)
 # strongly correlated footprint (rho = 0.99999) is at 2e-5. Correlation, not the eigenvalue
 # ratio, is tested because the two columns may differ in scale by many orders of magnitude.
 _COLLINEAR_TOL = 1e-12
+
+
+#: k of :func:`constant_value`: a column whose spread is at most k eps max|x| is one value.
+#: A value fixed by a terminal event (h at parachute deployment) is the cubic Hermite
+#: interpolant at the located crossing, ``x0 + h01 (x1 - x0) + dt (h10 f0 + h11 f1)``. It is
+#: off the exact value by half an ulp (the last addition) plus about 8 eps |dx|, dx the step's
+#: change of x: the crossing's bracket is 4 eps of the step wide (symdyn.events) and the
+#: correction terms round by a few eps of their size. Two samples then differ by at most
+#: eps |x| + 16 eps |dx|: one ulp or two when a step changes x by a small fraction of x (h: 15 m
+#: of 10 km in a 0.1 s step; the README's 10 000-sample campaign spreads by one ulp, 0.82 eps
+#: max|x|). k = 16 holds that with a margin of 8 or more, and is 10**10 below a physical
+#: dispersion (1e-6 relative is 4.5e9 eps).
+CONSTANT_EPS = 16
+
+
+def constant_value(values: ArrayLike) -> np.ndarray:
+    """The value of each column that is constant up to rounding; NaN where a column varies.
+
+    A column is constant when ``max - min <= CONSTANT_EPS * eps * max|x|`` (``CONSTANT_EPS``
+    = 16, eps = 2.2e-16, the float64 machine epsilon): its spread is the rounding noise of a
+    value fixed by a terminal event (``h`` at parachute deployment varies by one ulp, 1.8e-12
+    m at 10 km, over 10 000 samples). The bound is relative to the column's own magnitude, so
+    it has no unit: tiny values that vary relative to their size (``1e-20 * rng.random(n)``)
+    vary, and only an exactly zero column is constant at zero. Rounding noise around zero
+    (a quantity that is exactly 0 at the event, computed by cancellation) is not detected:
+    its floor is set by the cancelled terms, which the column does not hold.
+
+    The value is the column's median, a value the samples hold (or the midpoint of two of
+    them), not an average of the noise.
+
+    Parameters
+    ----------
+    values : array_like, shape (N,) or (N, n)
+        N >= 1 finite samples of one column, or of n columns.
+
+    Returns
+    -------
+    ndarray, shape () or (n,)
+        The value per column, NaN for a column that varies.
+
+    Raises
+    ------
+    ShapeError
+        For no samples, or an array that is not 1-D or 2-D.
+    NonFiniteError
+        If a value is NaN or infinite.
+
+    Examples
+    --------
+    >>> h = np.array([10000.0, 10000.0, np.nextafter(10000.0, np.inf)])  # 1 ulp apart
+    >>> float(constant_value(h)), bool(np.ptp(h) > 0)
+    (10000.0, True)
+    >>> bool(np.isnan(constant_value(1e-20 * np.array([1.0, 2.0, 3.0]))))
+    True
+    """
+    x = np.asarray(values, dtype=float)
+    if x.ndim not in (1, 2) or x.shape[0] == 0:
+        raise ShapeError(f"values must have shape (N,) or (N, n) with N >= 1, got {x.shape}")
+    if not np.isfinite(x).all():
+        raise NonFiniteError("values must be finite to tell whether a column is constant")
+    eps = np.finfo(float).eps
+    constant = np.ptp(x, axis=0) <= CONSTANT_EPS * eps * np.abs(x).max(axis=0)
+    return np.where(constant, np.median(x, axis=0), np.nan)
 
 
 def _readonly(value: ArrayLike) -> np.ndarray:
@@ -237,16 +301,19 @@ def _check_footprint(xy: np.ndarray, names: tuple[str, str]) -> None:
                 f"footprint column {name!r} holds {int(bad.sum())} NaN/inf values (first at "
                 f"point {int(np.argmax(bad))})"
             )
-    constant = [name for j, name in enumerate(names) if np.ptp(xy[:, j]) == 0]
+    # a column constant to rounding has a variance of rounding noise: as singular as zero
+    value = constant_value(xy)
+    constant = [name for name, v in zip(names, value) if not np.isnan(v)]
     if len(constant) == 2:
         raise CampaignError(
-            f"degenerate footprint: all {len(xy)} points coincide at {tuple(xy[0].tolist())}"
+            f"degenerate footprint: all {len(xy)} points coincide at {tuple(value.tolist())}"
         )
     if constant:
         j = names.index(constant[0])
         raise CampaignError(
-            f"degenerate footprint: {constant[0]!r} is constant ({xy[0, j]:g}) over all "
-            f"{len(xy)} points, so the covariance is singular"
+            f"degenerate footprint: {constant[0]!r} is constant ({value[j]:g}, to rounding) "
+            f"over all {len(xy)} points, so the covariance is singular; choose two columns "
+            "that vary"
         )
     cov = np.cov(xy, rowvar=False)
     rho = cov[0, 1] / math.sqrt(cov[0, 0] * cov[1, 1])
@@ -292,7 +359,8 @@ def footprint_ellipses(
         If a coordinate is NaN or infinite.
     CampaignError
         For fewer than 3 points, no or non-positive ``sigmas``, or a degenerate footprint (a
-        constant column, all points equal, or collinear points: a singular covariance).
+        column constant to rounding, see :func:`constant_value`, all points equal, or
+        collinear points: a singular covariance).
 
     Examples
     --------
@@ -332,7 +400,9 @@ class Summary:
 
     Samples with a nonzero status are counted in ``statuses`` and nowhere else: every
     statistic is over the ``n_ok`` status-0 samples. Statistics that need more samples than
-    there are (all with ``n_ok = 0``; ``std`` and ``cov`` with ``n_ok = 1``) are NaN.
+    there are (all with ``n_ok = 0``; ``std`` and ``cov`` with ``n_ok = 1``) are NaN. A column
+    constant to rounding (:func:`constant_value`, e.g. ``h`` fixed by the event) has ``std``
+    0, zero covariance, and its one value as mean, min, max and every percentile.
 
     Parameters
     ----------
@@ -605,6 +675,15 @@ def summarize(
     if n_ok >= 2:
         std = data.std(axis=0, ddof=1)
         cov = np.atleast_2d(np.cov(data, rowvar=False))
+        # a column constant to rounding has no spread: its noise (5.8e-13 m for h fixed by
+        # the event at 10 km) is not an outcome
+        value = constant_value(data)
+        fixed = ~np.isnan(value)
+        mean, lo, hi = (np.where(fixed, value, a) for a in (mean, lo, hi))
+        pct = np.where(fixed, value, pct)
+        std = np.where(fixed, 0.0, std)
+        cov[fixed, :] = 0.0
+        cov[:, fixed] = 0.0
     else:  # ddof=1 needs two samples; numpy would warn and divide by zero
         std, cov = nan_row, nan_cov
 

@@ -8,7 +8,7 @@ A campaign folder holds::
     ...
 
 Every chunk file is complete or absent: it is written under a temporary name in the same
-folder and renamed (:func:`os.replace`, atomic on POSIX and Windows), so an interrupted run
+folder and renamed (:func:`symdyn.files.atomic_write`), so an interrupted run
 leaves only whole chunks, and a resumed run computes exactly the missing ones. The manifest is
 written once, when the run starts.
 
@@ -23,8 +23,6 @@ into one table in sample order.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CampaignError
+from ..files import atomic_write
 
 __all__ = [
     "FORMAT", "CampaignData", "chunk_path", "finished_chunks", "load_campaign", "read_manifest",
@@ -50,24 +49,10 @@ def chunk_path(out: Path, i: int) -> Path:
     return Path(out) / CHUNKS / f"chunk-{i:06d}.npz"
 
 
-def _atomic_write(path: Path, write: Any) -> None:
-    """Write a file under a temporary name beside ``path`` and rename it into place."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_chunk(out: Path, i: int, columns: Mapping[str, np.ndarray]) -> Path:
     """Write chunk ``i`` atomically; returns its path."""
     path = chunk_path(out, i)
-    _atomic_write(path, lambda fh: np.savez(fh, **columns))
+    atomic_write(path, lambda fh: np.savez(fh, **columns))
     return path
 
 
@@ -75,7 +60,7 @@ def write_manifest(out: Path, manifest: Mapping[str, Any]) -> None:
     """Write the manifest atomically (JSON, indented)."""
     # default=str: build options such as sympy numbers are recorded as text
     text = json.dumps({"format": FORMAT, **manifest}, indent=2, default=str) + "\n"
-    _atomic_write(Path(out) / MANIFEST, lambda fh: fh.write(text.encode("utf-8")))
+    atomic_write(Path(out) / MANIFEST, text.encode("utf-8"))
 
 
 def read_manifest(out: Path) -> dict[str, Any]:

@@ -132,7 +132,9 @@ def build(
         zoh = {
             "point": _wrapped(f'operating point "{exact.point.name}"{about}:'),
             "point_values": _point_lines(model, exact),
-            "offset": exact.zoh.offset is not None,
+            "offset": exact.offset,
+            "closed_form": exact.zoh is not None,
+            "why_series": _wrapped(f"No closed form is used: {exact.why_series}."),
             "ulps": f"{CLOSED_FORM_ULPS:g}",
             "max_squarings": MAX_SQUARINGS,
         }

@@ -10,8 +10,9 @@ order of ``f(t, x, u, p)``:
 - ``<model>_trajectory(x0, U, p, dt) -> X``: :data:`N_STEPS` RK4 steps from ``t = 0``
   (``mapaccum`` of the step; ``U[:, k]`` held over step ``k``, ``X[:, k]`` the state at
   ``t = (k + 1) dt``);
-- ``<model>_zoh(p, dt) -> (Ad, Bd[, offset])`` at the first operating point, where the exact
-  ZOH exists within the budget (:mod:`.zoh`).
+- ``<model>_zoh(p, dt) -> (Ad, Bd[, offset])`` at the first operating point (:mod:`.zoh`):
+  the exact closed form where the structure of the linearisation admits one, a series
+  everywhere else.
 """
 
 from __future__ import annotations
@@ -28,20 +29,19 @@ from symdyn.model import Model
 
 from .zoh import SymbolicZoh, symbolic_zoh, zoh_function
 
-__all__ = ["N_STEPS", "ZOH_BUDGET", "CFunctions", "build_functions"]
+__all__ = ["N_STEPS", "CFunctions", "build_functions"]
 
 #: Steps of ``<model>_trajectory``: fixed at generation (the size of ``U`` and ``X``).
 N_STEPS = 1000
-#: Seconds allowed for the exact ZOH before ``<model>_zoh`` is left out.
-ZOH_BUDGET = 10.0
 
 
 @dataclass(frozen=True)
 class CFunctions:
     """The generated functions of one model, in generation order.
 
-    ``zoh`` is the exact ZOH the ``_zoh`` function was built from; None when left out, and
-    ``zoh_missing`` then says why.
+    ``zoh`` is what the ``_zoh`` function was built from; None when it is left out (the model
+    declares no operating point, or its ZOH has no CasADi form), and ``zoh_missing`` then says
+    why.
     """
 
     functions: tuple[Any, ...]
@@ -58,9 +58,7 @@ def _rk4(f: Any, t: Any, x: Any, u: Any, p: Any, dt: Any) -> Any:
     return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def build_functions(
-    model: Model, *, n_steps: int = N_STEPS, zoh_budget: float = ZOH_BUDGET
-) -> CFunctions:
+def build_functions(model: Model, *, n_steps: int = N_STEPS) -> CFunctions:
     """The ``c`` target's CasADi Functions of ``model`` (parameters as the input ``p``)."""
     import casadi as ca
 
@@ -100,7 +98,7 @@ def build_functions(
     )
 
     functions = [f, jac, step, trajectory]
-    exact = symbolic_zoh(model, zoh_budget)
+    exact = symbolic_zoh(model)
     if isinstance(exact, str):
         return CFunctions(tuple(functions), n_steps, None, exact)
     try:

@@ -11,24 +11,32 @@ Algorithms*, 3.3), and kept where the bound certifies it to :data:`CLOSED_FORM_U
 the last place of its own value. Every other entry is taken from a Taylor series of Van
 Loan's augmented exponential ``e^{M dt}``, ``M = [[A(p), B(p)], [0, 0]]``, with scaling and
 squaring (the same ``A(p)``, ``B(p)``, at runtime). Both parts are computed in every call.
+
+Whether a closed form is attempted at all is decided by the structure of ``M`` alone, never by
+how long sympy takes (a wall-clock limit would make the generated file depend on the machine
+that generated it): only when every independent block of ``M`` is nilpotent or triangular
+under a permutation (:func:`~symdyn.expm.expm_plan`), whose exponentials sympy forms in
+polynomial time. A block with a cycle (``mars_entry``'s coupled ``h, V, gamma``) would need the
+eigenvalues of a symbolic matrix; there every entry comes from the series.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import sympy as sp
 
-from symdyn._budget import run_within_budget
 from symdyn.backends.casadi import CasadiSymbols, to_casadi
 from symdyn.discretize import Discretization, discretize_linearization
-from symdyn.errors import NoClosedFormError, SymbolicBudgetExceeded, UntranslatableError
-from symdyn.linearize import Linearization, linearize_symbolic
+from symdyn.errors import NoClosedFormError, UntranslatableError
+from symdyn.expm import expm_plan
+from symdyn.linearize import Linearization, NonEquilibriumWarning, linearize_symbolic
 from symdyn.model import Model, OperatingPoint
 
-__all__ = ["CLOSED_FORM_ULPS", "SymbolicZoh", "symbolic_zoh", "zoh_function"]
+__all__ = ["CLOSED_FORM_ULPS", "CLOSED_FORM_METHODS", "SymbolicZoh", "symbolic_zoh", "zoh_function"]
 
 #: A closed-form entry is used where its error bound is at most this many ulps of its value.
 CLOSED_FORM_ULPS = 64.0
@@ -39,36 +47,71 @@ TAYLOR_DEGREE = 16
 #: Squarings available; beyond ``|M dt|_1 > THETA 2^MAX_SQUARINGS`` the series entries are NaN.
 MAX_SQUARINGS = 40
 
+#: The exact methods of :func:`~symdyn.expm.expm_plan` with which a closed form is attempted.
+CLOSED_FORM_METHODS = frozenset({"nilpotent", "triangular"})
+
 #: The time step of the symbolic ZOH.
 DT = sp.Symbol("dt", positive=True)
 
 
 @dataclass(frozen=True)
 class SymbolicZoh:
-    """The exact ZOH of a model at an operating point, with the linearisation it came from."""
+    """The ZOH of a model at an operating point: its linearisation and, where one is used, the
+    exact closed form.
+
+    ``zoh`` is None when no closed form is used; ``why_series`` then says why (a sentence), and
+    every entry of the generated function comes from the series.
+    """
 
     point: OperatingPoint
     lin: Linearization
-    zoh: Discretization
+    zoh: Discretization | None
+    offset: bool
+    why_series: str = ""
 
 
-def symbolic_zoh(model: Model, budget: float) -> SymbolicZoh | str:
-    """The exact ZOH at the model's first operating point, or why there is none (a sentence)."""
+def _augmented(lin: Linearization, offset: bool) -> sp.Matrix:
+    """Van Loan's ``M = [[A, B (, f0)], [0, 0]]`` of the symbolic linearisation."""
+    B = sp.Matrix(lin.B)
+    if offset:
+        B = B.row_join(sp.Matrix(lin.f0))
+    n, width = lin.A.shape[0], B.cols
+    M = sp.zeros(n + width, n + width)
+    M[:n, :n], M[:n, n:] = sp.Matrix(lin.A), B
+    return M
+
+
+def symbolic_zoh(model: Model) -> SymbolicZoh | str:
+    """The ZOH at the model's first operating point, or why there is none (a sentence).
+
+    A pure function of the model: the closed form is attempted only where the structure of
+    Van Loan's matrix guarantees one (:data:`CLOSED_FORM_METHODS` for every block).
+    """
     if not model.operating_points:
         return f"model {model.name!r} declares no operating point"
     point = model.operating_points[0]
-
-    def compute() -> tuple[Linearization, Discretization]:
+    with warnings.catch_warnings():
+        # a point that is not an equilibrium keeps its offset here: nothing to warn about
+        warnings.simplefilter("ignore", NonEquilibriumWarning)
         lin = linearize_symbolic(model, point.name)
-        return lin, discretize_linearization(lin, DT, budget=None)
-
+    offset = any(sp.simplify(e) != 0 for e in sp.Matrix(lin.f0))
+    blocks = expm_plan(_augmented(lin, offset), budget=None)
+    coupled = [b for b in blocks if b.method not in CLOSED_FORM_METHODS]
+    if coupled:
+        names = ", ".join(
+            model.state_names[i] for b in coupled for i in b.indices if i < model.n_states
+        )
+        reason = (
+            f"the block of states {names} has a cycle of couplings (it is neither nilpotent "
+            "nor triangular under any permutation), so a closed form would need the "
+            "eigenvalues of a symbolic matrix"
+        )
+        return SymbolicZoh(point, lin, None, offset, reason)
     try:
-        lin, zoh = run_within_budget(compute, budget, "the exact ZOH", "symdyn.discretize")
-    except SymbolicBudgetExceeded:
-        return f"the exact ZOH at {point.name!r} took longer than its budget of {budget:g} s"
+        zoh = discretize_linearization(lin, DT, budget=None)
     except NoClosedFormError as exc:
-        return f"the ZOH at {point.name!r} has no closed form ({exc})"
-    return SymbolicZoh(point, lin, zoh)
+        return SymbolicZoh(point, lin, None, offset, f"sympy found no closed form ({exc})")
+    return SymbolicZoh(point, lin, zoh, offset)
 
 
 def _unit_roundoff_bounds(expr: sp.Basic, table: dict[sp.Symbol, Any], memo: dict) -> Any:
@@ -169,32 +212,37 @@ def zoh_function(name: str, model: Model, exact: SymbolicZoh, syms: CasadiSymbol
 
     lin, zoh = exact.lin, exact.zoh
     n, m = model.n_states, model.n_inputs
-    has_offset = zoh.offset is not None
-    columns = [sp.Matrix(zoh.Ad), sp.Matrix(zoh.Bd)]
     B = sp.Matrix(lin.B)
-    if has_offset:
-        columns.append(sp.Matrix(zoh.offset))
+    if exact.offset:
         B = B.row_join(sp.Matrix(lin.f0))
-    closed_sym = sp.Matrix.hstack(*columns)
-    width = closed_sym.cols
+    width = n + B.cols
 
     dt = ca.SX.sym("dt")
     table = {**{s: syms.table[s] for s in model.p}, DT: dt}
-    values, trusted = _closed_form(closed_sym, table)
+    closed = None
+    if zoh is not None:
+        columns = [sp.Matrix(zoh.Ad), sp.Matrix(zoh.Bd)]
+        if exact.offset:
+            columns.append(sp.Matrix(zoh.offset))
+        values, trusted = _closed_form(sp.Matrix.hstack(*columns), table)
     augmented = ca.vertcat(
         ca.horzcat(to_casadi(sp.Matrix(lin.A), table), to_casadi(B, table)),
         ca.SX(width - n, width),
     )
-    closed = ca.Function("closed_form", [syms.p, dt], [values, trusted])
+    if zoh is not None:
+        closed = ca.Function("closed_form", [syms.p, dt], [values, trusted])
     system = ca.Function("augmented", [syms.p], [augmented])
 
     p = ca.MX.sym("p", syms.p.shape[0])
     step = ca.MX.sym("dt")
-    value, ok = closed(p, step)
-    series = _series_exponential(system(p) * step)[:n, :]
-    E = ca.densify(ca.if_else(ok, value, series))
+    if closed is None:
+        E = ca.densify(_series_exponential(system(p) * step)[:n, :])
+    else:
+        value, ok = closed(p, step)
+        series = _series_exponential(system(p) * step)[:n, :]
+        E = ca.densify(ca.if_else(ok, value, series))
     outputs, names = [E[:, :n], E[:, n : n + m]], ["Ad", "Bd"]
-    if has_offset:
+    if exact.offset:
         outputs.append(E[:, n + m])
         names.append("offset")
     return ca.Function(name, [p, step], outputs, ["p", "dt"], names)

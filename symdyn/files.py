@@ -1,0 +1,199 @@
+"""Atomic file writes with the modes of normal files: how symdyn writes every output file.
+
+Every file is written under a temporary name in its target folder and renamed into place
+(:func:`os.replace`, atomic on POSIX and Windows), so a failed write leaves the old file, or
+none, and no temporary. :func:`tempfile.mkstemp` creates the temporary with mode 0600; before
+the rename it gets the mode a plain ``open(path, "w")`` would give, ``0o666 & ~umask``
+(0644 under umask 022, 0664 under 002), or, when it replaces a file, that file's mode. The
+data are flushed to disk (``fsync``) before the rename, so a crash never leaves an empty file
+under the final name. The owner and group of a replaced file are not kept: the new file is
+the writer's.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import stat
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import IO, TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "Content", "atomic_write", "atomic_write_all", "current_umask", "new_file_mode", "save_figure",
+]  # fmt: skip
+
+#: What to write: the bytes, or a function writing them to a binary file object.
+Content = bytes | Callable[[IO[bytes]], object]
+
+# Linux >= 4.7 states the umask here; reading it changes nothing (see current_umask)
+_PROC_STATUS: str | os.PathLike[str] = "/proc/self/status"
+
+
+def current_umask() -> int:
+    """The process's umask, e.g. ``0o022``.
+
+    Read from ``/proc/self/status`` where the system has it. Elsewhere :func:`os.umask`, which
+    can only set it, sets it and sets it back at once: a file another thread creates in that
+    instant gets the mode of umask 022.
+
+    Examples
+    --------
+    >>> import os
+    >>> old = os.umask(0o002)
+    >>> oct(current_umask())
+    '0o2'
+    >>> _ = os.umask(old)
+    """
+    with contextlib.suppress(OSError, ValueError):
+        with open(_PROC_STATUS, encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def new_file_mode(path: str | os.PathLike[str]) -> int:
+    """The mode a file written at ``path`` gets: the existing file's, else ``0o666 & ~umask``."""
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except FileNotFoundError:
+        return 0o666 & ~current_umask()
+
+
+def _check_target(target: Path) -> None:
+    if target.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "cannot write a file over a directory", str(target))
+    if not target.parent.is_dir():
+        raise FileNotFoundError(
+            errno.ENOENT, f"directory {str(target.parent)!r} does not exist", str(target)
+        )
+
+
+def _stage(target: Path, content: Content) -> str:
+    """Write ``content`` to a temporary file beside ``target`` with ``target``'s mode."""
+    _check_target(target)
+    folder = target.parent
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise type(exc)(exc.errno, f"cannot write in {str(folder)!r}", str(target)) from exc
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            if isinstance(content, bytes):
+                fh.write(content)
+            else:
+                content(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, new_file_mode(target))
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return tmp
+
+
+def atomic_write_all(
+    files: Sequence[tuple[str | os.PathLike[str], Content]],
+) -> list[Path]:
+    """Write several files, all or none: each is staged, then all are renamed into place.
+
+    Parameters
+    ----------
+    files : sequence of (path, content)
+        Each target path, and its bytes or a function writing them to a binary file object.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in order.
+
+    Raises
+    ------
+    OSError
+        A folder is missing or not writable, a path is a directory, or a write fails: then
+        no target is touched. Should a rename fail (rare: every file is written by then), the
+        files renamed before it stay. No temporary file is left either way.
+    """
+    staged: list[tuple[str, Path]] = []
+    try:
+        for path, content in files:
+            target = Path(path)
+            staged.append((_stage(target, content), target))
+        for tmp, target in staged:
+            os.replace(tmp, target)
+    finally:
+        for tmp, _ in staged:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+    return [target for _, target in staged]
+
+
+def atomic_write(path: str | os.PathLike[str], content: Content) -> Path:
+    """Write one file atomically, with the mode of a normal file (or the replaced file's).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write; its folder must exist.
+    content : bytes or callable
+        The bytes, or a function writing them to the binary file object it is given.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    OSError
+        As :func:`atomic_write_all`; an error raised by ``content`` propagates, leaving the old
+        file.
+
+    Examples
+    --------
+    >>> import json, tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = atomic_write(Path(folder) / "x.json", json.dumps({"a": 1}).encode())
+    ...     path.read_text()
+    '{"a": 1}'
+    """
+    return atomic_write_all([(path, content)])[0]
+
+
+def save_figure(
+    figure: Figure,
+    path: str | os.PathLike[str],
+    *,
+    dpi: float | None = None,
+    tight: bool = False,
+) -> Path:
+    """Write a matplotlib figure atomically, in the format of the path's extension.
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+    path : str or os.PathLike
+        ``.png``, ``.pdf``, ``.svg`` or another extension matplotlib knows.
+    dpi : float, optional
+        Resolution of raster formats; ``savefig.dpi`` of matplotlib's rcParams when omitted.
+    tight : bool
+        Crop to the drawn content (``bbox_inches="tight"``).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    fmt = Path(path).suffix.lower().lstrip(".")
+    bbox = "tight" if tight else None
+    return atomic_write(path, lambda fh: figure.savefig(fh, format=fmt, dpi=dpi, bbox_inches=bbox))
