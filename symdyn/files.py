@@ -21,15 +21,22 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import IO, TYPE_CHECKING
 
+import numpy as np
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
     "Content", "atomic_write", "atomic_write_all", "current_umask", "new_file_mode", "save_figure",
+    "write_npz",
 ]  # fmt: skip
 
 #: What to write: the bytes, or a function writing them to a binary file object.
 Content = bytes | Callable[[IO[bytes]], object]
+
+#: The date of every member of an NPZ file symdyn writes: the zip format's earliest, so that
+#: the same arrays give the same bytes (numpy.savez stamps each member with the current time).
+NPZ_DATE = (1980, 1, 1, 0, 0, 0)
 
 # Linux >= 4.7 states the umask here; reading it changes nothing (see current_umask)
 _PROC_STATUS: str | os.PathLike[str] = "/proc/self/status"
@@ -197,3 +204,28 @@ def save_figure(
     fmt = Path(path).suffix.lower().lstrip(".")
     bbox = "tight" if tight else None
     return atomic_write(path, lambda fh: figure.savefig(fh, format=fmt, dpi=dpi, bbox_inches=bbox))
+
+
+def write_npz(handle: IO[bytes], arrays: dict[str, np.ndarray]) -> None:
+    """Write ``arrays`` to ``handle`` as an uncompressed NPZ file that :func:`numpy.load` reads.
+
+    The same arrays give the same bytes: unlike :func:`numpy.savez`, no member carries the
+    time it was written (each is dated :data:`NPZ_DATE`). Nothing is pickled.
+
+    Examples
+    --------
+    >>> import io
+    >>> first, second = io.BytesIO(), io.BytesIO()
+    >>> write_npz(first, {"x": np.arange(3.0)}); write_npz(second, {"x": np.arange(3.0)})
+    >>> _ = first.seek(0)
+    >>> first.getvalue() == second.getvalue(), np.load(first)["x"].tolist()
+    (True, [0.0, 1.0, 2.0])
+    """
+    import zipfile
+
+    with zipfile.ZipFile(handle, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+        for name, value in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=NPZ_DATE)
+            info.external_attr = 0o644 << 16  # as numpy's members: a plain file
+            with zf.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)

@@ -11,6 +11,7 @@ target directory, then renamed), so a failed write never leaves a partial file.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -21,7 +22,7 @@ from typing import IO, Any
 import numpy as np
 
 from .errors import ModelError, ShapeError, TrajectoryFileError
-from .files import atomic_write
+from .files import atomic_write, write_npz
 
 __all__ = ["Trajectory", "TrajectoryFileError", "NPZ_FORMAT"]
 
@@ -30,7 +31,7 @@ NPZ_FORMAT: int = 1
 
 _ARRAYS = ("t", "x", "u", "saturated")
 _NAMES = ("state_names", "input_names", "state_units", "input_units", "notes")
-_SCALARS = {"model": str, "method": str, "dt": float, "n_evals": int, "wall_time": float}
+_SCALARS = {"model": str, "method": str, "dt": float, "n_evals": int}
 
 
 def _readonly(value: Any, dtype: type) -> np.ndarray:
@@ -61,7 +62,9 @@ class Trajectory:
     n_evals : int
         Evaluations of ``f``.
     wall_time : float
-        Seconds the simulation took.
+        Seconds the simulation took: a measurement of the run, not part of its result, so it
+        is not written to files (a trajectory read back has ``nan``), and the same inputs
+        give the same bytes.
     notes : tuple of str
         Warnings raised on the way.
 
@@ -92,7 +95,7 @@ class Trajectory:
     def __post_init__(self) -> None:
         for name in _NAMES:
             object.__setattr__(self, name, tuple(str(s) for s in getattr(self, name)))
-        for name, kind in _SCALARS.items():
+        for name, kind in (*_SCALARS.items(), ("wall_time", float)):
             object.__setattr__(self, name, kind(getattr(self, name)))
         for name in _ARRAYS:
             dtype = bool if name == "saturated" else float
@@ -191,7 +194,8 @@ class Trajectory:
 
     def to_npz(self, path: str | os.PathLike[str]) -> Path:
         """Write an NPZ file (exactly at ``path``: no ``.npz`` is appended) that
-        :meth:`from_npz` reads back exactly. It holds no pickled objects.
+        :meth:`from_npz` reads back exactly, but for ``wall_time``. It holds no pickled
+        objects, and the same trajectory always gives the same bytes.
 
         Returns
         -------
@@ -202,7 +206,7 @@ class Trajectory:
         arrays |= {name: np.asarray(getattr(self, name)) for name in _ARRAYS}
         arrays |= {name: np.array(getattr(self, name), dtype=str) for name in _NAMES}
         arrays |= {name: np.array(getattr(self, name)) for name in _SCALARS}
-        return atomic_write(path, lambda fh: np.savez(fh, **arrays))
+        return atomic_write(path, lambda fh: write_npz(fh, arrays))
 
     @classmethod
     def from_npz(cls, path: str | os.PathLike[str]) -> Trajectory:
@@ -235,7 +239,7 @@ class Trajectory:
         fields: dict[str, Any] = {name: contents[name] for name in _ARRAYS}
         fields |= {name: tuple(contents[name].tolist()) for name in _NAMES}
         fields |= {name: kind(contents[name][()]) for name, kind in _SCALARS.items()}
-        return cls(**fields)
+        return cls(**fields, wall_time=math.nan)  # not stored: see the class docstring
 
     # ------------------------------------------------------------------ plotting
     def plot(

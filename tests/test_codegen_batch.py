@@ -15,6 +15,7 @@ Agreement is measured per trajectory, relative to the size of its state:
 
 from __future__ import annotations
 
+import os
 import platform
 import re
 import shutil
@@ -61,6 +62,20 @@ def relative_error(x: np.ndarray, reference: np.ndarray) -> float:
     x, reference = np.atleast_2d(x), np.atleast_2d(reference)
     scale = np.abs(reference).max(axis=-1)
     return float((np.abs(x - reference).max(axis=-1) / scale).max())
+
+
+def _glibc(*least: int) -> bool:
+    """Whether the C library is glibc of at least this version (os.confstr knows; musl has
+    no CS_GNU_LIBC_VERSION)."""
+    try:
+        text = os.confstr("CS_GNU_LIBC_VERSION") or ""
+    except (ValueError, OSError, AttributeError):
+        return False
+    name, _, version = text.partition(" ")
+    try:
+        return name == "glibc" and tuple(map(int, version.split(".")[:2])) >= least
+    except ValueError:
+        return False
 
 
 def rows(params: dict[str, np.ndarray], i: int) -> dict[str, float]:
@@ -335,7 +350,8 @@ def test_diverging_trajectory_is_flagged_and_the_others_are_unaffected(
 @needs_compiler
 def test_fast_build_uses_vector_sin_and_cos(fast_quad):
     """Reference: libmvec's vector variants (_ZGV<isa>N<lanes>v_sin) among the imports."""
-    if platform.system() != "Linux" or platform.machine() != "x86_64":
+    # the kernel declares the vector variants only for x86-64 glibc (>= 2.22): not on musl
+    if platform.system() != "Linux" or platform.machine() != "x86_64" or not _glibc(2, 22):
         pytest.skip("libmvec's vector sin/cos are for x86-64 glibc")
     nm = shutil.which("nm")
     if nm is None:

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 import os
+import time
 
 import numpy as np
 import pytest
 
-from symdyn import ModelError, ShapeError
+from symdyn import ModelError, ShapeError, load_model, simulate
 from symdyn.trajectory import NPZ_FORMAT, Trajectory, TrajectoryFileError
 
 RNG = np.random.default_rng(3)
@@ -44,7 +46,10 @@ def make(batch: int | None = None, **changes) -> Trajectory:
 
 
 def assert_same(a: Trajectory, b: Trajectory) -> None:
+    """Every field equal but wall_time (a measurement of the run, not stored in files)."""
     for f in dataclasses.fields(Trajectory):
+        if f.name == "wall_time":
+            continue
         va, vb = getattr(a, f.name), getattr(b, f.name)
         if isinstance(va, np.ndarray):
             assert va.dtype == vb.dtype and va.shape == vb.shape, f.name
@@ -149,6 +154,21 @@ def test_npz_round_trip_without_inputs_or_notes(tmp_path):
     tr = make(u=np.zeros((K1, 0)), saturated=np.zeros((K1, 0), bool), input_names=(),
               input_units=(), notes=())  # fmt: skip
     assert_same(tr, Trajectory.from_npz(tr.to_npz(tmp_path / "none.npz")))
+
+
+def test_the_same_run_gives_the_same_bytes(tmp_path, monkeypatch):
+    """Nothing written depends on elapsed time: two simulations of the same inputs write
+    byte-identical NPZ and CSV files, also when the clock has moved on (numpy.savez would stamp
+    the zip members with it, and the run's wall time differs). Reference: the first files."""
+    model = load_model("bicycle")
+    runs = [simulate(model, {"y": 1.0}, {"delta": 0.1}, t_final=1.0, dt=0.1) for _ in range(2)]
+    first = [runs[0].to_npz(tmp_path / "0.npz"), runs[0].to_csv(tmp_path / "0.csv")]
+    clock = time.time
+    monkeypatch.setattr(time, "time", lambda: clock() + 10 * 86400.0)  # ten days later
+    again = [runs[1].to_npz(tmp_path / "1.npz"), runs[1].to_csv(tmp_path / "1.csv")]
+    for a, b in zip(first, again):
+        assert a.read_bytes() == b.read_bytes(), a.name
+    assert math.isnan(Trajectory.from_npz(first[0]).wall_time)
 
 
 def test_npz_holds_no_pickles(tmp_path):

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CampaignError
-from ..files import atomic_write
+from ..files import atomic_write, write_npz
 
 __all__ = [
     "FORMAT", "CampaignData", "chunk_path", "finished_chunks", "load_campaign", "read_manifest",
@@ -52,7 +52,7 @@ def chunk_path(out: Path, i: int) -> Path:
 def write_chunk(out: Path, i: int, columns: Mapping[str, np.ndarray]) -> Path:
     """Write chunk ``i`` atomically; returns its path."""
     path = chunk_path(out, i)
-    atomic_write(path, lambda fh: np.savez(fh, **columns))
+    atomic_write(path, lambda fh: write_npz(fh, columns))
     return path
 
 
