@@ -39,6 +39,13 @@ def test_regression_against_golden(name, point, update_golden):
     assert not problems, "\n".join(problems)
 
 
+def test_every_golden_file_has_its_operating_point():
+    """A golden file whose operating point vanished (the quadrotor's hover, once lost to a
+    5 s timer) would otherwise drop out of the parametrisation above unnoticed."""
+    committed = sorted(path.stem for path in GOLDEN.glob("*.json"))
+    assert committed == sorted(f"{name}-{point}" for name, point in CASES)
+
+
 @pytest.mark.parametrize(("name", "point"), CASES)
 def test_error_is_second_order_where_the_model_is_nonlinear(name, point):
     report = linearization_accuracy(load_model(name), point)

@@ -120,7 +120,12 @@ def test_off_hover_jacobians_match_finite_differences_and_hand_derived_terms(qua
         (q * math.sin(phi) + r * math.cos(phi)) * math.sin(th) / math.cos(th) ** 2, rel=1e-14
     )
     assert not lin.is_equilibrium
-    np.testing.assert_allclose(lin.f0, quad.evaluate(x, u, params), rtol=1e-15)
+    # Two lambdified trees of f (linearize's, with CSE over A, B and f together, and
+    # evaluate's) call the same NumPy functions on the same numbers but order the arithmetic
+    # differently: 1 to 2 ulps apart here (p', r'). Each entry is some ten operations
+    # without severe cancellation, so any evaluation order (another sympy's CSE) stays
+    # within ~10 ulps, 2.2e-15; 1e-14 covers that.
+    np.testing.assert_allclose(lin.f0, quad.evaluate(x, u, params), rtol=1e-14)
 
 
 def test_non_equilibrium_warns_and_keeps_the_offset():

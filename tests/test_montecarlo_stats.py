@@ -32,6 +32,9 @@ NAMES = {0: "ok", 1: "diverged", 2: "no_event", 3: "timeout"}
 @pytest.mark.parametrize("k", [0.0, 0.25, 1.0, 1.5, 2.0, 3.0, 5.0])
 def test_sigma_probability_matches_scipy_erf(k):
     """Reference: scipy.special.erf(k / sqrt(2))."""
+    # two implementations (libm's erf through math.erf, scipy's cephes erf), each within 1 ulp
+    # on any platform (both correctly rounded at these k here); rel 1e-15 is 6 to 9 ulps of
+    # these values, room for the 2 ulps two such implementations may differ by
     assert sigma_probability(k) == pytest.approx(scipy.special.erf(k / np.sqrt(2)), rel=1e-15)
 
 

@@ -101,11 +101,22 @@ def _integrate(rhs, x0, t_end, n_samples=1001):
 def test_lambdified_dcm_matches_closed_form():
     """Reference: the 3-2-1 DCM written out from R1, R2, R3 in this file; the conservation
     tests below read the attitude through ``symdyn.dcm_321``."""
+    eps = np.finfo(float).eps
+    # Both sides use the same np.sin/np.cos values, so only their arithmetic differs: each
+    # entry (<= 1) is a sum of at most two products of three factors, rounded at most 4
+    # times on each side (the BLAS behind @ may fuse some with FMA): <= 8 eps in all;
+    # measured <= 1 eps over 3000 random angles.
+    same_trig = 8 * eps
+    # Here the error of sin and cos themselves enters (sin^2 + cos^2 = 1 only to their
+    # accuracy): <= 2 eps measured with glibc's (< 1 ulp); NumPy's vector loops on AVX-512
+    # (SVML) are allowed 4 ulps, and sin/cos off by up to 4 ulps gave up to 14 eps
+    # (emulated). 32 eps covers any of them; a wrong rotation is off by O(1).
+    trig_error = 32 * eps
     for angles in [(0.3, -0.2, 1.0), (-1.1, 0.7, -2.5), (0.0, 0.0, 0.0)]:
         c = np.asarray(_DCM_321(*angles), dtype=float)
-        np.testing.assert_allclose(c, _closed_form_dcm(*angles), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(c @ c.T, np.eye(3), rtol=0, atol=1e-15)
-        assert np.linalg.det(c) == pytest.approx(1.0, abs=1e-15)
+        np.testing.assert_allclose(c, _closed_form_dcm(*angles), rtol=0, atol=same_trig)
+        np.testing.assert_allclose(c @ c.T, np.eye(3), rtol=0, atol=trig_error)
+        assert np.linalg.det(c) == pytest.approx(1.0, abs=trig_error)
 
 
 # ---------------------------------------------------------------------------- 1. hover
