@@ -35,6 +35,24 @@ def build():
 '''
 
 
+SLIDER = '''\
+"""A point mass on a line, pushed by u (and slowed by DRAG)."""
+
+import sympy as sp
+
+from symdyn import Input, Model, OperatingPoint, Parameter, State
+
+
+def build():
+    x, v, u, m, c = sp.symbols("x v u m c")
+    return Model(
+        "slider", [State("x"), State("v")], [Input("u")],
+        [Parameter("m", 1.0, positive=True), Parameter("c", 0.5)], [v, (u - DRAG) / m],
+        operating_points=(OperatingPoint("rest", {"x": 0, "v": 0}, {"u": 0}),),
+    )
+'''
+
+
 def run(*args: str) -> Result:
     return CliRunner().invoke(main, [str(a) for a in args])
 
@@ -404,3 +422,39 @@ def test_symdyn_pipeline_quadrotor_end_to_end() -> None:
     folder = Path(result.stdout.split("code in ")[1].split(":\n")[0])
     assert (folder / "quadrotor.py").is_file()
     shutil.rmtree(folder)
+
+
+# ------------------------------------------------------------- --check over every target
+
+
+def test_check_without_target_checks_every_target(tmp_path: Path) -> None:
+    """Reference: the files generate wrote a moment earlier (fresh, exit 0), then the same
+    model file with a term added to f (stale in every target: exit 1, a diff per target, and
+    the command that regenerates each); --target narrows the check."""
+    model_file = tmp_path / "model" / "slider.py"
+    model_file.parent.mkdir()
+    model_file.write_text(SLIDER.replace("DRAG", "0"))
+    out = tmp_path / "out"
+    out.mkdir()
+    for target in TARGETS:
+        require(target)
+        assert run("generate", model_file, "--target", target, "--out", out).exit_code == 0
+    fresh = run("generate", model_file, "--out", out, "--check")
+    assert fresh.exit_code == 0 and fresh.output == "fresh\n", fresh.output
+
+    model_file.write_text(SLIDER.replace("DRAG", "c * v"))  # a term added to f
+    stale = run("generate", model_file, "--out", out, "--check")
+    assert stale.exit_code == 1
+    diffed = {Path(line.split()[1]).name for line in stale.output.splitlines()
+              if line.startswith("--- ")}  # fmt: skip
+    for target in TARGETS:
+        own = {f.name for f in render_files(load_model(model_file), target)}
+        assert own & diffed, f"no diff for target {target}"
+        assert f"--target {target} --out {out} --force" in stale.output
+    narrowed = run("generate", model_file, "--target", "python", "--out", out, "--check")
+    assert narrowed.exit_code == 1 and "--target c " not in narrowed.output
+
+
+def test_writing_still_needs_a_target(tmp_path: Path) -> None:
+    result = run("generate", "double_integrator", "--out", tmp_path)
+    assert result.exit_code == 2 and "give --target" in result.output and "--check" in result.output

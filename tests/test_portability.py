@@ -33,7 +33,7 @@ GOLDEN = ROOT / "tests" / "golden" / "linearization"
 MACHINE_CHECKS = (
     "tests/test_accuracy.py::test_regression_against_golden",
     "tests/test_accuracy.py::test_every_golden_file_has_its_operating_point",
-    "tests/test_portability.py::test_generated_code_is_fresh_for_every_target",
+    "tests/test_cli_generate.py::test_committed_generated_code_is_fresh",
     "tests/test_portability.py::test_the_expiry_switch",
     "tests/test_montecarlo_runner.py::test_footprint_statistics_regression",
 )
@@ -61,15 +61,6 @@ def test_the_expiry_switch():
     else:
         assert symdyn.expm_symbolic(A, t, budget=3600) == sp.Matrix([[1, t], [0, 1]])
     assert symdyn.expm_symbolic(A, t, budget=None) == sp.Matrix([[1, t], [0, 1]])
-
-
-def test_generated_code_is_fresh_for_every_target():
-    """``symdyn generate --all --out generated --check`` (every target, every built-in model)."""
-    command = [sys.executable, "-m", "symdyn", "generate", "--all", "--out",
-               str(ROOT / "generated"), "--check"]  # fmt: skip
-    result = subprocess.run(command, capture_output=True, text=True, env=os.environ.copy())
-    assert result.returncode == 0, result.stdout[-4000:] + result.stderr
-    assert result.stdout == "fresh\n"
 
 
 @pytest.mark.slow
