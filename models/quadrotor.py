@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import math
 import numbers
-
-import mpmath
 from collections.abc import Sequence
 from typing import Literal
 
+import mpmath
 import sympy as sp
 
 from symdyn import (

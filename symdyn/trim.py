@@ -6,8 +6,9 @@ are linear in the unknowns, sympy solves them exactly and symbolically in the pa
 quadrotor's hover gives ``T_i = m g / 4``); otherwise scipy's bounded least squares does. The
 choice is made by that structure alone, never by how long sympy takes, so a trim is the same
 on every machine; sympy's ``solve`` on nonlinear equations is used only when asked for
-(``method="symbolic"``), under a time guard that raises rather than changes the answer. Unknowns that the equations leave free (the
-point-mass spacecraft's opposing thrusters) are set to their lower bound, the least actuation.
+(``method="symbolic"``), under a time guard that raises rather than changes the answer.
+Unknowns that the equations leave free (the point-mass spacecraft's opposing thrusters) are
+set to their lower bound, the least actuation.
 
 There is no silent failure: inconsistent equations (no trim exists), a trim that needs an
 input outside its bounds (a one-sided thruster pushing back), or a numeric search that does

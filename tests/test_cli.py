@@ -184,7 +184,7 @@ def _commands() -> list[list[str]]:
 def test_installed_command_runs(command: list[str], tmp_path: Path) -> None:
     done = subprocess.run(
         [*command, "show", "quadrotor", "--format", "json"],
-        capture_output=True, text=True, cwd=tmp_path, timeout=60, check=False,
-    )  # fmt: skip
+        capture_output=True, text=True, cwd=tmp_path, timeout=300, check=False,
+    )  # fmt: skip  (timeout: a hang guard, ~3 s here; not a speed test)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["name"] == "quadrotor"

@@ -415,7 +415,9 @@ def test_pipeline_bad_input(tmp_path: Path) -> None:
 def test_symdyn_pipeline_quadrotor_end_to_end() -> None:
     """The README's main job, as a user types it."""
     command = [sys.executable, "-m", "symdyn", "pipeline", "quadrotor"]
-    result = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    # a guard against a hang, not a speed test: ~10 s here (compiling C included); 600 s is
+    # far beyond what a slow or loaded machine needs
+    result = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     assert "quadrotor: 12 states" in result.stdout
     assert "operating point hover: equilibrium" in result.stdout

@@ -228,7 +228,7 @@ def test_symbolic_foh_matches_numeric():
     numeric (scipy-convention) one, Bd1 included."""
     c = sp.Symbol("c", positive=True)
     A, B = sp.Matrix([[0, 1], [0, -c]]), sp.Matrix([0, 1 / m])
-    d = discretize_symbolic(A, B, dt, "foh")
+    d = discretize_symbolic(A, B, dt, "foh", budget=None)  # takes ~1.6 s on a loaded machine
     values = {c: sp.Rational(3, 10), m: sp.Rational(13, 10), dt: sp.Rational(1, 20)}
     ref = discretize(numeric(A, values), numeric(B, values), DT, "foh")
     for exact, approx in [(d.Ad, ref.Ad), (d.Bd, ref.Bd), (d.Bd1, ref.Bd1)]:

@@ -36,6 +36,9 @@ LECTURE = {y0: 1, theta0: sp.Rational(1, 10), omega: sp.Rational(1, 2),
            delta_max: sp.Rational(1, 10), v: 1, L: 1}  # fmt: skip
 GRID = np.linspace(0.0, 10.0, 201)
 TIGHT = {"rtol": 1e-11, "atol": 1e-12}
+# budget=None on the closed forms that take a noticeable time (0.5 to 2 s measured on a
+# loaded 2-core machine, up to a tenth of the default budget of 20 s): how fast sympy runs
+# is no part of these tests' verdicts (test_budget_stops_a_long_computation tests the guard)
 
 
 def is_zero(matrix: sp.Matrix) -> bool:
@@ -61,7 +64,7 @@ def reduced(straight: symdyn.Linearization) -> symdyn.Linearization:
 
 @pytest.fixture(scope="module")
 def sine_response(reduced: symdyn.Linearization) -> sp.Matrix:
-    return lti_response(reduced.A, reduced.B, [y0, theta0], DELTA, t)
+    return lti_response(reduced.A, reduced.B, [y0, theta0], DELTA, t, budget=None)
 
 
 def on_grid(x: sp.Matrix, values: dict, grid: np.ndarray = GRID) -> np.ndarray:
@@ -83,7 +86,7 @@ def test_scalar_step_response_is_the_lectures_closed_form():
 @pytest.mark.parametrize("u", [sp.Integer(1), sp.sin(omega * t), t**2])
 def test_scalar_response_satisfies_the_ode(u):
     # the lecture's derivation: d/dt of the solution is a x + b u, and x(0) = x0
-    (x,) = lti_response(sp.Matrix([[a]]), sp.Matrix([[b]]), [x0], u, t)
+    (x,) = lti_response(sp.Matrix([[a]]), sp.Matrix([[b]]), [x0], u, t, budget=None)
     assert sp.simplify(sp.diff(x, t) - (a * x + b * u)) == 0
     assert sp.simplify(x.subs(t, 0) - x0) == 0
 
@@ -93,7 +96,7 @@ def test_matrix_response_satisfies_the_ode():
     A = sp.Matrix([[a, 1], [0, b]])
     B = sp.Matrix([[0, 1], [1, 0]])
     u = [sp.Integer(1), sp.exp(-t)]
-    x = lti_response(A, B, [x0, 0], u, t)
+    x = lti_response(A, B, [x0, 0], u, t, budget=None)
     assert is_zero(sp.diff(x, t) - A * x - B * sp.Matrix(u))
     assert is_zero(x.subs(t, 0) - sp.Matrix([x0, 0]))
 
@@ -154,7 +157,7 @@ def nonlinear_bicycle(model: symdyn.Model, steer, state0, grid: np.ndarray = GRI
 def test_linearised_closed_form_drifts_from_the_nonlinear_bicycle(bicycle, straight, sine_response):
     # the lecture's "linearized & analytical vs nonlinear" plot: x = 0, y = 1, theta = 0.1;
     # the full linearisation adds x(t) = x0 + v t to the (y, theta) closed form
-    (x_lin,) = lti_response_of(straight, [0, y0, theta0], DELTA, t)[:1, :]
+    (x_lin,) = lti_response_of(straight, [0, y0, theta0], DELTA, t, budget=None)[:1, :]
     assert x_lin == v * t
     linear = np.column_stack([GRID, on_grid(sine_response, LECTURE)])
     nonlinear = nonlinear_bicycle(bicycle, lambda s: 0.1 * np.sin(0.5 * s), [0.0, 1.0, 0.1])
@@ -171,11 +174,12 @@ def test_full_linearisation_with_offset_drives_straight(straight):
     # lecture: x(t) = v t about straight driving; the offset f0 = [v, 0, 0] must be integrated
     assert straight.f0 == sp.Matrix([v, 0, 0])
     x_start = sp.Symbol("x_start")
-    response = lti_response_of(straight, [x_start, y0, theta0], 0, t)
+    response = lti_response_of(straight, [x_start, y0, theta0], 0, t, budget=None)
     assert response == sp.Matrix([x_start + v * t, y0 + v * t * theta0, theta0])
     # and the (y, theta) rows with steering are the reduced model's
-    steered = lti_response_of(straight, [0, y0, theta0], DELTA, t)
-    reduced_rows = lti_response(straight.A[1:, 1:], straight.B[1:, :], [y0, theta0], DELTA, t)
+    steered = lti_response_of(straight, [0, y0, theta0], DELTA, t, budget=None)
+    reduced_rows = lti_response(straight.A[1:, 1:], straight.B[1:, :], [y0, theta0], DELTA, t,
+                                budget=None)  # fmt: skip
     assert is_zero(steered[1:, :] - reduced_rows)
 
 
@@ -188,7 +192,7 @@ def test_linearisation_about_a_non_zero_point_uses_deviations(bicycle):
     lin = symdyn.linearize_symbolic(
         bicycle, x={"x": 0, "y": 0, "theta": theta_l}, u={"delta": delta_l}, warn=False
     )
-    response = lti_response_of(lin, [0, y0, theta0], delta_l, t)
+    response = lti_response_of(lin, [0, y0, theta0], delta_l, t, budget=None)
     rate = v * sp.tan(delta_l) / L
     theta = theta0 + rate * t
     y = (
@@ -256,7 +260,8 @@ def test_affine_linearisation_superposes_only_for_weights_summing_to_one(straigh
     grid = np.linspace(0, 4, 5)
 
     def simulate(u, state0):
-        return on_grid(lti_response_of(straight, sp.Matrix(state0), u, t), values, grid)
+        response = lti_response_of(straight, sp.Matrix(state0), u, t, budget=None)
+        return on_grid(response, values, grid)
 
     inputs = [sp.Rational(1, 10) * sp.sin(t), sp.Integer(0)]
     states = [[0.0, 1.0, 0.1], [0.5, 0.0, 0.0]]

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
+from conftest import EXPIRE_TIMERS
 
 import symdyn
 import symdyn._budget
-from conftest import EXPIRE_TIMERS
 from symdyn import SymbolicBudgetExceeded, load_model
 
 ROOT = Path(__file__).resolve().parents[1]
