@@ -182,9 +182,10 @@ def _commands() -> list[list[str]]:
 
 @pytest.mark.parametrize("command", _commands(), ids=lambda c: "script" if len(c) == 1 else "-m")
 def test_installed_command_runs(command: list[str], tmp_path: Path) -> None:
+    # timeout: a guard against a hang, not a speed test (~3 s here)
     done = subprocess.run(
         [*command, "show", "quadrotor", "--format", "json"],
         capture_output=True, text=True, cwd=tmp_path, timeout=300, check=False,
-    )  # fmt: skip  (timeout: a hang guard, ~3 s here; not a speed test)
+    )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["name"] == "quadrotor"
