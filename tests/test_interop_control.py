@@ -350,7 +350,9 @@ def test_discrete_to_ss_of_plain_matrices_has_python_controls_names():
     """Reference: the lecture's double integrator, Ad = [[1, dt], [0, 1]], Bd = [dt^2/2, dt]."""
     sys_ = to_ss(discretize([[0.0, 1.0], [0.0, 0.0]], [0.0, 1.0], 0.1))
     assert sys_.dt == 0.1 and sys_.nstates == 2 and sys_.ninputs == 1
-    np.testing.assert_allclose(sys_.B, [[0.005], [0.1]], rtol=1e-15)
+    # scipy's Pade approximant of a nilpotent matrix: a few roundings (measured <= 1 ulp);
+    # 1e-14 (~45 ulps) holds for any BLAS
+    np.testing.assert_allclose(sys_.B, [[0.005], [0.1]], rtol=1e-14)
 
 
 def test_discrete_to_ss_refuses_the_offset_unless_carried(bicycle):
@@ -360,7 +362,7 @@ def test_discrete_to_ss_refuses_the_offset_unless_carried(bicycle):
     input held at 1, which is how discretize_linearization defines it)."""
     lin = straight(bicycle, v=2.0)
     d = discretize_linearization(lin, 0.5)
-    np.testing.assert_allclose(d.offset, [1.0, 0.0, 0.0], rtol=1e-15)
+    np.testing.assert_allclose(d.offset, [1.0, 0.0, 0.0], rtol=1e-14)  # as above: ~45 ulps
     with pytest.raises(ModelError, match="not an equilibrium") as info:
         to_ss(d)
     assert "allow_offset=True" in str(info.value)
@@ -389,8 +391,9 @@ def test_discrete_to_ss_asks_to_evaluate_a_symbolic_discretization():
     sys_ = to_ss(d.evaluate({"m": 2.0, "dt": 0.1}))
     ref = control.c2d(to_ss(linearize(model, "rest", params={"m": 2.0})), 0.1)
     assert sys_.dt == 0.1 and sys_.state_labels == ["x", "v"] and sys_.input_labels == ["u"]
-    np.testing.assert_allclose(sys_.A, ref.A, rtol=1e-15)
-    np.testing.assert_allclose(sys_.B, ref.B, rtol=1e-15)
+    # the exact closed form evaluated against scipy's Pade expm: a few ulps apart; 1e-14 (~45)
+    np.testing.assert_allclose(sys_.A, ref.A, rtol=1e-14)
+    np.testing.assert_allclose(sys_.B, ref.B, rtol=1e-14)
 
 
 # ------------------------------------------------------------------------------ dlqr
