@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -29,7 +30,14 @@ from .inputs import Saturated, as_input, symbolic_law
 from .linearize import linearize_symbolic
 from .lti import lti_response_of
 from .model import TIME, Model
-from .simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, initial_state, simulate, time_grid
+from .simulate import (
+    CASADI_METHODS,
+    HAND_WRITTEN_METHODS,
+    SaturationWarning,
+    initial_state,
+    simulate,
+    time_grid,
+)
 
 __all__ = ["ComparisonRow", "Comparison", "compare", "DEFAULT_METHODS"]
 
@@ -143,6 +151,16 @@ class Comparison:
         return ax
 
 
+def _rewarn(caught: list[warnings.WarningMessage], saturated_runs: list[str], run: str) -> None:
+    """Pass on the warnings of one run, but note its SaturationWarning for one summary."""
+    for message in caught:
+        if issubclass(message.category, SaturationWarning):
+            saturated_runs.append(run)
+        else:
+            warnings.warn_explicit(message.message, message.category, message.filename,
+                                   message.lineno)  # fmt: skip
+
+
 def _reference(model, x_start, law, grid, params) -> np.ndarray:
     f = numpy_rhs(model, params)
 
@@ -238,14 +256,18 @@ def compare(
     trajectories: dict[tuple[str, float], np.ndarray] = {}
     grids: dict[float, np.ndarray] = {}
     references: dict[float, np.ndarray] = {}
+    saturated_runs: list[str] = []
     for step in steps:
         grid, _ = time_grid(t_final, step)
         grids[step] = grid
         references[step] = reference = _reference(model, x_start, saturated, grid, params)
         for method in methods:
             try:
-                traj = simulate(model, x_start, law, t_final=t_final, dt=step, method=method,
-                                params=params)  # fmt: skip
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always", SaturationWarning)
+                    traj = simulate(model, x_start, law, t_final=t_final, dt=step,
+                                    method=method, params=params)  # fmt: skip
+                _rewarn(caught, saturated_runs, f"{method} at dt = {step:g}")
             except SymdynError as exc:
                 rows.append(ComparisonRow(method, step, math.inf, 0, 0.0, type(exc).__name__))
                 continue
@@ -263,6 +285,14 @@ def compare(
             trajectories[label, step] = X
             rows.append(ComparisonRow(label, step, float(np.max(np.abs(X - reference))), 0,
                                       time.perf_counter() - begin, "closed form"))  # fmt: skip
+    if saturated_runs:  # once for the whole comparison, not once per run
+        warnings.warn(
+            f"model {model.name!r}: inputs clipped to their bounds in {len(saturated_runs)} "
+            f"of the compared runs ({', '.join(saturated_runs)}); every run, and the reference, "
+            "is of the saturated system",
+            SaturationWarning,
+            stacklevel=2,
+        )
     return Comparison(model.name, "scipy DOP853 (rtol 1e-12)", tuple(rows), trajectories, grids,
                       references, model.state_names,
                       tuple(s.unit for s in model.states))  # fmt: skip

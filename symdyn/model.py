@@ -241,11 +241,15 @@ class Model:
         namespace = self.namespace
         exprs: list[sp.Basic] = [self.f]
         exprs += [b for i in self.inputs for b in (i.lower, i.upper) if isinstance(b, sp.Basic)]
-        exprs += [e for c in self.constraints for e in (c.expr, c.scale)
+        exprs += [e for c in self.constraints
+                  for e in (getattr(c, "expr", None), getattr(c, "scale", None))
                   if isinstance(e, (sp.Basic, sp.MatrixBase))]  # fmt: skip
-        exprs += [s.expr for s in self.singularities if isinstance(s.expr, sp.Basic)]
-        exprs += [e.expr for e in self.events if isinstance(e.expr, sp.Basic)]
-        exprs += [v for op in self.operating_points for v in (*op.x.values(), *op.u.values())]
+        # whatever is not what it should be is left to the checks that follow, which say so
+        exprs += [s.expr for s in self.singularities
+                  if isinstance(getattr(s, "expr", None), sp.Basic)]  # fmt: skip
+        exprs += [e.expr for e in self.events if isinstance(getattr(e, "expr", None), sp.Basic)]
+        exprs += [v for op in self.operating_points if isinstance(op, OperatingPoint)
+                  for v in (*op.x.values(), *op.u.values())]  # fmt: skip
         found: dict[str, set[sp.Symbol]] = {}
         for expr in exprs:
             for symbol in expr.free_symbols:
@@ -347,7 +351,8 @@ class Model:
         exprs += [s.expr for s in self.singularities]
         exprs += [e.expr for e in self.events]
         exprs += [sp.sympify(b) for i in self.inputs for b in (i.lower, i.upper) if b is not None]
-        exprs += [v for op in self.operating_points for v in (*op.x.values(), *op.u.values())]
+        exprs += [v for op in self.operating_points if isinstance(op, OperatingPoint)
+                  for v in (*op.x.values(), *op.u.values())]  # fmt: skip
         used: set[str] = set()
         for expr in exprs:
             used |= {str(a) for a in expr.atoms(sp.NumberSymbol, type(sp.I))}

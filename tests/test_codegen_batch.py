@@ -20,6 +20,7 @@ import platform
 import re
 import shutil
 import subprocess
+import warnings
 
 import numpy as np
 import pytest
@@ -150,11 +151,14 @@ def quad_feedback(quad, hover, dispersion, fast_quad):
     params, x0 = dispersion
     result = fast_quad.run(x0, params, dt=DT, n_steps=STEPS, feedback=hover, every=25,
                            reduce=True)  # fmt: skip
-    references = [
-        symdyn.simulate(quad, x0[i], hover, t_final=STEPS * DT, dt=DT, method="rk4",
-                        params=rows(params, i))
-        for i in range(N)
-    ]  # fmt: skip
+    with warnings.catch_warnings():
+        # a dispersed row may touch a thrust bound for a step: compared clipped as it is
+        warnings.simplefilter("ignore", symdyn.SaturationWarning)
+        references = [
+            symdyn.simulate(quad, x0[i], hover, t_final=STEPS * DT, dt=DT, method="rk4",
+                            params=rows(params, i))
+            for i in range(N)
+        ]  # fmt: skip
     return result, references
 
 
@@ -299,6 +303,7 @@ def test_bicycle_constant_input_and_feedback_match_simulate(bike, fast_bike):
 
 
 @needs_compiler
+@pytest.mark.filterwarnings("ignore::symdyn.SaturationWarning")  # saturating is the point here
 def test_saturated_rotors_match_simulate(quad, hover, dispersion, fast_quad):
     """Reference: simulate with saturation (T_i >= 0); without bounds the result differs."""
     params, x0 = dispersion

@@ -11,12 +11,13 @@ RK4, the same method as symdyn's rk4, so the two must agree to rounding.
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from symdyn import load_model
+from symdyn import SaturationWarning, load_model
 from symdyn.cli import main
 from symdyn.compare import compare
 
@@ -86,7 +87,12 @@ def test_analytic_row_respects_input_saturation():
     # point_mass_spacecraft (LTI, gravity along -z): f_xp >= 0, so f_xp = -sin(t) is clipped
     # to 0 on (0, 1]: the reference (and every method) does not move along x
     model = load_model("point_mass_spacecraft")
-    c = compare(model, None, {"f_xp": "-sin(t)"}, t_final=1.0, dt=0.1, methods=["rk4"])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        c = compare(model, None, {"f_xp": "-sin(t)"}, t_final=1.0, dt=[0.1, 0.05],
+                    methods=["rk4", "euler"])  # fmt: skip
+    (saturation,) = [w for w in caught if issubclass(w.category, SaturationWarning)]
+    assert "in 4 of the compared runs (rk4 at dt = 0.1, euler" in str(saturation.message)
     along_x = [model.state_names.index(n) for n in ("x", "xdot")]
     np.testing.assert_array_equal(c.references[0.1][:, along_x], 0.0)
     assert errors(c)["rk4", 0.1] < 1e-12
