@@ -319,13 +319,6 @@ def test_generation_needs_no_c_compiler(
 @pytest.mark.parametrize("target", list(TARGETS))
 def test_committed_generated_code_is_fresh(target: str) -> None:
     require(target)
-    expected = [GENERATED / name / f.name for name in BUILTIN
-                for f in render_files(load_model(name), target)]  # fmt: skip
-    if not any(path.exists() for path in expected):
-        pytest.skip(
-            f"generated/ holds no {target} files yet: run "
-            f"`symdyn generate --all --target {target} --out generated` and commit them"
-        )
     result = run("generate", "--all", "--target", target, "--out", GENERATED, "--check")
     assert result.exit_code == 0, (
         f"generated/ is stale for {target}; run `symdyn generate --all --target {target} "

@@ -28,15 +28,17 @@ from symdyn import SymbolicBudgetExceeded, load_model
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "golden" / "linearization"
 
-#: The checks whose verdicts must not depend on the machine: the linearisation goldens (and
-#: that each golden file still has its operating point), and every target's generated code.
-MACHINE_CHECKS = (
+#: The checks whose verdicts must not depend on the machine's speed or thread count: the
+#: linearisation goldens (and that each golden file still has its operating point), the
+#: Monte-Carlo footprint golden, and the switch itself ...
+NUMERIC_CHECKS = (
     "tests/test_accuracy.py::test_regression_against_golden",
     "tests/test_accuracy.py::test_every_golden_file_has_its_operating_point",
-    "tests/test_cli_generate.py::test_committed_generated_code_is_fresh",
-    "tests/test_portability.py::test_the_expiry_switch",
     "tests/test_montecarlo_runner.py::test_footprint_statistics_regression",
+    "tests/test_portability.py::test_the_expiry_switch",
 )
+#: ... and every target's generated code, which is symbolic (no BLAS, no threads): checked once.
+GENERATION_CHECKS = ("tests/test_cli_generate.py::test_committed_generated_code_is_fresh",)
 
 
 @pytest.fixture
@@ -64,8 +66,11 @@ def test_the_expiry_switch():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("threads", [1, 2])
-def test_verdicts_with_every_timer_expired(threads):
+@pytest.mark.parametrize(
+    ("threads", "checks"), [(1, NUMERIC_CHECKS + GENERATION_CHECKS), (2, NUMERIC_CHECKS)],
+    ids=["1-thread", "2-threads"],
+)
+def test_verdicts_with_every_timer_expired(threads, checks):
     """The golden and generated-code checks pass with every budget expired at once and with
     ``threads`` BLAS/OpenMP threads: a verdict that depends on the machine fails here first."""
     env = {**os.environ, EXPIRE_TIMERS: "1", "PYTHONHASHSEED": str(threads)}
@@ -73,7 +78,7 @@ def test_verdicts_with_every_timer_expired(threads):
                  "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS"):  # fmt: skip
         env[name] = str(threads)
     command = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-o",
-               "addopts=", *MACHINE_CHECKS]  # fmt: skip
+               "addopts=", *checks]  # fmt: skip
     result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, env=env)
     assert result.returncode == 0, result.stdout[-6000:] + result.stderr[-2000:]
     assert " passed" in result.stdout and "skipped" not in result.stdout, result.stdout[-2000:]
