@@ -200,6 +200,7 @@ def plot_histograms(
             ax.set_title(f"{name}: no samples", fontsize="medium")
         ax.set_xlabel(_label(name, units))
         ax.set_ylabel("samples")
+        ax.locator_params(axis="x", nbins=5)  # six-digit ticks (downrange in m) must not touch
         ax.grid(True, alpha=0.3)
     return list(axes)
 
