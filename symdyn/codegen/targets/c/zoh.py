@@ -23,7 +23,6 @@ eigenvalues of a symbolic matrix; there every entry comes from the series.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,7 +32,7 @@ from symdyn.backends.casadi import CasadiSymbols, to_casadi
 from symdyn.discretize import Discretization, discretize_linearization
 from symdyn.errors import NoClosedFormError, UntranslatableError
 from symdyn.expm import expm_plan
-from symdyn.linearize import Linearization, NonEquilibriumWarning, linearize_symbolic
+from symdyn.linearize import Linearization, linearize_symbolic
 from symdyn.model import Model, OperatingPoint
 
 __all__ = ["CLOSED_FORM_ULPS", "CLOSED_FORM_METHODS", "SymbolicZoh", "symbolic_zoh", "zoh_function"]
@@ -90,10 +89,8 @@ def symbolic_zoh(model: Model) -> SymbolicZoh | str:
     if not model.operating_points:
         return f"model {model.name!r} declares no operating point"
     point = model.operating_points[0]
-    with warnings.catch_warnings():
-        # a point that is not an equilibrium keeps its offset here: nothing to warn about
-        warnings.simplefilter("ignore", NonEquilibriumWarning)
-        lin = linearize_symbolic(model, point.name)
+    # a point that is not an equilibrium keeps its offset here: nothing to warn about
+    lin = linearize_symbolic(model, point.name, warn=False)
     offset = any(sp.simplify(e) != 0 for e in sp.Matrix(lin.f0))
     blocks = expm_plan(_augmented(lin, offset), budget=None)
     coupled = [b for b in blocks if b.method not in CLOSED_FORM_METHODS]
