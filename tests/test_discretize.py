@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import scipy.signal
 import sympy as sp
+from references import hover_jacobians
 
 from symdyn.discretize import (
     METHODS,
@@ -52,19 +53,8 @@ HOVER_VALUES = {
 
 
 def hover_AB() -> tuple[sp.Matrix, sp.Matrix]:
-    """Quadrotor linearised at hover, plus layout (states [x y z vx vy vz phi theta psi p q r],
-    inputs T1..T4): drag, gravity tilting the thrust, thrust along -z, arm and yaw torques."""
-    A = sp.zeros(12, 12)
-    A[0:3, 3:6] = sp.eye(3)
-    A[3:6, 3:6] = -D / m * sp.eye(3)
-    A[3, 7], A[4, 6] = -g, g
-    A[6:9, 9:12] = sp.eye(3)
-    B = sp.zeros(12, 4)
-    B[5, :] = sp.Matrix([[-1 / m] * 4])
-    B[9, :] = sp.Matrix([[0, -l / Ix, 0, l / Ix]])
-    B[10, :] = sp.Matrix([[l / Iy, 0, -l / Iy, 0]])
-    B[11, :] = sp.Matrix([[k / Iz, -k / Iz, k / Iz, -k / Iz]])
-    return A, B
+    """The quadrotor linearised at hover, by hand (tests/references.py), in this file's symbols."""
+    return hover_jacobians(m, g, l, k, Ix, Iy, Iz, D)
 
 
 def numeric(matrix: sp.Matrix, values: dict) -> np.ndarray:

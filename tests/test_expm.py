@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 import sympy as sp
+from references import hover_jacobians
 
 from symdyn.errors import NonFiniteError, ShapeError, SymdynError
 from symdyn.expm import (
@@ -62,16 +63,10 @@ def scipy_reference(A: sp.Matrix, values: dict, time_: float = T) -> np.ndarray:
 
 
 def hover_A(D: sp.Expr, m: sp.Expr, g: sp.Expr) -> sp.Matrix:
-    """The structure of the quadrotor linearised at hover, states [x y z vx vy vz phi theta
-    psi p q r]: position from velocity, linear drag, gravity tilting the thrust, Euler rates
-    from body rates."""
-    A = sp.zeros(12, 12)
-    A[0:3, 3:6] = sp.eye(3)
-    A[3:6, 3:6] = -D / m * sp.eye(3)
-    A[3, 7] = -g
-    A[4, 6] = g
-    A[6:9, 9:12] = sp.eye(3)
-    return A
+    """The structure of the quadrotor linearised at hover (by hand: tests/references.py):
+    position from velocity, linear drag, gravity tilting the thrust, Euler rates from body
+    rates. The input matrix's parameters do not enter A."""
+    return hover_jacobians(m, g, 1, 1, 1, 1, 1, D)[0]
 
 
 # ------------------------------------------------------------------- closed forms and scipy

@@ -14,6 +14,7 @@ import warnings
 import numpy as np
 import pytest
 import sympy as sp
+from references import hover_jacobians
 
 from symdyn import (
     GimbalLockError,
@@ -52,22 +53,7 @@ def central_differences(model, x0, u0, h=1e-4, params=None):
     return A, B
 
 
-def hover_closed_form(m, g, l, k, Ix, Iy, Iz, D):
-    """Hover Jacobians by hand: x' = v; v' = -D v / m + g (-theta, phi, 0) - sum(dT) e_z / m;
-    Euler angles' = (p, q, r); rates' = (l (T4 - T2) / Ix, l (T1 - T3) / Iy,
-    k (T1 - T2 + T3 - T4) / Iz). Works on numbers and on symbols."""
-    A = sp.zeros(12, 12)
-    A[0:3, 3:6] = sp.eye(3)
-    A[3:6, 3:6] = -D / m * sp.eye(3)
-    A[3, 7] = -g
-    A[4, 6] = g
-    A[6:9, 9:12] = sp.eye(3)
-    B = sp.zeros(12, 4)
-    B[5, :] = sp.Matrix([[-1 / m] * 4])
-    B[9, :] = sp.Matrix([[0, -l / Ix, 0, l / Ix]])
-    B[10, :] = sp.Matrix([[l / Iy, 0, -l / Iy, 0]])
-    B[11, :] = sp.Matrix([[k / Iz, -k / Iz, k / Iz, -k / Iz]])
-    return A, B
+hover_closed_form = hover_jacobians  # by hand: see tests/references.py
 
 
 def test_hover_jacobians_match_closed_form_and_finite_differences(quad):
