@@ -21,8 +21,6 @@ To add a method, write its numeric (and, if it has one, exact) function returnin
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -34,6 +32,7 @@ from numpy.typing import ArrayLike
 
 from . import _budget
 from ._budget import check_budget
+from .checks import symbolic_time_step, time_step
 from .errors import (
     NonFiniteError,
     ShapeError,
@@ -322,36 +321,13 @@ def _method(name: str) -> DiscretizationMethod:
 def _numeric_dt(dt: Any) -> float:
     if isinstance(dt, (sp.Basic, sp.MatrixBase)) and dt.free_symbols:
         raise SymbolicMatrixError(f"dt is symbolic ({dt}): {_NUMERIC_HINT}")
-    if isinstance(dt, np.ndarray) and dt.ndim == 0:
-        dt = dt.item()
-    if isinstance(dt, sp.Expr) and dt.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
-        raise NonFiniteError(f"dt must be finite, got {dt}")
-    real = isinstance(dt, numbers.Real) or (isinstance(dt, sp.Expr) and dt.is_real)
-    if isinstance(dt, bool) or not real:
-        raise TimeStepError(f"dt must be a real number of seconds, got {dt!r}")
-    value = float(dt)
-    if not math.isfinite(value):
-        raise NonFiniteError(f"dt must be finite, got {value}")
-    if value <= 0:
-        raise TimeStepError(f"dt must be positive, got {value}")
-    return value
+    return time_step(dt)
 
 
 def _symbolic_dt(dt: Any) -> sp.Expr:
     if isinstance(dt, np.ndarray):
         raise SymbolicMatrixError(f"dt is a numeric array: {_SYMBOLIC_HINT}")
-    try:
-        value = sp.sympify(dt, strict=True)
-    except sp.SympifyError:
-        raise TimeStepError(f"dt must be a sympy expression or a number, got {dt!r}") from None
-    if not isinstance(value, sp.Expr):
-        raise TimeStepError(f"dt must be a scalar expression, got {dt!r}")
-    if value.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
-        raise NonFiniteError(f"dt must be finite, got {value}")
-    if value.is_positive is False:
-        # numbers <= 0, non-real numbers, and symbols declared negative or nonpositive
-        raise TimeStepError(f"dt must be positive, got {value} (known not to be positive)")
-    return value
+    return symbolic_time_step(dt)
 
 
 def _input_columns(B: np.ndarray, n: int) -> np.ndarray:

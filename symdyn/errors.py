@@ -26,6 +26,7 @@ __all__ = [
     "UnknownMethodError",
     "BudgetError",
     "TimeStepError",
+    "NonFiniteTimeStepError",
     "TrimError",
     "TableauError",
     "MissingJacobianError",
@@ -35,6 +36,7 @@ __all__ = [
     "UndeclaredNameError",
     "InputSpecError",
     "TrajectoryFileError",
+    "OutputError",
     "UntranslatableError",
     "UnsupportedExpressionError",
     "BatchError",
@@ -137,6 +139,10 @@ class TimeStepError(SymdynError, ValueError):
     """A time step is not a positive real number."""
 
 
+class NonFiniteTimeStepError(TimeStepError, NonFiniteError):
+    """A time step is NaN or infinite; ``except`` either parent class catches it."""
+
+
 class TrimError(SymdynError, ValueError):
     """No trim exists, or it would violate the input bounds."""
 
@@ -191,6 +197,18 @@ class InputSpecError(SymdynError, TypeError):
 
 class TrajectoryFileError(SymdynError, ValueError):
     """A file is not a trajectory written by :meth:`Trajectory.to_npz`."""
+
+
+class OutputError(SymdynError, OSError):
+    """An output folder is missing, not a folder or not writable, or files are in the way.
+
+    ``errno`` says which (``ENOENT``, ``ENOTDIR``, ``EISDIR``, ``EACCES``, or the error of a
+    failed ``mkdir``) and ``filename`` names the path (both None where a caller raised it
+    with a message alone); ``str()`` is the message alone.
+    """
+
+    def __str__(self) -> str:  # OSError's "[Errno 2] ...: 'path'" would repeat the path
+        return str(self.args[0]) if len(self.args) == 1 else super().__str__()
 
 
 class UntranslatableError(SymdynError, TypeError):

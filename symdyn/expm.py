@@ -25,8 +25,6 @@ The undocumented helpers without a leading underscore (``numeric_square``, ``exa
 from __future__ import annotations
 
 import heapq
-import math
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -39,6 +37,7 @@ from sympy.matrices.exceptions import MatrixError
 
 from . import _budget
 from ._budget import check_budget
+from .checks import finite_real
 from .errors import (
     BudgetError,
     NoClosedFormError,
@@ -176,17 +175,7 @@ def _numeric_time(t: Any) -> float:
         raise SymbolicMatrixError(
             f"t is symbolic ({t}): use expm_symbolic, or substitute a number first"
         )
-    if isinstance(t, np.ndarray) and t.ndim == 0:
-        t = t.item()
-    if isinstance(t, sp.Expr) and t.has(*_NON_FINITE):
-        raise NonFiniteError(f"t must be finite, got {t}")
-    real = isinstance(t, numbers.Real) or (isinstance(t, sp.Expr) and t.is_real)
-    if isinstance(t, bool) or not real:
-        raise ShapeError(f"t must be a real scalar, got {t!r}")
-    value = float(t)
-    if not math.isfinite(value):
-        raise NonFiniteError(f"t must be finite, got {value}")
-    return value
+    return finite_real(t, "t", type_error=ShapeError)
 
 
 # -------------------------------------------------------------------------------- symbolic

@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import shlex
 import stat
 import tempfile
 from collections.abc import Callable, Sequence
@@ -23,12 +24,14 @@ from typing import IO, TYPE_CHECKING
 
 import numpy as np
 
+from .errors import OutputError
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
     "Content", "atomic_write", "atomic_write_all", "current_umask", "new_file_mode", "save_figure",
-    "write_npz",
+    "writable_file", "writable_folder", "write_npz",
 ]  # fmt: skip
 
 #: What to write: the bytes, or a function writing them to a binary file object.
@@ -75,13 +78,100 @@ def new_file_mode(path: str | os.PathLike[str]) -> int:
         return 0o666 & ~current_umask()
 
 
-def _check_target(target: Path) -> None:
-    if target.is_dir():
-        raise IsADirectoryError(errno.EISDIR, "cannot write a file over a directory", str(target))
-    if not target.parent.is_dir():
-        raise FileNotFoundError(
-            errno.ENOENT, f"directory {str(target.parent)!r} does not exist", str(target)
+def _refuse(code: int, message: str, path: Path) -> OutputError:
+    error = OutputError(message)
+    error.errno, error.filename = code, str(path)
+    return error
+
+
+def writable_folder(
+    path: str | os.PathLike[str], *, create: bool, check_access: bool = True
+) -> Path:
+    """``path`` as a folder that output can be written into: symdyn's one check of that.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    create : bool
+        Create the folder (and its parents) if it is missing; otherwise a missing folder is
+        an error saying to create it.
+    check_access : bool
+        Require write (and search) permission (:func:`os.access`), as for writing; False
+        where the folder is only read (``symdyn generate --check``) or the write itself
+        reports a refusal.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    OutputError
+        With ``errno`` ``ENOENT`` (missing), ``ENOTDIR`` (not a folder), ``EACCES`` (not
+        writable) or that of the failed ``mkdir``, and ``filename`` the path.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as base:
+    ...     made = writable_folder(Path(base) / "a" / "b", create=True)
+    ...     made.is_dir()
+    True
+    """
+    folder = Path(path)
+    if not folder.exists() and create:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            code = exc.errno or errno.EACCES
+            why = exc.strerror or str(exc)
+            raise _refuse(
+                code, f"cannot write to the output folder {folder}: {why}", folder
+            ) from None
+    if not folder.exists():
+        raise _refuse(
+            errno.ENOENT,
+            f"output folder {folder} does not exist; create it first "
+            f"(mkdir -p {shlex.quote(str(folder))})",
+            folder,
         )
+    if not folder.is_dir():
+        raise _refuse(errno.ENOTDIR, f"{folder} exists and is not a folder", folder)
+    if check_access and not os.access(folder, os.W_OK | os.X_OK):
+        raise _refuse(errno.EACCES, f"output folder {folder} is not writable", folder)
+    return folder
+
+
+def writable_file(path: str | os.PathLike[str], *, check_access: bool = True) -> Path:
+    """``path`` as a file that can be written: not a folder, in an existing writable folder.
+
+    The folder is checked by :func:`writable_folder` (never created); errors are
+    :class:`~symdyn.errors.OutputError` whose message starts ``cannot write PATH:`` and whose
+    ``filename`` is ``path`` (``errno`` ``EISDIR`` where ``path`` is a folder).
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise _refuse(errno.EISDIR, f"cannot write {target}: it is a folder", target)
+    try:
+        writable_folder(target.parent, create=False, check_access=check_access)
+    except OutputError as exc:
+        raise _refuse(exc.errno or errno.EACCES, f"cannot write {target}: {exc}", target) from None
+    return target
+
+
+# the built-in OSError of each refusal, for the writers that have always raised those
+_BUILT_IN = {
+    errno.ENOENT: FileNotFoundError, errno.ENOTDIR: NotADirectoryError,
+    errno.EISDIR: IsADirectoryError, errno.EACCES: PermissionError,
+}  # fmt: skip
+
+
+def _check_target(target: Path) -> None:
+    try:
+        writable_file(target, check_access=False)  # a refused mkstemp names the folder
+    except OutputError as exc:
+        kind = _BUILT_IN.get(exc.errno or 0, OSError)
+        raise kind(exc.errno, str(exc), str(target)) from None
 
 
 def _stage(target: Path, content: Content) -> str:

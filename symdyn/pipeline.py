@@ -11,7 +11,6 @@ Each stage is timed; the :class:`PipelineReport` says what came out.
 from __future__ import annotations
 
 import math
-import os
 import sys
 import tempfile
 import time
@@ -22,10 +21,10 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from .checks import time_step
 from .codegen import (
     TARGETS,
     CompilerNotFoundError,
-    OutputError,
     compile_shared,
     find_compiler,
     generate,
@@ -33,7 +32,8 @@ from .codegen import (
 )
 from .codegen.header import model_hash
 from .discretize import Discretization, discretize_linearization
-from .errors import ModelError, TimeStepError
+from .errors import ModelError
+from .files import writable_folder
 from .linearize import Linearization, linearize
 from .model import Model
 from .registry import load_model
@@ -210,13 +210,6 @@ def _timed(timings: dict[str, float], stage: str, work: Callable[[], _T]) -> _T:
         timings[stage] = time.perf_counter() - start
 
 
-def _check_folder(folder: Path) -> None:
-    if not folder.is_dir():
-        raise OutputError(f"output folder {folder} does not exist (create it first)")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise OutputError(f"output folder {folder} is not writable")
-
-
 def _derive(model: str | Path, options: dict[str, Any]) -> Model:
     try:
         return load_model(model, **options)
@@ -335,10 +328,9 @@ def run_pipeline(
     >>> report.is_equilibrium, report.max_real_eigenvalue, report.spectral_radius
     (True, 0.0, 1.0)
     """
-    if isinstance(dt, bool) or not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
-        raise TimeStepError(f"the time step dt must be a finite number > 0, got {dt!r}")
+    dt = time_step(dt, name="the time step dt")
     if out_dir is not None:
-        _check_folder(Path(out_dir))  # before any work
+        writable_folder(out_dir, create=False)  # before any work
     timings: dict[str, float] = {}
     if isinstance(model, Model):
         if options:

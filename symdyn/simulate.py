@@ -33,6 +33,7 @@ import numpy as np
 import sympy as sp
 
 from .backends.numpy import numpy_rhs
+from .checks import positive_real, time_step
 from .errors import DivergenceError, EventError, ModelError, ShapeError, TimeStepError
 from .events import crossing_steps, event_function, locate_crossings
 from .inputs import AbstractInput, Saturated, as_input
@@ -98,11 +99,8 @@ def time_grid(t_final: float, dt: float) -> tuple[np.ndarray, int]:
         ``dt <= 0``, ``t_final <= 0``, either non-finite, or ``t_final / dt`` not an integer
         (to 1e-9 relative): choose ``dt = t_final / K``.
     """
-    for name, value in (("dt", dt), ("t_final", t_final)):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-            raise TimeStepError(f"{name} must be a number, got {value!r}")
-        if not math.isfinite(value) or value <= 0:
-            raise TimeStepError(f"{name} must be a finite number > 0, got {value!r}")
+    dt = time_step(dt)
+    t_final = positive_real(t_final, "t_final", error=TimeStepError)
     steps = round(t_final / dt)
     if steps < 1 or abs(steps * dt - t_final) > 1e-9 * t_final:
         raise TimeStepError(

@@ -239,13 +239,13 @@ A2, B2 = SYSTEMS["double-integrator"]
 
 @pytest.mark.parametrize("bad", [0.0, -0.1, 0])
 def test_non_positive_dt_is_refused(bad):
-    with pytest.raises(TimeStepError, match="dt must be positive"):
+    with pytest.raises(TimeStepError, match="dt must be a finite number > 0"):
         discretize(A2, B2, bad)
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, sp.nan, sp.oo])
 def test_non_finite_dt_is_refused(bad):
-    with pytest.raises(NonFiniteError, match="dt must be finite"):
+    with pytest.raises(NonFiniteError, match="dt must be a finite number > 0"):
         discretize(A2, B2, bad)
 
 

@@ -622,13 +622,13 @@ def test_nominal_is_the_start_point_with_the_dispersed_medians():
 @pytest.mark.parametrize(
     "dt, t_final, match",
     [
-        (0.0, 1.0, "dt must be > 0"),
-        (-0.1, 1.0, "dt must be > 0"),
-        (math.nan, 1.0, "dt must be a finite"),
+        (0.0, 1.0, "simulation.dt must be a finite number > 0"),
+        (-0.1, 1.0, "simulation.dt must be a finite number > 0"),
+        (math.nan, 1.0, "simulation.dt must be a finite number > 0"),
         (0.1, math.inf, "t_final must be a finite"),
         (0.1, 0.05, "t_final must be >= dt"),
         (0.1, -1.0, "t_final must be >= dt"),
-        ("0.1", 1.0, "dt must be a finite"),
+        ("0.1", 1.0, "simulation.dt must be a real number"),
     ],
 )
 def test_bad_simulation_settings(dt, t_final, match):

@@ -472,7 +472,7 @@ def test_report_figure_checks_the_path_before_drawing(tmp_path, monkeypatch):
     with pytest.raises(CampaignError, match=r"report\.png.*does not exist"):
         plots.report_figure(cols, missing, status=status)
     (tmp_path / "file").write_text("")
-    with pytest.raises(CampaignError, match="is not a directory"):
+    with pytest.raises(CampaignError, match="is not a folder"):
         plots.report_figure(cols, tmp_path / "file" / "report.png", status=status)
     with pytest.raises(CampaignError, match="extension"):
         plots.report_figure(cols, tmp_path / "report.jpg", status=status)

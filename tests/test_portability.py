@@ -67,7 +67,8 @@ def test_the_expiry_switch():
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("threads", "checks"), [(1, NUMERIC_CHECKS + GENERATION_CHECKS), (2, NUMERIC_CHECKS)],
+    ("threads", "checks"),
+    [(1, NUMERIC_CHECKS + GENERATION_CHECKS), (2, NUMERIC_CHECKS)],
     ids=["1-thread", "2-threads"],
 )
 def test_verdicts_with_every_timer_expired(threads, checks):

@@ -632,68 +632,74 @@ CASADI_SYMBOL_EXPORT int bicycle_jac_work_bytes(casadi_int *sz_arg, casadi_int* 
 
 /* bicycle_rk4_step:(t,x[3],u,p[2],dt)->(x_next[3]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
-  a0=arg[1]? arg[1][0] : 0;
-  a1=arg[4]? arg[4][0] : 0;
-  a2=6.;
-  a2=(a1/a2);
-  a3=arg[3]? arg[3][0] : 0;
-  a4=arg[1]? arg[1][2] : 0;
-  a5=cos(a4);
-  a5=(a3*a5);
-  a6=2.;
-  a7=(a1/a6);
-  a8=arg[2]? arg[2][0] : 0;
-  a8=tan(a8);
-  a8=(a3*a8);
-  a9=arg[3]? arg[3][1] : 0;
-  a8=(a8/a9);
-  a7=(a7*a8);
-  a7=(a4+a7);
-  a9=cos(a7);
-  a9=(a3*a9);
-  a9=(2.*a9);
-  a5=(a5+a9);
-  a6=(a1/a6);
-  a6=(a6*a8);
-  a6=(a4+a6);
-  a9=cos(a6);
-  a9=(a3*a9);
-  a9=(2.*a9);
-  a5=(a5+a9);
-  a1=(a1*a8);
-  a1=(a4+a1);
-  a9=cos(a1);
-  a9=(a3*a9);
-  a5=(a5+a9);
-  a5=(a2*a5);
-  a0=(a0+a5);
-  if (res[0]!=0) res[0][0]=a0;
-  a0=arg[1]? arg[1][1] : 0;
-  a5=sin(a4);
-  a5=(a3*a5);
-  a7=sin(a7);
-  a7=(a3*a7);
-  a7=(2.*a7);
-  a5=(a5+a7);
-  a6=sin(a6);
-  a6=(a3*a6);
-  a6=(2.*a6);
-  a5=(a5+a6);
-  a1=sin(a1);
-  a3=(a3*a1);
-  a5=(a5+a3);
-  a5=(a2*a5);
-  a0=(a0+a5);
-  if (res[0]!=0) res[0][1]=a0;
-  a0=3.;
-  a0=(a0*a8);
-  a5=(2.*a8);
-  a0=(a0+a5);
-  a0=(a0+a8);
-  a2=(a2*a0);
-  a4=(a4+a2);
-  if (res[0]!=0) res[0][2]=a4;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=arg[1]? arg[1][0] : 0;
+  a01=arg[4]? arg[4][0] : 0;
+  a02=1.6666666666666666e-01;
+  a03=arg[3]? arg[3][0] : 0;
+  a04=arg[1]? arg[1][2] : 0;
+  a05=cos(a04);
+  a05=(a03*a05);
+  a05=(a02*a05);
+  a06=3.3333333333333331e-01;
+  a07=5.0000000000000000e-01;
+  a08=(a07*a01);
+  a09=arg[2]? arg[2][0] : 0;
+  a09=tan(a09);
+  a09=(a03*a09);
+  a10=arg[3]? arg[3][1] : 0;
+  a09=(a09/a10);
+  a08=(a08*a09);
+  a08=(a04+a08);
+  a10=cos(a08);
+  a10=(a03*a10);
+  a10=(a06*a10);
+  a05=(a05+a10);
+  a07=(a07*a01);
+  a07=(a07*a09);
+  a07=(a04+a07);
+  a10=cos(a07);
+  a10=(a03*a10);
+  a10=(a06*a10);
+  a05=(a05+a10);
+  a10=(a01*a09);
+  a10=(a04+a10);
+  a11=cos(a10);
+  a11=(a03*a11);
+  a11=(a02*a11);
+  a05=(a05+a11);
+  a05=(a01*a05);
+  a00=(a00+a05);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[1]? arg[1][1] : 0;
+  a05=sin(a04);
+  a05=(a03*a05);
+  a05=(a02*a05);
+  a08=sin(a08);
+  a08=(a03*a08);
+  a08=(a06*a08);
+  a05=(a05+a08);
+  a07=sin(a07);
+  a07=(a03*a07);
+  a07=(a06*a07);
+  a05=(a05+a07);
+  a10=sin(a10);
+  a03=(a03*a10);
+  a03=(a02*a03);
+  a05=(a05+a03);
+  a05=(a01*a05);
+  a00=(a00+a05);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=(a02*a09);
+  a05=(a06*a09);
+  a00=(a00+a05);
+  a06=(a06*a09);
+  a00=(a00+a06);
+  a02=(a02*a09);
+  a00=(a00+a02);
+  a01=(a01*a00);
+  a04=(a04+a01);
+  if (res[0]!=0) res[0][2]=a04;
   return 0;
 }
 
@@ -778,74 +784,80 @@ CASADI_SYMBOL_EXPORT int bicycle_rk4_step_work_bytes(casadi_int *sz_arg, casadi_
 
 /* rk4_accumulated:(i0[3],i1,i2,i3[2],i4)->(o0[3]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=arg[4]? arg[4][0] : 0;
-  a2=6.;
-  a2=(a1/a2);
-  a3=arg[3]? arg[3][0] : 0;
-  a4=arg[0]? arg[0][2] : 0;
-  a5=cos(a4);
-  a5=(a3*a5);
-  a6=2.;
-  a7=(a1/a6);
-  a8=arg[2]? arg[2][0] : 0;
-  a8=tan(a8);
-  a8=(a3*a8);
-  a9=arg[3]? arg[3][1] : 0;
-  a8=(a8/a9);
-  a7=(a7*a8);
-  a7=(a4+a7);
-  a9=cos(a7);
-  a9=(a3*a9);
-  a9=(2.*a9);
-  a5=(a5+a9);
-  a6=(a1/a6);
-  a6=(a6*a8);
-  a6=(a4+a6);
-  a9=cos(a6);
-  a9=(a3*a9);
-  a9=(2.*a9);
-  a5=(a5+a9);
-  a1=(a1*a8);
-  a1=(a4+a1);
-  a9=cos(a1);
-  a9=(a3*a9);
-  a5=(a5+a9);
-  a5=(a2*a5);
-  a0=(a0+a5);
-  if (res[0]!=0) res[0][0]=a0;
-  a0=arg[0]? arg[0][1] : 0;
-  a5=sin(a4);
-  a5=(a3*a5);
-  a7=sin(a7);
-  a7=(a3*a7);
-  a7=(2.*a7);
-  a5=(a5+a7);
-  a6=sin(a6);
-  a6=(a3*a6);
-  a6=(2.*a6);
-  a5=(a5+a6);
-  a1=sin(a1);
-  a3=(a3*a1);
-  a5=(a5+a3);
-  a5=(a2*a5);
-  a0=(a0+a5);
-  if (res[0]!=0) res[0][1]=a0;
-  a0=3.;
-  a0=(a0*a8);
-  a5=(2.*a8);
-  a0=(a0+a5);
-  a0=(a0+a8);
-  a2=(a2*a0);
-  a4=(a4+a2);
-  if (res[0]!=0) res[0][2]=a4;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[4]? arg[4][0] : 0;
+  a02=1.6666666666666666e-01;
+  a03=arg[3]? arg[3][0] : 0;
+  a04=arg[0]? arg[0][2] : 0;
+  a05=cos(a04);
+  a05=(a03*a05);
+  a05=(a02*a05);
+  a06=3.3333333333333331e-01;
+  a07=5.0000000000000000e-01;
+  a08=(a07*a01);
+  a09=arg[2]? arg[2][0] : 0;
+  a09=tan(a09);
+  a09=(a03*a09);
+  a10=arg[3]? arg[3][1] : 0;
+  a09=(a09/a10);
+  a08=(a08*a09);
+  a08=(a04+a08);
+  a10=cos(a08);
+  a10=(a03*a10);
+  a10=(a06*a10);
+  a05=(a05+a10);
+  a07=(a07*a01);
+  a07=(a07*a09);
+  a07=(a04+a07);
+  a10=cos(a07);
+  a10=(a03*a10);
+  a10=(a06*a10);
+  a05=(a05+a10);
+  a10=(a01*a09);
+  a10=(a04+a10);
+  a11=cos(a10);
+  a11=(a03*a11);
+  a11=(a02*a11);
+  a05=(a05+a11);
+  a05=(a01*a05);
+  a00=(a00+a05);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[0]? arg[0][1] : 0;
+  a05=sin(a04);
+  a05=(a03*a05);
+  a05=(a02*a05);
+  a08=sin(a08);
+  a08=(a03*a08);
+  a08=(a06*a08);
+  a05=(a05+a08);
+  a07=sin(a07);
+  a07=(a03*a07);
+  a07=(a06*a07);
+  a05=(a05+a07);
+  a10=sin(a10);
+  a03=(a03*a10);
+  a03=(a02*a03);
+  a05=(a05+a03);
+  a05=(a01*a05);
+  a00=(a00+a05);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=(a02*a09);
+  a05=(a06*a09);
+  a00=(a00+a05);
+  a06=(a06*a09);
+  a00=(a00+a06);
+  a02=(a02*a09);
+  a00=(a00+a02);
+  a01=(a01*a00);
+  a04=(a04+a01);
+  if (res[0]!=0) res[0][2]=a04;
   return 0;
 }
 
 /* rk4_accumulated_acc10:(i0[3],i1[1x10],i2[1x10],i3[2x10],i4[1x10])->(o0[3x10]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+10, w1, w2, *w3=w+13, w4, *w5=w+15;
+  casadi_real **res1=res+1, *w0=w+12, w1, w2, *w3=w+15, w4, *w5=w+17;
   const casadi_real **arg1=arg+5;
   /* #0: @0 = input[0][0] */
   casadi_copy(arg[0], 3, w0);
@@ -1034,7 +1046,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 /* rk4_accumulated_acc10_acc10:(i0[3],i1[1x100],i2[1x100],i3[2x100],i4[1x100])->(o0[3x100]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+21, *w5=w+24;
+  casadi_real **res1=res+1, *w0=w+23, *w5=w+26;
   const casadi_real **arg1=arg+5, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   casadi_copy(arg[0], 3, w0);
@@ -1241,7 +1253,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 /* rk4_accumulated_acc10_acc10_acc10:(i0[3],i1[1x1000],i2[1x1000],i3[2x1000],i4[1x1000])->(o0[3x1000]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+104, *w5=w+107;
+  casadi_real **res1=res+1, *w0=w+106, *w5=w+109;
   const casadi_real **arg1=arg+5, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   casadi_copy(arg[0], 3, w0);
@@ -1449,7 +1461,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 /* bicycle_trajectory:(x0[3],U[1x1000],p[2],dt)->(X[3x1000]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+1, *rr, *w0=w+907, *w1=w+910, w2, *w4=w+1910, *w5=w+1912, *w6=w+3912, *w7=w+4912;
+  casadi_real **res1=res+1, *rr, *w0=w+909, *w1=w+912, w2, *w4=w+1912, *w5=w+1914, *w6=w+3914, *w7=w+4914;
   const casadi_int *cii;
   const casadi_real **arg1=arg+4, *cr, *cs, *wr1, *wr3;
   /* #0: @0 = input[0][0] */
@@ -1548,7 +1560,7 @@ CASADI_SYMBOL_EXPORT int bicycle_trajectory_work(casadi_int *sz_arg, casadi_int*
   if (sz_arg) *sz_arg = 24;
   if (sz_res) *sz_res = 5;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 7912;
+  if (sz_w) *sz_w = 7914;
   return 0;
 }
 
@@ -1556,7 +1568,7 @@ CASADI_SYMBOL_EXPORT int bicycle_trajectory_work_bytes(casadi_int *sz_arg, casad
   if (sz_arg) *sz_arg = 24*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 5*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 7912*sizeof(casadi_real);
+  if (sz_w) *sz_w = 7914*sizeof(casadi_real);
   return 0;
 }
 

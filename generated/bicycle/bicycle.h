@@ -160,7 +160,7 @@ int bicycle_trajectory_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi
 #define bicycle_trajectory_SZ_ARG 24
 #define bicycle_trajectory_SZ_RES 5
 #define bicycle_trajectory_SZ_IW 0
-#define bicycle_trajectory_SZ_W 7912
+#define bicycle_trajectory_SZ_W 7914
 int bicycle_zoh(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int bicycle_zoh_checkout(void);
 void bicycle_zoh_release(int mem);

@@ -603,39 +603,43 @@ CASADI_SYMBOL_EXPORT int double_integrator_jac_work_bytes(casadi_int *sz_arg, ca
 
 /* double_integrator_rk4_step:(t,x[2],u,p,dt)->(x_next[2]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=arg[1]? arg[1][0] : 0;
   a1=arg[4]? arg[4][0] : 0;
-  a2=6.;
-  a2=(a1/a2);
+  a2=1.6666666666666666e-01;
   a3=arg[1]? arg[1][1] : 0;
-  a4=2.;
-  a5=(a1/a4);
-  a6=arg[2]? arg[2][0] : 0;
-  a7=arg[3]? arg[3][0] : 0;
-  a6=(a6/a7);
-  a5=(a5*a6);
-  a5=(a3+a5);
-  a5=(2.*a5);
-  a5=(a3+a5);
-  a4=(a1/a4);
-  a4=(a4*a6);
-  a4=(a3+a4);
-  a4=(2.*a4);
-  a5=(a5+a4);
-  a1=(a1*a6);
-  a1=(a3+a1);
-  a5=(a5+a1);
-  a5=(a2*a5);
-  a0=(a0+a5);
+  a4=(a2*a3);
+  a5=3.3333333333333331e-01;
+  a6=5.0000000000000000e-01;
+  a7=(a6*a1);
+  a8=arg[2]? arg[2][0] : 0;
+  a9=arg[3]? arg[3][0] : 0;
+  a8=(a8/a9);
+  a7=(a7*a8);
+  a7=(a3+a7);
+  a7=(a5*a7);
+  a4=(a4+a7);
+  a6=(a6*a1);
+  a6=(a6*a8);
+  a6=(a3+a6);
+  a6=(a5*a6);
+  a4=(a4+a6);
+  a6=(a1*a8);
+  a6=(a3+a6);
+  a6=(a2*a6);
+  a4=(a4+a6);
+  a4=(a1*a4);
+  a0=(a0+a4);
   if (res[0]!=0) res[0][0]=a0;
-  a0=3.;
-  a0=(a0*a6);
-  a5=(2.*a6);
+  a0=(a2*a8);
+  a4=(a5*a8);
+  a0=(a0+a4);
+  a5=(a5*a8);
   a0=(a0+a5);
-  a0=(a0+a6);
-  a2=(a2*a0);
-  a3=(a3+a2);
+  a2=(a2*a8);
+  a0=(a0+a2);
+  a1=(a1*a0);
+  a3=(a3+a1);
   if (res[0]!=0) res[0][1]=a3;
   return 0;
 }
@@ -721,46 +725,50 @@ CASADI_SYMBOL_EXPORT int double_integrator_rk4_step_work_bytes(casadi_int *sz_ar
 
 /* rk4_accumulated:(i0[2],i1,i2,i3,i4)->(o0[2]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=arg[0]? arg[0][0] : 0;
   a1=arg[4]? arg[4][0] : 0;
-  a2=6.;
-  a2=(a1/a2);
+  a2=1.6666666666666666e-01;
   a3=arg[0]? arg[0][1] : 0;
-  a4=2.;
-  a5=(a1/a4);
-  a6=arg[2]? arg[2][0] : 0;
-  a7=arg[3]? arg[3][0] : 0;
-  a6=(a6/a7);
-  a5=(a5*a6);
-  a5=(a3+a5);
-  a5=(2.*a5);
-  a5=(a3+a5);
-  a4=(a1/a4);
-  a4=(a4*a6);
-  a4=(a3+a4);
-  a4=(2.*a4);
-  a5=(a5+a4);
-  a1=(a1*a6);
-  a1=(a3+a1);
-  a5=(a5+a1);
-  a5=(a2*a5);
-  a0=(a0+a5);
+  a4=(a2*a3);
+  a5=3.3333333333333331e-01;
+  a6=5.0000000000000000e-01;
+  a7=(a6*a1);
+  a8=arg[2]? arg[2][0] : 0;
+  a9=arg[3]? arg[3][0] : 0;
+  a8=(a8/a9);
+  a7=(a7*a8);
+  a7=(a3+a7);
+  a7=(a5*a7);
+  a4=(a4+a7);
+  a6=(a6*a1);
+  a6=(a6*a8);
+  a6=(a3+a6);
+  a6=(a5*a6);
+  a4=(a4+a6);
+  a6=(a1*a8);
+  a6=(a3+a6);
+  a6=(a2*a6);
+  a4=(a4+a6);
+  a4=(a1*a4);
+  a0=(a0+a4);
   if (res[0]!=0) res[0][0]=a0;
-  a0=3.;
-  a0=(a0*a6);
-  a5=(2.*a6);
+  a0=(a2*a8);
+  a4=(a5*a8);
+  a0=(a0+a4);
+  a5=(a5*a8);
   a0=(a0+a5);
-  a0=(a0+a6);
-  a2=(a2*a0);
-  a3=(a3+a2);
+  a2=(a2*a8);
+  a0=(a0+a2);
+  a1=(a1*a0);
+  a3=(a3+a1);
   if (res[0]!=0) res[0][1]=a3;
   return 0;
 }
 
 /* rk4_accumulated_acc10:(i0[2],i1[1x10],i2[1x10],i3[1x10],i4[1x10])->(o0[2x10]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+8, w1, w2, w3, w4, *w5=w+10;
+  casadi_real **res1=res+1, *w0=w+10, w1, w2, w3, w4, *w5=w+12;
   const casadi_real **arg1=arg+5;
   /* #0: @0 = input[0][0] */
   casadi_copy(arg[0], 2, w0);
@@ -949,7 +957,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 /* rk4_accumulated_acc10_acc10:(i0[2],i1[1x100],i2[1x100],i3[1x100],i4[1x100])->(o0[2x100]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+16, *w5=w+18;
+  casadi_real **res1=res+1, *w0=w+18, *w5=w+20;
   const casadi_real **arg1=arg+5, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   casadi_copy(arg[0], 2, w0);
@@ -1156,7 +1164,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 /* rk4_accumulated_acc10_acc10_acc10:(i0[2],i1[1x1000],i2[1x1000],i3[1x1000],i4[1x1000])->(o0[2x1000]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+78, *w5=w+80;
+  casadi_real **res1=res+1, *w0=w+80, *w5=w+82;
   const casadi_real **arg1=arg+5, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   casadi_copy(arg[0], 2, w0);
@@ -1364,7 +1372,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 /* double_integrator_trajectory:(x0[2],U[1x1000],p,dt)->(X[2x1000]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+1, *rr, *w0=w+680, *w1=w+682, w2, w4, *w5=w+1682, *w6=w+2682, *w7=w+3682;
+  casadi_real **res1=res+1, *rr, *w0=w+682, *w1=w+684, w2, w4, *w5=w+1684, *w6=w+2684, *w7=w+3684;
   const casadi_int *cii;
   const casadi_real **arg1=arg+4, *cr, *cs, *wr1, *wr3;
   /* #0: @0 = input[0][0] */
@@ -1461,7 +1469,7 @@ CASADI_SYMBOL_EXPORT int double_integrator_trajectory_work(casadi_int *sz_arg, c
   if (sz_arg) *sz_arg = 24;
   if (sz_res) *sz_res = 5;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 5682;
+  if (sz_w) *sz_w = 5684;
   return 0;
 }
 
@@ -1469,7 +1477,7 @@ CASADI_SYMBOL_EXPORT int double_integrator_trajectory_work_bytes(casadi_int *sz_
   if (sz_arg) *sz_arg = 24*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 5*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 5682*sizeof(casadi_real);
+  if (sz_w) *sz_w = 5684*sizeof(casadi_real);
   return 0;
 }
 

@@ -154,7 +154,7 @@ int double_integrator_trajectory_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 #define double_integrator_trajectory_SZ_ARG 24
 #define double_integrator_trajectory_SZ_RES 5
 #define double_integrator_trajectory_SZ_IW 0
-#define double_integrator_trajectory_SZ_W 5682
+#define double_integrator_trajectory_SZ_W 5684
 int double_integrator_zoh(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int double_integrator_zoh_checkout(void);
 void double_integrator_zoh_release(int mem);

@@ -105,9 +105,12 @@ def jacobians(t, x, u, p=DEFAULT_P):
 
 
 def rk4_step(t, x, u, dt, p=DEFAULT_P):
-    """One classic Runge-Kutta step of size dt (a scalar) from x at t, u held over the step."""
+    """One classic Runge-Kutta step of size dt (a scalar) from x at t, u held over the step.
+
+    Stages of the RK4 tableau: c = (0, 1/2, 1/2, 1), b = (1/6, 1/3, 1/3, 1/6).
+    """
     k1 = f(t, x, u, p)
-    k2 = f(t + dt / 2, x + dt / 2 * k1, u, p)
-    k3 = f(t + dt / 2, x + dt / 2 * k2, u, p)
+    k2 = f(t + 1/2 * dt, x + 1/2 * dt * k1, u, p)
+    k3 = f(t + 1/2 * dt, x + 1/2 * dt * k2, u, p)
     k4 = f(t + dt, x + dt * k3, u, p)
-    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x + dt * (1/6 * k1 + 1/3 * k2 + 1/3 * k3 + 1/6 * k4)

@@ -166,7 +166,7 @@ int mars_entry_trajectory_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, cas
 #define mars_entry_trajectory_SZ_ARG 24
 #define mars_entry_trajectory_SZ_RES 5
 #define mars_entry_trajectory_SZ_IW 0
-#define mars_entry_trajectory_SZ_W 15716
+#define mars_entry_trajectory_SZ_W 15717
 int mars_entry_zoh(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int mars_entry_zoh_checkout(void);
 void mars_entry_zoh_release(int mem);

@@ -164,7 +164,7 @@ int point_mass_spacecraft_trajectory_work_bytes(casadi_int *sz_arg, casadi_int* 
 #define point_mass_spacecraft_trajectory_SZ_ARG 24
 #define point_mass_spacecraft_trajectory_SZ_RES 5
 #define point_mass_spacecraft_trajectory_SZ_IW 0
-#define point_mass_spacecraft_trajectory_SZ_W 11815
+#define point_mass_spacecraft_trajectory_SZ_W 11817
 int point_mass_spacecraft_zoh(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int point_mass_spacecraft_zoh_checkout(void);
 void point_mass_spacecraft_zoh_release(int mem);

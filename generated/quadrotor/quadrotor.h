@@ -177,7 +177,7 @@ int quadrotor_trajectory_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casa
 #define quadrotor_trajectory_SZ_ARG 24
 #define quadrotor_trajectory_SZ_RES 5
 #define quadrotor_trajectory_SZ_IW 0
-#define quadrotor_trajectory_SZ_W 24979
+#define quadrotor_trajectory_SZ_W 24981
 int quadrotor_zoh(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int quadrotor_zoh_checkout(void);
 void quadrotor_zoh_release(int mem);

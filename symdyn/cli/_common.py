@@ -7,19 +7,24 @@ import math
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from pathlib import Path
+from typing import Any, TypeVar
 
 import click
 
-from ..errors import SymdynError, UnknownModelError
+from ..errors import OutputError, SymdynError, UnknownModelError
+from ..files import writable_file, writable_folder
 from ..linearize import Linearization, linearize, linearize_symbolic
 from ..model import Model
 from ..registry import load_model
 
 __all__ = [
     "build_option",
+    "key_values",
     "linearization",
     "load",
+    "output_file",
+    "output_folder",
     "param_option",
     "parse_numbers",
     "parse_options",
@@ -28,8 +33,44 @@ __all__ = [
     "with_options",
 ]
 
+_V = TypeVar("_V")
 
-def _value(text: str) -> Any:
+
+def key_values(
+    convert: Callable[[str], _V],
+) -> Callable[[click.Context, click.Parameter, tuple[str, ...]], dict[str, _V]]:
+    """The click callback of a repeatable ``NAME=VALUE`` option: symdyn's one such parser.
+
+    Each item is split at its first ``=`` (a value may hold more); the name is stripped and
+    must not be empty or given twice; ``convert`` turns the value text into the value, or
+    raises ``ValueError`` saying what is wrong with it. A bad item is a usage error (exit 2)
+    naming the option, the form it expects (its metavar) and the item, e.g.
+    ``--param expects NAME=VALUE, got 'm'``.
+    """
+
+    def parse(ctx: click.Context, param: click.Parameter, items: tuple[str, ...]) -> dict[str, _V]:
+        option = "/".join(param.opts) or str(param.name)
+        form = param.metavar or "NAME=VALUE"
+        out: dict[str, _V] = {}
+        for item in items:
+            name, sep, text = item.partition("=")
+            name = name.strip()
+            if not sep or not name:
+                raise click.UsageError(f"{option} expects {form}, got {item!r}", ctx)
+            if name in out:
+                raise click.UsageError(f"{option}: {name!r} is given twice", ctx)
+            try:
+                out[name] = convert(text)
+            except ValueError as exc:
+                raise click.UsageError(
+                    f"{option} expects {form}, got {item!r}: {exc}", ctx
+                ) from None
+        return out
+
+    return parse
+
+
+def _json_or_word(text: str) -> Any:
     # JSON covers numbers, lists, null and booleans; anything else (layout=x) is a plain word.
     try:
         return json.loads(text)
@@ -37,44 +78,42 @@ def _value(text: str) -> Any:
         return text
 
 
-def _pairs(
-    ctx: click.Context, param: click.Parameter, items: tuple[str, ...]
-) -> Iterator[tuple[str, str]]:
-    seen: set[str] = set()
-    for item in items:
-        key, sep, value = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise click.BadParameter(f"{item!r} is not of the form KEY=VALUE", ctx, param)
-        if key in seen:
-            raise click.BadParameter(f"{key!r} is given twice", ctx, param)
-        seen.add(key)
-        yield key, value
+def _finite_number(text: str) -> float:
+    try:
+        number = float(text)
+    except ValueError:
+        raise ValueError("VALUE must be a number") from None
+    if not math.isfinite(number):
+        raise ValueError("VALUE must be finite")
+    return number
 
 
-def parse_options(
-    ctx: click.Context, param: click.Parameter, items: tuple[str, ...]
-) -> dict[str, Any]:
-    """Build options from repeated ``KEY=VALUE`` strings (a click callback); VALUE as JSON."""
-    return {key: _value(value) for key, value in _pairs(ctx, param, items)}
+parse_options = key_values(_json_or_word)
+"""Build options from repeated ``KEY=VALUE`` strings (a click callback); VALUE as JSON."""
+
+parse_numbers = key_values(_finite_number)
+"""``NAME=VALUE`` pairs with finite numeric values (a click callback)."""
 
 
-def parse_numbers(
-    ctx: click.Context, param: click.Parameter, items: tuple[str, ...]
-) -> dict[str, float]:
-    """``NAME=VALUE`` pairs with finite numeric values (a click callback)."""
-    out: dict[str, float] = {}
-    for key, value in _pairs(ctx, param, items):
-        try:
-            number = float(value)
-        except ValueError:
-            raise click.BadParameter(
-                f"{key}={value!r}: VALUE must be a number", ctx, param
-            ) from None
-        if not math.isfinite(number):
-            raise click.BadParameter(f"{key}={value!r}: VALUE must be finite", ctx, param)
-        out[key] = number
-    return out
+def output_folder(
+    path: Path, *, create: bool = False, writable: bool = True, hint: str = "'--out'"
+) -> Path:
+    """:func:`symdyn.files.writable_folder` for an option: its refusal is a usage error (exit 2).
+
+    ``writable=False`` asks only that the folder exist (``generate --check`` reads it).
+    """
+    try:
+        return writable_folder(path, create=create, check_access=writable)
+    except OutputError as exc:
+        raise click.BadParameter(str(exc), param_hint=hint) from None
+
+
+def output_file(path: Path, *, hint: str | None = None) -> Path:
+    """:func:`symdyn.files.writable_file` for an option: its refusal is a usage error (exit 2)."""
+    try:
+        return writable_file(path, check_access=False)
+    except OutputError as exc:
+        raise click.BadParameter(str(exc), param_hint=hint) from None
 
 
 def param_option() -> Callable[..., Any]:

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import math
 from typing import Any
 
 import click
 import numpy as np
 import sympy as sp
 
+from ..checks import time_step
 from ..discretize import METHODS, discretize_linearization
 from ..tables import matrix_json, matrix_latex, matrix_text, vector_json
 from ._common import linearization, load, point_options, usage_errors
@@ -18,9 +18,9 @@ __all__ = ["discretize_command"]
 
 
 def _dt_option(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
-    if value is not None and not (math.isfinite(value) and value > 0):
-        raise click.BadParameter(f"the time step must be a finite number > 0, got {value}")
-    return value
+    if value is None:
+        return None
+    return time_step(value, name="the time step", error=click.BadParameter)
 
 
 @click.command("discretize")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import shlex
 from pathlib import Path
 from typing import Any
@@ -13,7 +12,7 @@ import click
 from ..codegen import TARGETS, OutputError, check, generate, get_target
 from ..model import Model
 from ..registry import list_models
-from ._common import build_option, load, param_option, usage_errors, with_options
+from ._common import build_option, load, output_folder, param_option, usage_errors, with_options
 
 __all__ = ["generate_command", "output_folder", "require_target"]
 
@@ -29,21 +28,6 @@ def require_target(name: str) -> None:
         ) from None
 
 
-def output_folder(path: Path, *, writable: bool) -> Path:
-    """``path`` if it is an existing (writable) folder, else a usage error saying what to do."""
-    hint = "'--out'"
-    if not path.exists():
-        raise click.BadParameter(
-            f"output folder {path} does not exist; create it first (mkdir -p {path})",
-            param_hint=hint,
-        )
-    if not path.is_dir():
-        raise click.BadParameter(f"{path} is not a folder", param_hint=hint)
-    if writable and not os.access(path, os.W_OK | os.X_OK):
-        raise click.BadParameter(f"output folder {path} is not writable", param_hint=hint)
-    return path
-
-
 def _repeat(flag: str, pairs: dict[str, Any]) -> list[str]:
     # the KEY=VALUE options as they would be typed again (values as JSON, like -o reads them)
     out: list[str] = []
@@ -51,15 +35,6 @@ def _repeat(flag: str, pairs: dict[str, Any]) -> list[str]:
         text = value if isinstance(value, str) else json.dumps(value)
         out += [flag, f"{key}={text}"]
     return out
-
-
-def _subfolder(out_dir: Path, name: str) -> Path:
-    folder = out_dir / name
-    try:
-        folder.mkdir(exist_ok=True)
-    except OSError as exc:
-        raise click.UsageError(f"cannot create {folder}: {exc.strerror or exc}") from None
-    return folder
 
 
 def _write(
@@ -155,7 +130,7 @@ def generate_command(
                         stale_targets[each] = stale_targets.get(each, "") + diff
                 continue
             if all_models:
-                folder = _subfolder(out_dir, model.name)
+                folder = output_folder(out_dir / model.name, create=True)
             for path in _write(model, targets[0], folder, params, force):
                 click.echo(str(path))
     if not check_only:

@@ -3,24 +3,21 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 import click
 
+from ..checks import time_step
 from ..errors import UnknownModelError
 from ..pipeline import run_pipeline
-from ._common import build_option, param_option, usage_errors, with_options
-from .generate_cmd import output_folder
+from ._common import build_option, output_folder, param_option, usage_errors, with_options
 
 __all__ = ["pipeline_command"]
 
 
 def _dt_option(ctx: click.Context, param: click.Parameter, value: float) -> float:
-    if not (math.isfinite(value) and value > 0):
-        raise click.BadParameter(f"the time step must be a finite number > 0, got {value}")
-    return value
+    return time_step(value, name="the time step", error=click.BadParameter)
 
 
 @click.command("pipeline")

@@ -12,26 +12,30 @@ from ..compare import DEFAULT_METHODS, compare
 from ..files import save_figure
 from ..inputs import Expression
 from ..simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
-from ._common import build_option, load, param_option, parse_numbers, usage_errors, with_options
+from ._common import (
+    build_option,
+    key_values,
+    load,
+    output_file,
+    param_option,
+    parse_numbers,
+    usage_errors,
+    with_options,
+)
 
 __all__ = ["simulate_command", "compare_command"]
 
 _METHODS = (*HAND_WRITTEN_METHODS, *CASADI_METHODS)
 
 
-def _parse_laws(
-    ctx: click.Context, param: click.Parameter, items: tuple[str, ...]
-) -> dict[str, str]:
-    laws: dict[str, str] = {}
-    for item in items:
-        name, sep, text = item.partition("=")
-        if not sep or not name.strip() or not text.strip():
-            raise click.BadParameter(f"{item!r} is not of the form NAME=EXPR", ctx, param)
-        if name.strip() in laws:
-            raise click.BadParameter(f"input {name.strip()!r} is given twice", ctx, param)
-        laws[name.strip()] = text.strip()
-    return laws
+def _expression_text(text: str) -> str:
+    # the expression is parsed once the model is built (symdyn.inputs.Expression)
+    if not text.strip():
+        raise ValueError("the expression is empty")
+    return text.strip()
 
+
+_parse_laws = key_values(_expression_text)
 
 scenario_options = with_options(
     click.option("--x0", "x0", multiple=True, metavar="NAME=VALUE", callback=parse_numbers,
@@ -59,8 +63,7 @@ def _check_output(path: Path | None, suffixes: tuple[str, ...], what: str) -> No
         return
     if path.suffix.lower() not in suffixes:
         raise click.BadParameter(f"{path}: {what} must end in {' or '.join(suffixes)}")
-    if not path.parent.is_dir() or path.is_dir():
-        raise click.BadParameter(f"{path}: cannot write here (no such directory, or a directory)")
+    output_file(path)
 
 
 @click.command("simulate")

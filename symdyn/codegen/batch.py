@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import numbers
 import os
 import shutil
 import tempfile
@@ -40,6 +39,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from ..checks import count, time_step
 from ..constraints import check_param_rows
 from ..errors import (
     BatchError,
@@ -51,7 +51,6 @@ from ..errors import (
     TimeStepError,
 )
 from ..inputs import LinearFeedback
-from ..integrators.integrate import check_time_step
 from ..model import Model
 from .compile import compile_shared, find_compiler
 from .generate import render_files
@@ -424,13 +423,10 @@ class BatchKernel:
         """
         model = self.model
         n = model.n_states
-        dt = check_time_step(dt)
-        n_steps = _count(n_steps, "n_steps")
-        stride = None if every is None else _count(every, "every")
-        if isinstance(n_threads, bool) or not isinstance(n_threads, numbers.Integral):
-            raise BatchError(f"n_threads must be an integer >= 1, got {n_threads!r}")
-        if n_threads < 1:
-            raise BatchError(f"n_threads must be an integer >= 1, got {n_threads!r}")
+        dt = time_step(dt)
+        n_steps = count(n_steps, "n_steps", error=TimeStepError)
+        stride = None if every is None else count(every, "every", error=TimeStepError)
+        n_threads = count(n_threads, "n_threads", error=BatchError)
         try:
             x = np.asarray(x0, dtype=float)
         except (TypeError, ValueError) as exc:
@@ -521,9 +517,3 @@ def _cached_library(
         if private.exists():
             shutil.rmtree(private, ignore_errors=True)
     return library
-
-
-def _count(value: object, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-        raise TimeStepError(f"{what} must be an integer >= 1, got {value!r}")
-    return int(value)

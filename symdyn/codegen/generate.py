@@ -18,8 +18,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..errors import SymdynError, UnknownMethodError
-from ..files import atomic_write_all
+from ..errors import OutputError, UnknownMethodError
+from ..files import atomic_write_all, writable_folder
 from ..model import Model
 from .header import header_lines, is_generated_header
 from .target import CodeTarget, GeneratedFile
@@ -32,10 +32,6 @@ TARGETS: dict[str, str] = {
     "batch-c": "symdyn.codegen.targets.batch_c",
     "python": "symdyn.codegen.targets.python",
 }
-
-
-class OutputError(SymdynError, OSError):
-    """The output folder is missing or not writable, or files are in the way of the output."""
 
 
 def get_target(name: str) -> CodeTarget:
@@ -73,13 +69,6 @@ def render_files(
             text = _commented(code_target, file.name, header) + text
         out.append(GeneratedFile(file.name, text))
     return out
-
-
-def _check_folder(out_dir: Path) -> None:
-    if not out_dir.is_dir():
-        raise OutputError(f"output folder {out_dir} does not exist (create it first)")
-    if not os.access(out_dir, os.W_OK | os.X_OK):
-        raise OutputError(f"output folder {out_dir} is not writable")
 
 
 def _same_file(a: Path, b: str | os.PathLike[str]) -> bool:
@@ -135,8 +124,7 @@ def generate(
     UnknownMethodError
         Unknown target.
     """
-    out_dir = Path(out_dir)
-    _check_folder(out_dir)
+    out_dir = writable_folder(out_dir, create=False)
     code_target = get_target(target)
     files = render_files(model, target, params)
     destinations = [out_dir / f.name for f in files]

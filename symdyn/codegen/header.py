@@ -10,7 +10,7 @@ shows up as a changed file.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -43,11 +43,17 @@ def source_label(model: Model) -> str:
     return f"models/{path.name}" if path.parent.name in ("models", "_builtin_models") else path.name
 
 
-def model_hash(model: Model, target: str, params: Mapping[str, float] | None) -> str:
+def model_hash(
+    model: Model, target: str, params: Mapping[str, float] | None, *, extra: Sequence[str] = ()
+) -> str:
     """SHA-256 (first 16 hex digits) of the model, the baked-in parameters and the target.
 
-    Tool versions are not hashed: they are stated on their own header line, and a new sympy or
-    casadi that generates the same code does not make the committed files stale.
+    symdyn's one model hash: the header of every generated file states it, and a Monte-Carlo
+    campaign records it (:func:`symdyn.montecarlo.runner.model_fingerprint`, target
+    ``"montecarlo"``, with the input bounds and events as ``extra``, further text the
+    caller's numbers depend on). Tool versions are not hashed: they are stated on their own
+    header line, and a new sympy or casadi that generates the same code does not make the
+    committed files stale.
     """
     parts = [
         model.name,
@@ -56,6 +62,7 @@ def model_hash(model: Model, target: str, params: Mapping[str, float] | None) ->
         "\n".join(sp.srepr(e) for e in model.f),
         repr(sorted((params or {}).items())),
         repr(sorted(model.options.items(), key=str)),
+        *extra,
     ]  # fmt: skip
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
 

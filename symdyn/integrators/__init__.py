@@ -45,10 +45,12 @@ from .stepper import JAC as JAC
 from .stepper import RHS as RHS
 from .stepper import AbstractStepper as AbstractStepper
 from .tableau import ButcherTableau as ButcherTableau
+from .tableau import explicit_step as explicit_step
 
 __all__ = [
     "METHODS", "get_stepper", "integrate_fixed", "stiffness_hint", "ray_limit",
     "AbstractStepper", "ExplicitRungeKutta", "BackwardEuler", "NewtonStep", "ButcherTableau",
+    "explicit_step",
     "EULER", "HEUN", "RK4", "RHS", "JAC",
     "DivergenceError", "MissingJacobianError", "NewtonError", "TableauError",
 ]  # fmt: skip

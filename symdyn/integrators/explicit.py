@@ -11,7 +11,7 @@ import sympy as sp
 from ..errors import ShapeError, TableauError
 from .stability import ray_limit
 from .stepper import JAC, RHS, AbstractStepper
-from .tableau import ButcherTableau
+from .tableau import ButcherTableau, explicit_step
 
 __all__ = ["ExplicitRungeKutta", "EULER", "HEUN", "RK4"]
 
@@ -41,7 +41,8 @@ class ExplicitRungeKutta(AbstractStepper):
     """An explicit Runge-Kutta method given by its tableau.
 
     Stage ``i`` calls ``rhs(t + c_i dt, x + dt sum_j a_ij k_j)``; a step costs ``s`` rhs
-    calls. ``stability_limit`` is computed once, from the stability polynomial
+    calls (the stage loop is :func:`~symdyn.integrators.tableau.explicit_step`, which the
+    generated code shares). ``stability_limit`` is computed once, from the stability polynomial
     ``R(z) = 1 + z b^T (I - z A)^-1 1``, as the first root of ``|R(-h)| = 1``.
 
     Parameters
@@ -67,13 +68,6 @@ class ExplicitRungeKutta(AbstractStepper):
         self.order = tableau.order
         self.implicit = False
         self._gammas = tuple(float(g) for g in tableau.stability_coefficients)
-        # only the non-zero a_ij: the lecture's RK4 adds one earlier slope per stage
-        self._rows = tuple(
-            tuple((j, float(a_ij)) for j, a_ij in enumerate(row[:i]) if a_ij != 0)
-            for i, row in enumerate(tableau.a)
-        )
-        self._b = tuple((i, float(b_i)) for i, b_i in enumerate(tableau.b) if b_i != 0)
-        self._c = tuple(float(c_i) for c_i in tableau.c)
         degree = len(self._gammas) - 1
         # a polynomial stability region meets the negative real axis within [-2 s^2, 0]
         self.stability_limit = ray_limit(self.stability_polynomial, -1.0, 2.0 * degree**2 + 1.0)
@@ -83,23 +77,17 @@ class ExplicitRungeKutta(AbstractStepper):
     ) -> tuple[np.ndarray, int]:
         """One step; ``jac`` is ignored. Returns ``(x_next, s)``."""
         x = np.asarray(x, dtype=float)
-        k: list[np.ndarray] = []
-        for c_i, row in zip(self._c, self._rows):
-            x_i = x
-            for j, a_ij in row:
-                x_i = x_i + (a_ij * dt) * k[j]
-            k_i = np.asarray(rhs(t + c_i * dt, x_i), dtype=float)
+
+        def checked(t_i: float, x_i: np.ndarray) -> np.ndarray:
+            k_i = np.asarray(rhs(t_i, x_i), dtype=float)
             if k_i.shape != x.shape:
                 raise ShapeError(
                     f"rhs(t, x) returned shape {k_i.shape} for x of shape {x.shape}; "
                     "it must return dx/dt of the same shape"
                 )
-            k.append(k_i)
-        (i0, b0), *rest = self._b
-        slope = b0 * k[i0]
-        for i, b_i in rest:
-            slope = slope + b_i * k[i]
-        return x + dt * slope, len(k)
+            return k_i
+
+        return explicit_step(self.tableau, checked, t, x, dt), self.tableau.stages
 
     def stability_polynomial(self, z: Any) -> Any:
         """``R(z) = sum_k gamma_k z^k``: exact for a sympy ``z``, floats otherwise.

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import math
-import numbers
 from typing import Any, NamedTuple, final
 
 import numpy as np
 
+from ..checks import count, positive_real
 from ..errors import MissingJacobianError, NewtonError, ParameterError, ShapeError
 from .stepper import JAC, RHS, AbstractStepper
 
@@ -54,16 +53,8 @@ class BackwardEuler(AbstractStepper):
     """
 
     def __init__(self, tol: float = 1e-12, max_iter: int = 50) -> None:
-        if isinstance(tol, bool) or not isinstance(tol, numbers.Real):
-            raise ParameterError(f"tol must be a positive number, got {tol!r}")
-        if not (math.isfinite(tol) and tol > 0):
-            raise ParameterError(f"tol must be a positive finite number, got {tol!r}")
-        if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral):
-            raise ParameterError(f"max_iter must be an integer >= 1, got {max_iter!r}")
-        if max_iter < 1:
-            raise ParameterError(f"max_iter must be an integer >= 1, got {max_iter!r}")
-        self.tol = float(tol)
-        self.max_iter = int(max_iter)
+        self.tol = positive_real(tol, "tol", error=ParameterError)
+        self.max_iter = count(max_iter, "max_iter", error=ParameterError)
         self.name = "backward-euler"
         self.order = 1
         self.implicit = True

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..checks import count, finite_real
+from ..checks import time_step as check_time_step
 from ..errors import DivergenceError, NonFiniteError, ShapeError, TimeStepError
 from .stepper import JAC, RHS, AbstractStepper
 
@@ -79,11 +79,8 @@ def integrate_fixed(
     if not isinstance(stepper, AbstractStepper):
         raise TypeError(f"stepper must be an AbstractStepper (see get_stepper), got {stepper!r}")
     dt = check_time_step(dt)
-    if isinstance(n_steps, bool) or not isinstance(n_steps, numbers.Integral) or n_steps < 1:
-        raise TimeStepError(f"n_steps must be an integer >= 1, got {n_steps!r}")
-    n_steps = int(n_steps)
-    if isinstance(t0, bool) or not isinstance(t0, numbers.Real) or not math.isfinite(t0):
-        raise NonFiniteError(f"t0 must be a finite number, got {t0!r}")
+    n_steps = count(n_steps, "n_steps", error=TimeStepError)
+    t0 = finite_real(t0, "t0")
     x = np.array(x0, dtype=float)
     if x.ndim not in (1, 2) or x.shape[-1] == 0:
         raise ShapeError(f"x0 must have shape (n,) or (N, n), got {x.shape}")
@@ -113,16 +110,6 @@ def integrate_fixed(
             if stop is not None and stop(float(t[k + 1]), X[k], x):
                 return t[: k + 2].copy(), X[: k + 2].copy(), n_evals
     return t, X, n_evals
-
-
-def check_time_step(dt: object) -> float:
-    """``dt`` as a float, refused (:class:`TimeStepError`) unless a finite number > 0."""
-    if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
-        raise TimeStepError(f"dt must be a real number of seconds, got {dt!r}")
-    value = float(dt)
-    if not math.isfinite(value) or value <= 0:
-        raise TimeStepError(f"dt must be a positive finite number of seconds, got {value}")
-    return value
 
 
 def _divergence(

@@ -9,8 +9,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
+from ..checks import time_step
 from ..errors import ShapeError
-from .integrate import check_time_step
 from .stepper import AbstractStepper
 
 __all__ = ["ray_limit", "stiffness_hint"]
@@ -73,7 +73,7 @@ def stiffness_hint(stepper: AbstractStepper, eigenvalues: ArrayLike, dt: float) 
     >>> stiffness_hint(get_stepper("backward-euler"), [-1000.0], 0.01) is None
     True
     """
-    dt = check_time_step(dt)
+    dt = time_step(dt)
     lambdas = np.asarray(eigenvalues, dtype=complex)
     if lambdas.ndim > 1:
         raise ShapeError(f"eigenvalues must be a 1-D array, got shape {lambdas.shape}")

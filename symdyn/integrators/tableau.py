@@ -3,19 +3,33 @@
 from __future__ import annotations
 
 import numbers
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 import sympy as sp
 
+from ..checks import count
 from ..errors import TableauError
 
-__all__ = ["ButcherTableau"]
+__all__ = ["ButcherTableau", "Stage", "explicit_step"]
 
 #: The highest order whose conditions :class:`ButcherTableau` writes out.
 MAX_CHECKED_ORDER = 4
+
+
+@dataclass(frozen=True)
+class Stage:
+    """Stage ``i`` of an explicit method, its zero coefficients left out.
+
+    ``k_i = rhs(t + c dt, x + sum (a_ij dt) k_j)`` over the pairs ``(j, a_ij)`` of ``terms``
+    (``j < i``, every ``a_ij`` non-zero, exact).
+    """
+
+    c: sp.Rational
+    terms: tuple[tuple[int, sp.Rational], ...]
 
 
 @dataclass(frozen=True)
@@ -64,14 +78,17 @@ class ButcherTableau:
     a_float: np.ndarray = field(init=False, repr=False, compare=False)
     b_float: np.ndarray = field(init=False, repr=False, compare=False)
     c_float: np.ndarray = field(init=False, repr=False, compare=False)
+    #: The stages with their non-zero ``a_ij`` only (see :func:`explicit_step`).
+    explicit_stages: tuple[Stage, ...] = field(init=False, repr=False, compare=False)
+    #: The pairs ``(i, b_i)`` of the non-zero weights, in stage order.
+    weights: tuple[tuple[int, sp.Rational], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         name = self.name
         if not isinstance(name, str) or not name:
             raise TableauError(f"a tableau needs a non-empty name, got {name!r}")
         order = self.order
-        if isinstance(order, bool) or not isinstance(order, numbers.Integral) or order < 1:
-            raise TableauError(f"tableau {name!r}: order must be an integer >= 1, got {order!r}")
+        count(order, f"tableau {name!r}: order", error=TableauError)
         if order > MAX_CHECKED_ORDER:
             raise TableauError(
                 f"tableau {name!r} claims order {order}; order conditions are written out only "
@@ -113,6 +130,12 @@ class ButcherTableau:
         object.__setattr__(self, "c", c)
         object.__setattr__(self, "order", int(order))
         object.__setattr__(self, "stability_coefficients", tuple(gammas))
+        stages = tuple(
+            Stage(c[i], tuple((j, a_ij) for j, a_ij in enumerate(a[i][:i]) if a_ij != 0))
+            for i in range(s)
+        )
+        object.__setattr__(self, "explicit_stages", stages)
+        object.__setattr__(self, "weights", tuple((i, b_i) for i, b_i in enumerate(b) if b_i != 0))
         for attr, value in (("a_float", a), ("b_float", b), ("c_float", c)):
             array = np.array(value, dtype=float)
             array.setflags(write=False)
@@ -122,6 +145,42 @@ class ButcherTableau:
     def stages(self) -> int:
         """The number of stages ``s`` (rhs evaluations per step)."""
         return len(self.b)
+
+
+def explicit_step(
+    tableau: ButcherTableau, rhs: Callable[[Any, Any], Any], t: Any, x: Any, dt: Any
+) -> Any:
+    """``x_next`` of one step of ``tableau``: the one stage loop of symdyn's explicit methods.
+
+    ``k_i = rhs(t + c_i dt, x + (a_i0 dt) k_0 + ...)`` over the non-zero ``a_ij`` in order of
+    ``j``, and ``x + dt (b_0 k_0 + b_1 k_1 + ...)`` over the non-zero ``b_i``; a coefficient 1
+    is not multiplied and ``c_i = 0`` gives ``t`` itself, as one writes the method by hand
+    (the values are the same as with the products). Only ``+`` and ``*`` with float
+    coefficients are used, so the arguments may be floats, NumPy arrays or symbolic
+    expressions (CasADi, sympy): :class:`~symdyn.integrators.ExplicitRungeKutta` steps with it
+    and the ``c`` target builds its RK4 step from it. The python and batch-c targets write the
+    same arithmetic out as text.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from symdyn.integrators import HEUN
+    >>> t, x, h = sp.symbols("t x h")
+    >>> explicit_step(HEUN, lambda t, x: t * x, t, x, h)
+    h*(0.5*t*x + 0.5*(h + t)*(h*t*x + x)) + x
+    """
+    k: list[Any] = []
+    for stage in tableau.explicit_stages:
+        x_i = x
+        for j, a_ij in stage.terms:
+            x_i = x_i + (dt if a_ij == 1 else float(a_ij) * dt) * k[j]
+        t_i = t if stage.c == 0 else t + (dt if stage.c == 1 else float(stage.c) * dt)
+        k.append(rhs(t_i, x_i))
+    slope: Any = None
+    for i, b_i in tableau.weights:
+        term = k[i] if b_i == 1 else float(b_i) * k[i]
+        slope = term if slope is None else slope + term
+    return x + dt * slope
 
 
 def _sequence(value: object, what: str, name: str) -> tuple:

@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike
 from scipy.special import ndtr, ndtri
 from scipy.stats import truncnorm
 
+from ..checks import finite_real
 from ..errors import DispersionError
 
 __all__ = [
@@ -47,12 +48,7 @@ MIN_TRUNCATED_MASS = 1e-12
 
 def _real(value: object, what: str) -> float:
     """A finite real number as a float; bools, strings and NaN/inf are refused."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-        raise DispersionError(f"{what} must be a finite real number, not {value!r}")
-    out = float(value)
-    if not math.isfinite(out):
-        raise DispersionError(f"{what} must be a finite real number, got {out!r}")
-    return out
+    return finite_real(value, what, error=DispersionError)
 
 
 def _reals(value: object, what: str) -> tuple[float, ...]:

@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import CampaignError, NonFiniteError, ShapeError
-from ..files import save_figure
+from ..errors import CampaignError, NonFiniteError, OutputError, ShapeError
+from ..files import save_figure, writable_file
 from ..trajectory import _pyplot
 from .stats import Ellipse, constant_value, footprint_ellipses
 
@@ -224,20 +224,10 @@ def _check_target(path: str | os.PathLike[str]) -> Path:
             f"cannot write {str(target)!r}: the extension must be one of "
             f"{', '.join('.' + f for f in FORMATS)}"
         )
-    folder = target.parent
-    if target.is_dir():
-        raise CampaignError(f"cannot write {str(target)!r}: it is a directory")
-    if not folder.exists():
-        raise CampaignError(
-            f"cannot write {str(target)!r}: directory {str(folder)!r} does not exist"
-        )
-    if not folder.is_dir():
-        raise CampaignError(f"cannot write {str(target)!r}: {str(folder)!r} is not a directory")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise CampaignError(
-            f"cannot write {str(target)!r}: directory {str(folder)!r} is not writable"
-        )
-    return target
+    try:
+        return writable_file(target)
+    except OutputError as exc:
+        raise CampaignError(str(exc)) from None
 
 
 def report_figure(

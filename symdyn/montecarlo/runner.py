@@ -22,7 +22,6 @@ the missing chunks only.
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 import multiprocessing
@@ -37,10 +36,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import sympy as sp
 
 from .. import __version__
+from ..checks import count
+from ..codegen.header import model_hash
 from ..constraints import check_param_rows
-from ..errors import CampaignError, CampaignInterrupted
+from ..errors import CampaignError, CampaignInterrupted, OutputError
+from ..files import writable_folder
 from ..model import Model
 from ..registry import load_model
 from ..simulate import time_grid
@@ -177,12 +180,14 @@ def _compute(ctx: _Context, task: ChunkTask) -> dict[str, np.ndarray]:
 
 
 def model_fingerprint(model: Model) -> str:
-    """A hash of what determines a model's numbers: names, f, defaults, bounds, events."""
-    parts = [model.name, model.state_names, model.input_names, model.param_names,
-             sorted(model.param_values().items()), str(model.f),
-             [str(b) for i in model.inputs for b in (i.lower, i.upper)],
-             [(e.name, str(e.expr), e.direction) for e in model.events]]  # fmt: skip
-    return hashlib.sha256(json.dumps(parts, default=str).encode()).hexdigest()[:16]
+    """A hash of what determines a model's numbers: names, f, defaults, options, bounds, events.
+
+    :func:`symdyn.codegen.header.model_hash` (the hash of generated files' headers) for the
+    target ``"montecarlo"`` at the default parameters, with the input bounds and the events.
+    """
+    bounds = repr([(i.name, str(i.lower), str(i.upper)) for i in model.inputs])
+    events = repr([(e.name, sp.srepr(e.expr), e.direction) for e in model.events])
+    return model_hash(model, "montecarlo", model.param_values(), extra=(bounds, events))
 
 
 @dataclass(frozen=True)
@@ -217,12 +222,6 @@ class CampaignRun:
         return self.samples_computed / self.wall_time if self.wall_time > 0 else float("nan")
 
 
-def _count(value: object, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise CampaignError(f"{what} must be an integer >= 1, got {value!r}")
-    return int(value)
-
-
 def _columns(model: Model, spec: Spec) -> list[dict[str, str]]:
     units = {s.name: s.unit for s in model.states} | {i.name: i.unit for i in model.inputs}
     units |= {p.name: p.unit for p in model.params}
@@ -249,8 +248,8 @@ def _prepare_folder(out: Path, resume: bool, force: bool) -> bool:
     if resume and force:
         raise CampaignError("--resume and --force exclude each other")
     has_manifest = (out / "manifest.json").is_file()
-    if out.exists() and not out.is_dir():
-        raise CampaignError(f"{out} exists and is not a folder")
+    if out.exists():  # a file in the way: before the campaign's checks
+        _writable(out, create=False, check_access=False)
     if has_manifest and not (resume or force):
         raise CampaignError(
             f"{out} already holds a campaign: pass --resume to finish it or --force to start "
@@ -268,14 +267,15 @@ def _prepare_folder(out: Path, resume: bool, force: bool) -> bool:
             f"{out} exists and is not empty: choose a new folder, or pass --force to write "
             "the campaign into it (other files are kept)"
         )
-    try:
-        (out / "chunks").mkdir(parents=True, exist_ok=True)
-        probe = out / "chunks" / ".write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        raise CampaignError(f"cannot write to the output folder {out}: {exc}") from None
+    _writable(out / "chunks", create=True)
     return resume
+
+
+def _writable(folder: Path, *, create: bool, check_access: bool = True) -> None:
+    try:
+        writable_folder(folder, create=create, check_access=check_access)
+    except OutputError as exc:
+        raise CampaignError(str(exc)) from None
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -349,11 +349,11 @@ def run_campaign(
         On Ctrl-C, after the finished chunks are safely written.
     """
     started = time.perf_counter()
-    n = _count(n, "n")
-    workers = _count(workers, "workers")
-    max_pending = _count(max_pending, "max_pending")
+    n = count(n, "n", error=CampaignError)
+    workers = count(workers, "workers", error=CampaignError)
+    max_pending = count(max_pending, "max_pending", error=CampaignError)
     if chunk is not None:
-        chunk = _count(chunk, "chunk")
+        chunk = count(chunk, "chunk", error=CampaignError)
     if not isinstance(spec, Spec):
         raise CampaignError(f"spec must be a Spec (see load_spec), not {type(spec).__name__}")
     spec.validate(model)

@@ -48,7 +48,6 @@ The distributions (``dist = ...`` in the file) are registered by name in
 from __future__ import annotations
 
 import difflib
-import numbers
 import os
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -60,6 +59,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.special import ndtr
 
+from ..checks import count, time_step
 from ..errors import DispersionError
 from .distributions import (
     DISTRIBUTIONS,
@@ -256,8 +256,7 @@ class Dispersion:
             For a bad range.
         """
         for what, value in (("start", start), ("stop", stop)):
-            if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
-                raise DispersionError(f"sample: {what} must be an integer, not {value!r}")
+            count(value, f"sample: {what}", error=DispersionError, minimum=None)
         if not 0 <= start <= stop:
             raise DispersionError(f"sample: need 0 <= start <= stop, got {start}, {stop}")
         indices = np.arange(start, stop, dtype=np.int64)
@@ -357,10 +356,8 @@ class Spec:
             raise DispersionError(
                 f"dispersion must be a Dispersion, not {type(self.dispersion).__name__}"
             )
-        dt = _real(self.dt, "simulation.dt")
+        dt = time_step(self.dt, name="simulation.dt", error=DispersionError)
         t_final = _real(self.t_final, "simulation.t_final")
-        if not dt > 0:
-            raise DispersionError(f"simulation.dt must be > 0, got {dt}")
         if not t_final >= dt:
             raise DispersionError(
                 f"simulation.t_final must be >= dt = {dt} (and > 0), got {t_final}"

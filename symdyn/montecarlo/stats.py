@@ -24,6 +24,7 @@ import numpy as np
 import scipy.special
 from numpy.typing import ArrayLike
 
+from ..checks import count, finite_real
 from ..errors import CampaignError, NonFiniteError, ShapeError
 
 __all__ = [
@@ -114,13 +115,6 @@ def _readonly(value: ArrayLike) -> np.ndarray:
     return arr
 
 
-def _check_finite_scalar(value: float, what: str) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise NonFiniteError(f"{what} must be finite, got {value}")
-    return value
-
-
 def sigma_probability(k: float) -> float:
     """The probability inside +-k standard deviations of a 1-D normal, ``erf(k / sqrt(2))``.
 
@@ -139,7 +133,7 @@ def sigma_probability(k: float) -> float:
     >>> [round(sigma_probability(k), 5) for k in (1, 2, 3)]
     [0.68269, 0.9545, 0.9973]
     """
-    k = _check_finite_scalar(k, "k")
+    k = finite_real(k, "k", type_error=CampaignError)
     if k < 0:
         raise CampaignError(f"k must be >= 0 standard deviations, got {k}")
     return math.erf(k / math.sqrt(2.0))
@@ -170,11 +164,10 @@ def ellipse_scale(probability: float, dof: int = 2) -> float:
     >>> round(ellipse_scale(sigma_probability(2.0), dof=1), 12)
     2.0
     """
-    p = _check_finite_scalar(probability, "probability")
+    p = finite_real(probability, "probability", type_error=CampaignError)
     if not 0.0 < p < 1.0:
         raise CampaignError(f"probability must be in (0, 1), got {p}")
-    if isinstance(dof, bool) or not isinstance(dof, int | np.integer) or dof < 1:
-        raise CampaignError(f"dof must be a positive integer, got {dof!r}")
+    dof = count(dof, "dof", error=CampaignError)
     if dof == 2:
         return math.sqrt(-2.0 * math.log1p(-p))  # log1p: exact for small p too
     return math.sqrt(2.0 * float(scipy.special.gammaincinv(dof / 2.0, p)))
@@ -246,7 +239,7 @@ class Ellipse:
         cov = np.asarray(cov, dtype=float)
         if cov.shape != (2, 2):
             raise ShapeError(f"cov must have shape (2, 2), got {cov.shape}")
-        sigma = _check_finite_scalar(sigma, "sigma")
+        sigma = finite_real(sigma, "sigma", type_error=CampaignError)
         if sigma <= 0:
             raise CampaignError(f"sigma must be > 0, got {sigma}")
         probability = sigma_probability(sigma)
@@ -642,7 +635,7 @@ def summarize(
         raise CampaignError(f"status must hold integer codes, got dtype {status.dtype}")
     if not columns:
         raise CampaignError("there are no columns to summarise")
-    levels = tuple(_check_finite_scalar(q, "a percentile") for q in percentiles)
+    levels = tuple(finite_real(q, "a percentile", type_error=CampaignError) for q in percentiles)
     if any(not 0.0 <= q <= 100.0 for q in levels):
         raise CampaignError(f"percentiles must lie in [0, 100], got {list(levels)}")
     units = dict(units or {})

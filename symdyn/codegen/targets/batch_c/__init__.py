@@ -129,28 +129,33 @@ def file_names(model: Model) -> tuple[str, str]:
 
 
 def _stages(tableau: ButcherTableau) -> list[dict[str, object]]:
-    """The stages as the template writes them: one slope buffer, stages chained."""
-    s = len(tableau.b)
-    for i in range(s):
-        earlier = [j for j in range(i) if tableau.a[i][j] != 0]
+    """The stages as the template writes them: one slope buffer, stages chained.
+
+    The non-zero coefficients of the tableau's ``explicit_stages`` and ``weights``, in the
+    order of operations of :func:`symdyn.integrators.explicit_step`.
+    """
+    stages = tableau.explicit_stages
+    for i, stage in enumerate(stages):
+        earlier = [j for j, _ in stage.terms]
         if earlier not in ([], [i - 1]):
             raise TableauError(
                 f"the batch kernel keeps one stage slope: stage {i + 1} of {tableau.name!r} "
                 f"may use only stage {i}, not {[j + 1 for j in earlier]}"
             )
-    first_b = next(i for i in range(s) if tableau.b[i] != 0)
-    stages = []
-    for i in range(s):
-        next_a = tableau.a[i + 1][i] if i + 1 < s else 0
-        stages.append({
-            "c": repr(float(tableau.c[i])),
-            "b": repr(float(tableau.b[i])) if tableau.b[i] != 0 else None,
+    weights = dict(tableau.weights)
+    first_b = tableau.weights[0][0]
+    out = []
+    for i, stage in enumerate(stages):
+        next_a = dict(stages[i + 1].terms).get(i) if i + 1 < len(stages) else None
+        out.append({
+            "c": repr(float(stage.c)),
+            "b": repr(float(weights[i])) if i in weights else None,
             "b_text": str(tableau.b[i]),
             "first_b": i == first_b,
-            "next_a": repr(float(next_a)) if next_a != 0 else None,
+            "next_a": repr(float(next_a)) if next_a is not None else None,
             "state": "x" if i == 0 else "xs",
         })  # fmt: skip
-    return stages
+    return out
 
 
 def _reads(rhs: RhsCode) -> tuple[list[tuple[str, str, int]], list[tuple[str, int]]]:

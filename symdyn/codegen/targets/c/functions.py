@@ -6,7 +6,9 @@ order of ``f(t, x, u, p)``:
 - ``<model>_f(t, x, u, p) -> xdot``;
 - ``<model>_jac(t, x, u, p) -> (A, B)``, CasADi's Jacobians of the translated ``f``;
 - ``<model>_rk4_step(t, x, u, p, dt) -> x_next``: the classical RK4 step, ``u`` held over the
-  step, stages at ``t``, ``t + dt/2`` (twice) and ``t + dt``;
+  step, stages at ``t``, ``t + dt/2`` (twice) and ``t + dt``, built from the tableau
+  :data:`symdyn.integrators.RK4` by :func:`symdyn.integrators.explicit_step` (the stage loop
+  of the interpreted steppers);
 - ``<model>_trajectory(x0, U, p, dt) -> X``: :data:`N_STEPS` RK4 steps from ``t = 0``
   (``mapaccum`` of the step; ``U[:, k]`` held over step ``k``, ``X[:, k]`` the state at
   ``t = (k + 1) dt``);
@@ -25,6 +27,7 @@ import sympy as sp
 
 from symdyn.backends.casadi import casadi_symbols, to_casadi
 from symdyn.errors import UntranslatableError
+from symdyn.integrators import RK4, explicit_step
 from symdyn.model import Model
 
 from .zoh import SymbolicZoh, symbolic_zoh, zoh_function
@@ -50,14 +53,6 @@ class CFunctions:
     zoh_missing: str
 
 
-def _rk4(f: Any, t: Any, x: Any, u: Any, p: Any, dt: Any) -> Any:
-    k1 = f(t, x, u, p)
-    k2 = f(t + dt / 2, x + dt / 2 * k1, u, p)
-    k3 = f(t + dt / 2, x + dt / 2 * k2, u, p)
-    k4 = f(t + dt, x + dt * k3, u, p)
-    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
 def build_functions(model: Model, *, n_steps: int = N_STEPS) -> CFunctions:
     """The ``c`` target's CasADi Functions of ``model`` (parameters as the input ``p``)."""
     import casadi as ca
@@ -72,8 +67,12 @@ def build_functions(model: Model, *, n_steps: int = N_STEPS) -> CFunctions:
     jac = ca.Function(f"{name}_jac", txup, [A, B], txup_names, ["A", "B"])
 
     dt = ca.SX.sym("dt")
+
+    def stage(t_i: Any, x_i: Any) -> Any:  # u held over the step
+        return f(t_i, x_i, s.u, s.p)
+
     step = ca.Function(
-        f"{name}_rk4_step", [*txup, dt], [_rk4(f, s.t, s.x, s.u, s.p, dt)],
+        f"{name}_rk4_step", [*txup, dt], [explicit_step(RK4, stage, s.t, s.x, dt)],
         [*txup_names, "dt"], ["x_next"],
     )  # fmt: skip
 

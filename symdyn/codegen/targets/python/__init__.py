@@ -29,6 +29,8 @@ from sympy.printing.precedence import PRECEDENCE
 from symdyn.codegen.render import render
 from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.errors import UndeclaredSymbolError, UnsupportedExpressionError
+from symdyn.integrators import RK4
+from symdyn.integrators.tableau import ButcherTableau
 from symdyn.model import TIME, Model
 
 __all__ = ["TARGET", "NumPyModulePrinter", "UnsupportedExpressionError", "build"]
@@ -45,7 +47,7 @@ ALLOWED_MODULES = frozenset({"numpy", "functools"})
 _TEMPLATE_NAMES = frozenset(
     {"t", "x", "u", "p", "dt", "dx", "A", "B", "shape", "numpy", "functools", "math",
      "DEFAULT_P", "STATES", "INPUTS", "PARAMS", "SingularityError", "f", "jacobians",
-     "rk4_step", "check_singularities", "k1", "k2", "k3", "k4"}
+     "rk4_step", "check_singularities"} | {f"k{i + 1}" for i in range(RK4.stages)}
 )  # fmt: skip
 
 
@@ -185,6 +187,38 @@ def _singular_checks(printer: _Printer, model: Model) -> tuple[_Block, dict[str,
     return block, checks
 
 
+def _step_lines(tableau: ButcherTableau) -> list[str]:
+    """The body of the generated step: :func:`symdyn.integrators.explicit_step` as text.
+
+    Stage ``i`` is ``k<i+1> = f(t + c_i * dt, x + a_ij * dt * k<j+1> + ..., u, p)`` and the
+    step ``x + dt * (b_0 * k1 + ...)``, the zero coefficients left out and no factor 1
+    written. The coefficients are printed as exact fractions (``1/6 * k1``): Python parses
+    ``1/6 * dt * k1`` as ``((1/6) * dt) * k1`` and divides integers correctly rounded, so the
+    arithmetic is explicit_step's with ``float(a_ij)``, operation for operation.
+    """
+
+    def times(coefficient: sp.Rational, factor: str) -> tuple[str, str]:
+        sign = "-" if coefficient < 0 else "+"
+        size = abs(coefficient)
+        return sign, factor if size == 1 else f"{size} * {factor}"
+
+    def total(first: str, terms: list[tuple[str, str]]) -> str:
+        text = first
+        for sign, term in terms:
+            text = (f"-{term}" if sign == "-" else term) if not text else f"{text} {sign} {term}"
+        return text
+
+    lines = []
+    for i, stage in enumerate(tableau.explicit_stages):
+        t_i = total("t", [times(stage.c, "dt")] if stage.c != 0 else [])
+        x_i = total("x", [times(a_ij, f"dt * k{j + 1}") for j, a_ij in stage.terms])
+        lines.append(f"k{i + 1} = f({t_i}, {x_i}, u, p)")
+    slope = total("", [times(b_i, f"k{i + 1}") for i, b_i in tableau.weights])
+    lines.append(f"return x + dt * ({slope})" if len(tableau.weights) > 1 else
+                 f"return x + dt * {slope}")  # fmt: skip
+    return lines
+
+
 def _docstring_text(text: str) -> str:
     # The module docstring is raw and triple-quoted: only a triple quote could end it early.
     return text.replace(3 * '"', 3 * "'")
@@ -244,6 +278,8 @@ def build(
         checks=checks,
         example_x=", ".join(repr(float(v)) for v in x_ex),
         example_u=", ".join(repr(float(v)) for v in u_ex),
+        rk4=RK4,
+        step=_step_lines(RK4),
     )
     return [GeneratedFile(f"{model.name}.py", text)]
 
