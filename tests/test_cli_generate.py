@@ -91,11 +91,17 @@ def test_model_or_all_is_required(tmp_path: Path) -> None:
     assert both.exit_code == 2 and "not both" in both.output
 
 
-def test_missing_output_folder(tmp_path: Path) -> None:
-    missing = tmp_path / "nope"
-    result = run("generate", "quadrotor", "--target", "python", "--out", missing)
-    assert result.exit_code == 2
-    assert f"output folder {missing} does not exist; create it first" in result.output
+def test_missing_output_folder_is_created(tmp_path: Path) -> None:
+    # --out's one rule: a path that is created when missing
+    missing = tmp_path / "nope" / "deeper"
+    result = run("generate", "double_integrator", "--target", "python", "--out", missing)
+    assert result.exit_code == 0, result.output
+    assert (missing / "double_integrator.py").is_file()
+    # --check only reads: a missing folder is an error there, and is not created
+    checked = run("generate", "double_integrator", "--out", tmp_path / "absent", "--check")
+    assert checked.exit_code == 2
+    assert "does not exist; create it first" in checked.output
+    assert not (tmp_path / "absent").exists()
     assert "Missing option '--out'" in run("generate", "quadrotor", "--target", "python").output
 
 
@@ -398,8 +404,11 @@ def test_pipeline_without_a_compiler_skips_c(
 def test_pipeline_bad_input(tmp_path: Path) -> None:
     assert "unknown model" in run("pipeline", "submarine").output
     assert run("pipeline", "quadrotor", "--dt", "0").exit_code == 2
-    missing = run("pipeline", "quadrotor", "--out", tmp_path / "nope")
-    assert missing.exit_code == 2 and "does not exist" in missing.output
+    blocker = tmp_path.parent / f"{tmp_path.name}-a-file"
+    blocker.write_text("")
+    blocked = run("pipeline", "quadrotor", "--out", blocker / "out")
+    assert blocked.exit_code == 2 and "cannot write to the output folder" in blocked.output
+    blocker.unlink()
     at = run("pipeline", "quadrotor", "--at", "cruise", "--out", tmp_path)
     assert at.exit_code == 2 and "no operating point 'cruise'" in at.output
     assert list(tmp_path.iterdir()) == []
@@ -453,3 +462,12 @@ def test_check_without_target_checks_every_target(tmp_path: Path) -> None:
 def test_writing_still_needs_a_target(tmp_path: Path) -> None:
     result = run("generate", "double_integrator", "--out", tmp_path)
     assert result.exit_code == 2 and "give --target" in result.output and "--check" in result.output
+
+
+def test_a_bad_model_leaves_no_output_folder_behind(tmp_path: Path) -> None:
+    """--out is created when missing, but only once the models loaded: nothing is left."""
+    for command in (["generate", "submarine", "--target", "python"], ["pipeline", "submarine"]):
+        out = tmp_path / command[0]
+        result = run(*command, "--out", out)
+        assert result.exit_code == 2 and "unknown model 'submarine'" in result.output
+        assert not out.exists(), command

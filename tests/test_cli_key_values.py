@@ -1,7 +1,7 @@
 """The one ``NAME=VALUE`` parser of the command line (:func:`symdyn.cli._common.key_values`).
 
-Every repeatable NAME=VALUE option (``--param``, ``--x``, ``--u``, ``--x0``, ``-o``) goes
-through it; each passes its own converter (floats, JSON, expression text).
+Every repeatable NAME=VALUE option (``--param``, ``--x0`` and its old spelling ``--x``,
+``--u``, ``-o``) goes through it; each passes its own converter (floats, JSON, expression text).
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def test_an_empty_value_is_the_converter_s_to_judge() -> None:
     assert empty.exit_code == 2 and "must be a number" in empty.output
     law = CliRunner().invoke(scenario, ["--t-final", "1", "--u", "delta= "])
     assert law.exit_code == 2
-    assert "--u expects NAME=EXPR, got 'delta= ': the expression is empty" in law.output
+    assert "--u expects NAME=VALUE, got 'delta= ': the expression is empty" in law.output
 
 
 @pytest.mark.parametrize(

@@ -39,7 +39,7 @@ def test_linearize_json_has_the_documented_keys_and_values():
 
 def test_linearize_with_values_and_params():
     result = run(
-        "linearize", "quadrotor", "--at", "hover", "--x", "theta=0.1", "--param", "m=2",
+        "linearize", "quadrotor", "--at", "hover", "--x0", "theta=0.1", "--param", "m=2",
         "--format", "json",
     )  # fmt: skip
     assert result.exit_code == 0, result.output
@@ -95,7 +95,9 @@ def test_linearize_text_and_latex():
          "--x expects NAME=VALUE, got 'theta'"),
         (["linearize", "quadrotor", "--at", "hover", "--param", "m=-1"], "must be positive"),
         (["linearize", "quadrotor", "--at", "hover", "--param", "m=nan"], "must be finite"),
-        (["linearize", "quadrotor"], "no value for"),
+        (["linearize", "quadrotor", "--x0", "theta"], "--x0 expects NAME=VALUE, got 'theta'"),
+        (["linearize", "quadrotor", "--x0", "theta=0", "--x", "theta=1"], "given twice"),
+        (["discretize", "double_integrator", "--u", "w=1", "--dt", "0.1"], "no input 'w'"),
         (["linearize", "quadrotor", "--at", "hover", "--x", "theta=1.5707963267948966"],
          "gimbal lock"),
         (["linearize", "hexacopter"], "built-in models are"),
@@ -119,3 +121,65 @@ def test_envelope_text_and_json():
     by_name = {d["name"]: d for d in data["directions"]}
     assert by_name["theta"]["envelope"] == pytest.approx(0.1408, abs=1e-4)
     assert by_name["x"]["envelope"] is None  # exact: unbounded
+
+
+# ------------------------------------------- states and inputs not given: --at's, or 0
+
+
+def _json(*args: str) -> dict:
+    result = run(*args, "--format", "json")
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)
+
+
+def test_linearize_without_at_takes_zero_for_the_states_and_inputs_not_given():
+    # f of the bicycle does not depend on x or y: they were refused ("no value for x, y")
+    data = _json("linearize", "bicycle", "--x0", "theta=0", "--u", "delta=0")
+    model = load_model("bicycle")
+    v, L = model.defaults["v"], model.defaults["L"]
+    assert data["x0"] == [0.0, 0.0, 0.0] and data["u0"] == [0.0]
+    # x' = v cos(theta), y' = v sin(theta), theta' = v/L tan(delta) at theta = delta = 0
+    np.testing.assert_array_equal(np.array(data["A"]), [[0, 0, 0], [0, 0, v], [0, 0, 0]])
+    np.testing.assert_array_equal(np.array(data["B"]), [[0], [0], [v / L]])
+    assert data["f0"] == [v, 0.0, 0.0]
+    lin = linearize(model, x={"x": 0, "y": 0, "theta": 0}, u={"delta": 0}, warn=False)
+    np.testing.assert_array_equal(np.array(data["A"]), lin.A)
+    # a value given wins over --at's; the others keep --at's
+    at = _json("linearize", "bicycle", "--at", "straight", "--x0", "theta=0.5")
+    lin = linearize(model, "straight", x={"theta": 0.5}, warn=False)
+    assert at["x0"] == lin.x0.tolist()
+    np.testing.assert_array_equal(np.array(at["A"]), lin.A)
+
+
+def test_linearize_symbolic_takes_zero_too_and_the_general_point_without_values():
+    data = _json("linearize", "bicycle", "--symbolic", "--x0", "theta=0")
+    assert data["x0"] == [0.0, 0.0, 0.0] and data["u0"] == [0.0]  # exact zeros, as numbers
+    assert data["A"][1][2] == "v" and data["B"][2][0] == "v/L"
+    general = _json("linearize", "bicycle", "--symbolic")
+    assert general["x0"] == ["x", "y", "theta"]
+
+
+def test_discretize_a_linear_model_without_at():
+    # the lecture's double integrator: Ad = [[1, dt], [0, 1]], Bd = [dt^2/(2m), dt/m]
+    for args, m in (((), 1.0), (("--param", "m=2"), 2.0)):
+        data = _json("discretize", "double_integrator", "--dt", "0.1", *args)
+        np.testing.assert_allclose(np.array(data["Ad"]), [[1, 0.1], [0, 1]], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(np.array(data["Bd"]).reshape(-1), [0.005 / m, 0.1 / m],
+                                   rtol=1e-14, atol=0)  # fmt: skip
+        assert data["x0"] == [0.0, 0.0] and data["u0"] == [0.0]
+    at_rest = _json("discretize", "double_integrator", "--at", "rest", "--dt", "0.1")
+    assert at_rest["Ad"] == _json("discretize", "double_integrator", "--dt", "0.1")["Ad"]
+
+
+def test_old_spelling_x_still_works_with_a_warning():
+    old = CliRunner().invoke(main, ["linearize", "quadrotor", "--at", "hover", "--x",
+                                    "theta=0.1", "--format", "json"])  # fmt: skip
+    new = CliRunner().invoke(main, ["linearize", "quadrotor", "--at", "hover", "--x0",
+                                    "theta=0.1", "--format", "json"])  # fmt: skip
+    assert old.exit_code == 0 and new.exit_code == 0, old.output
+    assert old.stdout == new.stdout
+    assert "--x is deprecated: use --x0" in old.stderr
+    assert "deprecated" not in new.stderr
+    discretized = CliRunner().invoke(main, ["discretize", "double_integrator", "--dt", "0.1",
+                                            "--x", "x=1"])  # fmt: skip
+    assert discretized.exit_code == 0 and "--x is deprecated" in discretized.stderr

@@ -253,3 +253,33 @@ def test_report_figure_shows_a_constant_end_state_as_its_value(edl_campaign, tmp
     assert result.exit_code == 0, result.output
     assert [t.split(":")[0] for t in titles] == ["t_end", "h", "V", "gamma", "s"]
     assert titles[1] == "h: constant"
+
+
+def test_force_deletes_only_a_symdyn_campaign(spec_file, tmp_path):
+    # --force replaces symdyn's own outputs only: a folder with someone else's manifest.json
+    # (or no manifest at all) is refused, and nothing in it is touched
+    for name, content in (("web", '{"name": "my app"}'), ("notes", None)):
+        folder = tmp_path / name
+        (folder / "chunks").mkdir(parents=True)
+        (folder / "chunks" / "chunk-000000.npz").write_text("mine")
+        if content is not None:
+            (folder / "manifest.json").write_text(content)
+        before = {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+        refused = _invoke(*_run_args(spec_file, folder, "4", "--force"))
+        assert refused.exit_code == 2, refused.output
+        assert "--force deletes only a symdyn campaign" in refused.output
+        assert "choose a new --out folder" in refused.output
+        assert {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
+    # an empty folder, or one a failed first run left (an empty chunks/), is not refused
+    empty = tmp_path / "empty"
+    (empty / "chunks").mkdir(parents=True)
+    assert _invoke(*_run_args(spec_file, empty, "4", "--force")).exit_code == 0
+    # a symdyn campaign is deleted and run again
+    assert _invoke(*_run_args(spec_file, empty, "4", "--force")).exit_code == 0
+    assert load_campaign(empty).complete
+
+
+def test_out_is_created_with_its_parents(spec_file, tmp_path):
+    out = tmp_path / "a" / "b" / "campaign"
+    assert _invoke(*_run_args(spec_file, out, "4")).exit_code == 0
+    assert (out / "manifest.json").is_file()

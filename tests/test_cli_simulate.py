@@ -227,9 +227,17 @@ def test_out_csv_npz_and_plot(tmp_path):
     assert png.read_bytes()[:8] == PNG_SIGNATURE
 
 
-@pytest.mark.parametrize("target", ["missing/traj.csv", "adir.csv", "adir.npz"])
+def test_out_creates_its_missing_folder(tmp_path):
+    # --out's one rule: a path that is created when missing (here the file's folders)
+    target = tmp_path / "runs" / "today" / "traj.csv"
+    result = run(*DOUBLE_INTEGRATOR, "--out", str(target))
+    assert result.exit_code == 0, result.output
+    assert target.read_text(encoding="utf-8").startswith("t,")
+
+
+@pytest.mark.parametrize("target", ["adir.csv", "adir.npz"])
 def test_unwritable_out_exits_2_and_writes_nothing(tmp_path, target):
-    # a file in a directory that does not exist, or a path that is a directory
+    # a path that is a directory
     (tmp_path / "adir.csv").mkdir()
     (tmp_path / "adir.npz").mkdir()
     before = sorted(tmp_path.rglob("*"))
@@ -272,7 +280,8 @@ def test_out_with_an_unknown_suffix_exits_2(tmp_path):
         (["bicycle", "--t-final", "1", "--dt", "0.1", "--x0", "alpha=1"], "no state 'alpha'"),
         (["bicycle", "--t-final", "1", "--dt", "0.1", "--u", "w=1"], "no input 'w'"),
         (["bicycle", "--t-final", "1", "--dt", "0.1", "--u", "delta=0.1*"], "not valid syntax"),
-        (["bicycle", "--t-final", "1", "--dt", "0.1", "--u", "delta"], "NAME=EXPR"),
+        (["bicycle", "--t-final", "1", "--dt", "0.1", "--u", "delta"],
+         "--u expects NAME=VALUE, got 'delta'"),
         (["bicycle", "--t-final", "1", "--dt", "0.1", "--u", "delta=0.1*w"],
          "not declared: w"),
         (["quadrotor", "--x0", "theta=1.5707963267948966", "--t-final", "1", "--dt", "0.1"],

@@ -10,6 +10,7 @@ from __future__ import annotations
 import click
 
 from .. import __version__
+from ._common import vocabulary_text
 from .discretize_cmd import discretize_command
 from .envelope_cmd import envelope_command
 from .generate_cmd import generate_command
@@ -23,7 +24,7 @@ from .simulate_cmd import compare_command, simulate_command
 __all__ = ["main"]
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(context_settings={"help_option_names": ["-h", "--help"]}, epilog=vocabulary_text())
 @click.version_option(__version__, "--version", "-V", prog_name="symdyn")
 def main() -> None:
     """Derive, linearise, discretise, simulate, generate code and run Monte-Carlo.

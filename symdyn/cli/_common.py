@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
+import textwrap
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -16,20 +19,35 @@ from ..errors import OutputError, SymdynError, UnknownModelError
 from ..files import writable_file, writable_folder
 from ..linearize import Linearization, linearize, linearize_symbolic
 from ..model import Model
+from ..operating_point import resolve_point
 from ..registry import load_model
 
 __all__ = [
+    "FORMATS",
+    "VOCABULARY",
+    "Flag",
+    "at_option",
     "build_option",
+    "deprecated_alias",
+    "force_option",
+    "format_option",
+    "input_option",
     "key_values",
     "linearization",
     "load",
+    "out_option",
     "output_file",
     "output_folder",
     "param_option",
+    "parse_laws",
     "parse_numbers",
     "parse_options",
+    "point",
     "point_options",
+    "state_option",
     "usage_errors",
+    "vocabulary_markdown",
+    "vocabulary_text",
     "with_options",
 ]
 
@@ -108,25 +126,213 @@ def output_folder(
         raise click.BadParameter(str(exc), param_hint=hint) from None
 
 
-def output_file(path: Path, *, hint: str | None = None) -> Path:
-    """:func:`symdyn.files.writable_file` for an option: its refusal is a usage error (exit 2)."""
+def output_file(path: Path, *, create: bool = False, hint: str | None = None) -> Path:
+    """:func:`symdyn.files.writable_file` for an option: its refusal is a usage error (exit 2).
+
+    ``create=True`` first creates the file's folder when it is missing (the ``--out`` rule).
+    """
+    if create and not path.is_dir():
+        try:
+            writable_folder(path.parent, create=True, check_access=False)
+        except OutputError as exc:
+            raise click.BadParameter(f"cannot write {path}: {exc}", param_hint=hint) from None
     try:
         return writable_file(path, check_access=False)
     except OutputError as exc:
         raise click.BadParameter(str(exc), param_hint=hint) from None
 
 
+def _expression_text(text: str) -> str:
+    # an input law is parsed once the model is built (symdyn.inputs.Expression)
+    if not text.strip():
+        raise ValueError("the expression is empty")
+    return text.strip()
+
+
+parse_laws = key_values(_expression_text)
+"""``NAME=LAW`` pairs: a number or an expression of t, the states and the parameters."""
+
+
+# ------------------------------------------------------------------ the vocabulary
+
+#: The output formats a command may offer (each offers the subset it can print).
+FORMATS = ("text", "json", "latex", "csv")
+
+
+@dataclass(frozen=True)
+class Flag:
+    """One word of the command-line vocabulary: its spellings, its metavar, its meaning."""
+
+    names: tuple[str, ...]
+    metavar: str | None
+    meaning: str
+
+    @property
+    def usage(self) -> str:
+        return "/".join(self.names) + (f" {self.metavar}" if self.metavar else "")
+
+
+VOCABULARY: tuple[Flag, ...] = (
+    Flag(("--at",), "NAME",
+         "A named operating point of the model (e.g. hover): the values of the states and "
+         "inputs not given."),
+    Flag(("--x0",), "NAME=VALUE",
+         "A state's value (the initial state where the command simulates); states not given "
+         "take --at's values, or 0. Repeatable."),
+    Flag(("--u",), "NAME=VALUE",
+         "An input's value: a number, or where the command simulates a law in t, the states "
+         "and the parameters; inputs not given take --at's values, or 0. Repeatable."),
+    Flag(("--param",), "NAME=VALUE",
+         "A parameter's value; the others keep the model's defaults. Repeatable."),
+    Flag(("-o", "--option"), "KEY=VALUE",
+         "A build option of the model (VALUE read as JSON when it parses, else as text). "
+         "Repeatable."),
+    Flag(("--format",), "FORMAT",
+         "What is printed: " + ", ".join(FORMATS[:-1]) + " or " + FORMATS[-1]
+         + "; each command offers those it can print."),
+    Flag(("--out",), "PATH",
+         "Where the results are written; created when missing (a folder, or a file's "
+         "folder)."),
+    Flag(("--force",), None,
+         "Replace symdyn's own earlier outputs in --out; never any other file."),
+)  # fmt: skip
+"""What each shared flag means, in every command (``symdyn --help``, the README's table)."""
+
+_BY_NAME = {flag.names[-1]: flag for flag in VOCABULARY}
+
+
+def vocabulary_text(width: int = 78) -> str:
+    """The vocabulary as ``symdyn --help`` shows it (a click ``\\b`` block, pre-wrapped)."""
+    column = max(len(flag.usage) for flag in VOCABULARY) + 4
+    lines = ["Command-line vocabulary: each shared flag means the same in every command.", "",
+             "\b"]  # fmt: skip
+    for flag in VOCABULARY:
+        wrapped = textwrap.wrap(flag.meaning, width - column)
+        lines.append(f"  {flag.usage.ljust(column - 2)}{wrapped[0]}")
+        lines += [" " * column + more for more in wrapped[1:]]
+    return "\n".join(lines)
+
+
+def vocabulary_markdown() -> str:
+    """The vocabulary as the README's table (tests/test_cli_vocabulary.py keeps them equal)."""
+    rows = ["| flag | meaning |", "|---|---|"]
+    rows += [f"| `{flag.usage}` | {flag.meaning} |" for flag in VOCABULARY]
+    return "\n".join(rows) + "\n"
+
+
+def _help(name: str, extra: str) -> str:
+    meaning = _BY_NAME[name].meaning
+    return f"{meaning} {extra}" if extra else meaning
+
+
+def _warn_deprecated(old: str, new: str) -> None:
+    click.echo(f"warning: {old} is deprecated: use {new}", err=True)
+
+
+def deprecated_alias(
+    old: str, new: str, dest: str, callback: Callable[..., dict[str, Any]], metavar: str
+) -> Callable[..., Any]:
+    """A hidden, repeatable ``NAME=VALUE`` option ``old`` whose items join ``dest`` (the
+    option ``new``), with a deprecation warning on stderr; for one release."""
+    hidden_dest = f"{dest}__{old.lstrip('-').replace('-', '_')}"
+
+    def parse(ctx: click.Context, param: click.Parameter, items: tuple[str, ...]) -> Any:
+        if items:
+            _warn_deprecated(old, new)
+        return callback(ctx, param, items)
+
+    def decorate(command: Callable[..., Any]) -> Callable[..., Any]:
+        @functools.wraps(command)
+        def merged(*args: Any, **kwargs: Any) -> Any:
+            extra = kwargs.pop(hidden_dest)
+            given = kwargs[dest]
+            twice = sorted(set(extra) & set(given))
+            if twice:
+                raise click.UsageError(f"{new}: {twice[0]!r} is given twice ({old} and {new})")
+            kwargs[dest] = {**given, **extra}
+            return command(*args, **kwargs)
+
+        return click.option(old, hidden_dest, multiple=True, hidden=True, metavar=metavar,
+                            callback=parse)(merged)  # fmt: skip
+
+    return decorate
+
+
+def at_option(extra: str = "") -> Callable[..., Any]:
+    """``--at NAME``: a named operating point."""
+    return click.option("--at", "at", metavar="NAME", default=None, help=_help("--at", extra))
+
+
+def state_option(
+    dest: str = "x_values", extra: str = "", old: tuple[str, ...] = ()
+) -> Callable[..., Any]:
+    """``--x0 NAME=VALUE``, repeatable: state values; ``old`` spellings as hidden aliases."""
+    option = click.option("--x0", dest, multiple=True, metavar="NAME=VALUE",
+                          callback=parse_numbers, help=_help("--x0", extra))  # fmt: skip
+    aliases = [deprecated_alias(o, "--x0", dest, parse_numbers, "NAME=VALUE") for o in old]
+    return with_options(option, *aliases)
+
+
+def input_option(
+    dest: str = "u_values", *, laws: bool = False, extra: str = ""
+) -> Callable[..., Any]:
+    """``--u NAME=VALUE``, repeatable: input values, numbers, or with ``laws`` input laws
+    (a number or an expression, :func:`parse_laws`) where the command simulates."""
+    return click.option("--u", dest, multiple=True, metavar="NAME=VALUE",
+                        callback=parse_laws if laws else parse_numbers,
+                        help=_help("--u", extra))  # fmt: skip
+
+
 def param_option() -> Callable[..., Any]:
     """``--param NAME=VALUE``, repeatable."""
     return click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
-                        callback=parse_numbers, help="A parameter value; repeatable.")  # fmt: skip
+                        callback=parse_numbers, help=_help("--param", ""))  # fmt: skip
 
 
 def build_option() -> Callable[..., Any]:
     """``-o/--option KEY=VALUE``, repeatable: the model's build options."""
     return click.option("-o", "--option", "options", multiple=True, metavar="KEY=VALUE",
-                        callback=parse_options,
-                        help="A build option of the model; repeatable.")  # fmt: skip
+                        callback=parse_options, help=_help("--option", ""))  # fmt: skip
+
+
+class _Formats(click.Choice):
+    """A subset of :data:`FORMATS`; an old spelling (``aliases``) still works, with a warning."""
+
+    def __init__(self, choices: tuple[str, ...], aliases: dict[str, str]) -> None:
+        unknown = set(choices) - set(FORMATS)
+        if unknown:
+            raise ValueError(f"formats {sorted(unknown)} are not in {FORMATS}")
+        super().__init__(choices)
+        self.aliases = aliases
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        if isinstance(value, str) and value in self.aliases:
+            new = self.aliases[value]
+            _warn_deprecated(f"--format {value}", f"--format {new}")
+            value = new
+        return super().convert(value, param, ctx)
+
+
+def format_option(
+    *choices: str, extra: str = "", aliases: dict[str, str] | None = None
+) -> Callable[..., Any]:
+    """``--format``: the command's subset of :data:`FORMATS`, the first the default."""
+    return click.option("--format", "fmt", type=_Formats(choices, aliases or {}),
+                        default=choices[0], show_default=True,
+                        help=_help("--format", extra))  # fmt: skip
+
+
+def out_option(dest: str = "out", *, required: bool = False, extra: str = "") -> Callable[..., Any]:
+    """``--out PATH``: created when missing (check it with :func:`output_folder` with
+    ``create=True``, or :func:`output_file` with ``create=True``)."""
+    return click.option("--out", dest, metavar="PATH", required=required,
+                        type=click.Path(readable=False, path_type=Path),
+                        help=_help("--out", extra))  # fmt: skip
+
+
+def force_option(extra: str = "") -> Callable[..., Any]:
+    """``--force``: replace symdyn's own outputs, never anything else."""
+    return click.option("--force", is_flag=True, help=_help("--force", extra))
 
 
 def with_options(*decorators: Callable[..., Any]) -> Callable[..., Any]:
@@ -141,16 +347,25 @@ def with_options(*decorators: Callable[..., Any]) -> Callable[..., Any]:
 
 
 point_options = with_options(
-    click.option("--at", "at", metavar="NAME", default=None,
-                 help="A named operating point of the model (e.g. hover)."),
-    click.option("--x", "x_values", multiple=True, metavar="NAME=VALUE",
-                 callback=parse_numbers, help="A state value; repeatable."),
-    click.option("--u", "u_values", multiple=True, metavar="NAME=VALUE",
-                 callback=parse_numbers, help="An input value; repeatable."),
+    at_option(),
+    state_option("x_values", old=("--x",)),
+    input_option("u_values"),
     param_option(),
     build_option(),
-)  # fmt: skip
-"""The operating-point options: --at, --x, --u, --param, -o/--option."""
+)
+"""The operating-point options: --at, --x0 (old spelling --x), --u, --param, -o/--option."""
+
+
+def point(
+    model: Model,
+    at: str | None,
+    x_values: dict[str, Any],
+    u_values: dict[str, Any],
+    *,
+    exact: bool = False,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Every state's and input's value: those given, else --at's, else 0 (as simulate)."""
+    return resolve_point(model, at, x_values, u_values, default=0, exact=exact)
 
 
 def linearization(
@@ -161,12 +376,20 @@ def linearization(
     params: dict[str, float],
     symbolic: bool,
 ) -> Linearization:
-    """The numeric or symbolic linearisation the point options ask for."""
+    """The numeric or symbolic linearisation the point options ask for.
+
+    States and inputs not given take --at's values, or 0; only ``--symbolic`` with no point
+    at all (no --at, --x0 or --u) linearises at the general point, A(x, u, p).
+    """
     if symbolic:
         if params:
             raise click.UsageError("--param and --symbolic exclude each other")
-        return linearize_symbolic(model, at, x=x_values or None, u=u_values or None)
-    return linearize(model, at, x=x_values or None, u=u_values or None, params=params)
+        if at is None and not x_values and not u_values:
+            return linearize_symbolic(model)
+        xs, us = point(model, at, x_values, u_values, exact=True)
+        return linearize_symbolic(model, at, x=xs, u=us)
+    xs, us = point(model, at, x_values, u_values)
+    return linearize(model, at, x=xs, u=us, params=params)
 
 
 def load(model_name: str, options: dict[str, Any]) -> Model:

@@ -12,7 +12,7 @@ import sympy as sp
 from ..checks import time_step
 from ..discretize import METHODS, discretize_linearization
 from ..tables import matrix_json, matrix_latex, matrix_text, vector_json
-from ._common import linearization, load, point_options, usage_errors
+from ._common import format_option, linearization, load, point_options, usage_errors
 
 __all__ = ["discretize_command"]
 
@@ -35,8 +35,7 @@ def _dt_option(ctx: click.Context, param: click.Parameter, value: float | None) 
 @click.option("--method", type=click.Choice(sorted(METHODS)), default="zoh", show_default=True)
 @point_options
 @click.option("--symbolic", is_flag=True, help="Exact Ad, Bd in the parameters (and dt).")
-@click.option("--format", "fmt", type=click.Choice(["text", "latex", "json"]), default="text",
-              show_default=True)  # fmt: skip
+@format_option("text", "latex", "json", extra="Labelled tables, LaTeX bmatrix, or JSON.")
 def discretize_command(
     model_name: str,
     dt: float | None,
@@ -49,7 +48,15 @@ def discretize_command(
     symbolic: bool,
     fmt: str,
 ) -> None:
-    """Discretise MODEL's linearisation: x_{k+1} = Ad x_k + Bd u_k (+ offset)."""
+    """Discretise MODEL's linearisation: x_{k+1} = Ad x_k + Bd u_k (+ offset).
+
+    The linearisation is at --at and/or the --x0, --u values; states and inputs not given
+    take --at's values, or 0.
+
+    \b
+    symdyn discretize quadrotor --at hover --dt 0.02
+    symdyn discretize double_integrator --dt 0.1
+    """
     if dt is None and not symbolic:
         raise click.UsageError("give the time step with --dt (or use --symbolic for Ad(dt))")
     model = load(model_name, options)

@@ -8,21 +8,19 @@ from typing import Any
 import click
 
 from ..accuracy import linearization_accuracy
-from ._common import build_option, load, param_option, usage_errors
+from ._common import at_option, build_option, format_option, load, param_option, usage_errors
 
 __all__ = ["envelope_command"]
 
 
 @click.command("envelope")
 @click.argument("model_name", metavar="MODEL")
-@click.option("--at", "at", metavar="NAME", default=None,
-              help="Operating point; the model's first one by default.")  # fmt: skip
+@at_option(extra="Default: the model's first one.")
 @click.option("--threshold", type=float, default=0.01, show_default=True,
               help="Relative error per component that ends the envelope (0.01 = 1 %).")  # fmt: skip
 @param_option()
 @build_option()
-@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True)  # fmt: skip
+@format_option("text", "json")
 def envelope_command(
     model_name: str,
     at: str | None,

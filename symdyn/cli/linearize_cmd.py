@@ -10,7 +10,7 @@ import numpy as np
 import sympy as sp
 
 from ..tables import matrix_latex, matrix_text
-from ._common import linearization, load, point_options, usage_errors
+from ._common import format_option, linearization, load, point_options, usage_errors
 
 __all__ = ["linearize_command"]
 
@@ -29,11 +29,10 @@ def render_text(lin: Any, what: dict[str, Any]) -> str:
 @click.command("linearize")
 @click.argument("model_name", metavar="MODEL")
 @point_options
-@click.option("--symbolic", is_flag=True, help="A(x0, u0, p) in closed form instead of numbers.")
-@click.option(
-    "--format", "fmt", type=click.Choice(["text", "latex", "json"]), default="text",
-    show_default=True, help="Labelled tables, LaTeX bmatrix, or JSON.",
-)  # fmt: skip
+@click.option("--symbolic", is_flag=True,
+              help="A(x0, u0, p) in closed form instead of numbers; with no --at, --x0 or "
+                   "--u, at the general point A(x, u, p).")  # fmt: skip
+@format_option("text", "latex", "json", extra="Labelled tables, LaTeX bmatrix, or JSON.")
 def linearize_command(
     model_name: str,
     at: str | None,
@@ -44,7 +43,14 @@ def linearize_command(
     symbolic: bool,
     fmt: str,
 ) -> None:
-    """Linearise MODEL at an operating point (--at NAME and/or --x, --u values)."""
+    """Linearise MODEL at an operating point (--at NAME and/or --x0, --u values).
+
+    States and inputs not given take --at's values, or 0.
+
+    \b
+    symdyn linearize quadrotor --at hover
+    symdyn linearize bicycle --x0 theta=0 --u delta=0
+    """
     model = load(model_name, options)
     with usage_errors():
         lin = linearization(model, at, x_values, u_values, params, symbolic)

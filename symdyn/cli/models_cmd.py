@@ -7,15 +7,14 @@ import json
 import click
 
 from ..registry import list_models
+from ._common import format_option
 
 __all__ = ["models"]
 
 
 @click.command("models")
-@click.option(
-    "--format", "fmt", type=click.Choice(["table", "json"]), default="table", show_default=True,
-    help="An aligned table, or a JSON list of {name, description}.",
-)  # fmt: skip
+@format_option("text", "json", aliases={"table": "text"},
+               extra="An aligned table, or a JSON list of {name, description}.")  # fmt: skip
 def models(fmt: str) -> None:
     """List the built-in models."""
     infos = list_models()

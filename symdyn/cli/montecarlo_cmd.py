@@ -10,7 +10,15 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from ..errors import CampaignInterrupted, SymdynError
-from ._common import build_option, load, usage_errors
+from ._common import (
+    build_option,
+    force_option,
+    format_option,
+    load,
+    out_option,
+    output_folder,
+    usage_errors,
+)
 
 if TYPE_CHECKING:
     from ..montecarlo import CampaignData
@@ -33,13 +41,7 @@ def montecarlo() -> None:
     help="The dispersion spec, a TOML file (see symdyn.montecarlo.spec).",
 )
 @click.option("--n", "n", required=True, type=int, help="Number of samples (>= 1).")
-@click.option(
-    "--out",
-    "out",
-    required=True,
-    type=click.Path(file_okay=False, path_type=Path),
-    help="Output folder (created); chunk files and manifest.json go there.",
-)
+@out_option(required=True, extra="Here: the campaign folder (chunk files, manifest.json).")
 @click.option(
     "--chunk",
     type=int,
@@ -68,7 +70,10 @@ def montecarlo() -> None:
     help="The batch kernel (c), NumPy, or the fastest available.",
 )
 @click.option("--resume", is_flag=True, help="Finish an interrupted campaign in --out.")
-@click.option("--force", is_flag=True, help="Delete the campaign in --out and start again.")
+@force_option(
+    extra="Here: delete the campaign in --out (its manifest and chunks; only a "
+    "folder with symdyn's manifest.json) and start again."
+)
 @click.option(
     "--progress/--no-progress",
     default=None,
@@ -80,11 +85,12 @@ def run_command(
     scheduler: str | None, backend: str, resume: bool, force: bool, progress: bool | None,
     options: dict[str, Any],
 ) -> None:  # fmt: skip
-    """Run N samples of the dispersion SPEC of MODEL into the folder OUT.
+    """Run N samples of the dispersion SPEC of MODEL into the folder --out (created).
 
     Samples are reproducible one by one (the spec's seed): the result does not depend on
     --chunk, --workers or --scheduler, and an interrupted run (Ctrl-C) finishes with --resume
-    to the same bits.
+    to the same bits. --force deletes only a symdyn campaign (a folder with symdyn's
+    manifest.json): it refuses any other folder that is not empty.
     """
     from ..montecarlo import dask_executor, load_spec, run_campaign
 
@@ -92,6 +98,9 @@ def run_command(
     with usage_errors():
         spec = load_spec(spec_path)
         spec.validate(model)
+        if force and not resume:
+            _only_a_campaign(out)
+        output_folder(out, create=True)
         scale = dask_executor(scheduler, n_workers=workers) if scheduler else nullcontext(None)
         try:
             with scale as executor:
@@ -115,11 +124,31 @@ def run_command(
     )
 
 
+def _only_a_campaign(out: Path) -> None:
+    """Refuse --force on a folder that is not empty and is not a symdyn campaign."""
+    from ..montecarlo.storage import read_manifest
+
+    if not out.is_dir():
+        return  # missing (created), or a file in the way (output_folder says so)
+    # an empty chunks/ folder is what a run that failed before its first chunk leaves
+    contents = [
+        p for p in out.iterdir() if not (p.name == "chunks" and p.is_dir() and not any(p.iterdir()))
+    ]  # fmt: skip
+    if not contents:
+        return
+    try:
+        read_manifest(out)
+    except SymdynError as exc:
+        raise click.BadParameter(
+            f"--force deletes only a symdyn campaign, and {exc}; choose a new --out folder "
+            "(or empty this one yourself)",
+            param_hint="'--out'",
+        ) from None
+
+
 @montecarlo.command("report")
 @click.argument("out", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
-@click.option(
-    "--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True
-)
+@format_option("text", "json")
 @click.option(
     "--footprint",
     default=None,

@@ -13,12 +13,15 @@ from ..files import save_figure
 from ..inputs import Expression
 from ..simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
 from ._common import (
+    at_option,
     build_option,
-    key_values,
+    format_option,
+    input_option,
     load,
+    out_option,
     output_file,
     param_option,
-    parse_numbers,
+    state_option,
     usage_errors,
     with_options,
 )
@@ -28,23 +31,11 @@ __all__ = ["simulate_command", "compare_command"]
 _METHODS = (*HAND_WRITTEN_METHODS, *CASADI_METHODS)
 
 
-def _expression_text(text: str) -> str:
-    # the expression is parsed once the model is built (symdyn.inputs.Expression)
-    if not text.strip():
-        raise ValueError("the expression is empty")
-    return text.strip()
-
-
-_parse_laws = key_values(_expression_text)
-
 scenario_options = with_options(
-    click.option("--x0", "x0", multiple=True, metavar="NAME=VALUE", callback=parse_numbers,
-                 help="Initial state value; states not given start at 0 (or at --at)."),
-    click.option("--u", "laws", multiple=True, metavar="NAME=EXPR", callback=_parse_laws,
-                 help="Input law: a number or an expression of t, the states and the "
-                 "parameters, e.g. 'delta=0.1*sin(0.5*t)' or 'delta=-0.5*y'; repeatable."),
-    click.option("--at", metavar="NAME", default=None,
-                 help="Operating point for the unnamed initial states and inputs."),
+    state_option("x0"),
+    input_option("laws", laws=True,
+                 extra="E.g. 'delta=0.1*sin(0.5*t)' or 'delta=-0.5*y' (closed loop)."),
+    at_option(),
     click.option("--t-final", "t_final", type=float, required=True, help="Horizon [s]."),
     param_option(),
     build_option(),
@@ -58,12 +49,14 @@ def _law(model: Any, laws: dict[str, str], at: str | None, params: dict[str, flo
     return Expression(model, laws, defaults=at, params=params)
 
 
-def _check_output(path: Path | None, suffixes: tuple[str, ...], what: str) -> None:
+def _check_output(
+    path: Path | None, suffixes: tuple[str, ...], what: str, *, create: bool = False
+) -> None:
     if path is None:
         return
     if path.suffix.lower() not in suffixes:
         raise click.BadParameter(f"{path}: {what} must end in {' or '.join(suffixes)}")
-    output_file(path)
+    output_file(path, create=create)
 
 
 @click.command("simulate")
@@ -71,12 +64,10 @@ def _check_output(path: Path | None, suffixes: tuple[str, ...], what: str) -> No
 @scenario_options
 @click.option("--dt", type=float, required=True, help="Time step [s]; must divide --t-final.")
 @click.option("--method", type=click.Choice(_METHODS), default="rk4", show_default=True)
-@click.option("--out", type=click.Path(path_type=Path), default=None,
-              help="Write the trajectory to a .csv or .npz file.")  # fmt: skip
+@out_option(extra="Here: the trajectory, a .csv or .npz file.")
 @click.option("--plot", type=click.Path(path_type=Path), default=None,
               help="Plot the states (grouped by unit) to a .png/.pdf/.svg file.")  # fmt: skip
-@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True)  # fmt: skip
+@format_option("text", "json")
 @click.option(
     "--event",
     default=None,
@@ -90,10 +81,11 @@ def simulate_command(
 ) -> None:  # fmt: skip
     """Simulate MODEL from --x0 under the input laws --u on the grid 0, dt, ..., t_final.
 
-    With --event the run stops at the model's terminal event, its last point the located
-    crossing.
+    States not given start at --at's values, or 0; inputs without a law take --at's values,
+    or 0. With --event the run stops at the model's terminal event, its last point the
+    located crossing. --out is a file; its folder is created when missing.
     """
-    _check_output(out, (".csv", ".npz"), "--out")
+    _check_output(out, (".csv", ".npz"), "--out", create=True)
     _check_output(plot, (".png", ".pdf", ".svg"), "--plot")
     model = load(model_name, options)
     with usage_errors():
@@ -148,8 +140,7 @@ def simulate_command(
 @click.option("--plot-y", "plot_y", default=None, help="State on the vertical axis of --plot.")
 @click.option("--plot-error", "plot_error", type=click.Path(path_type=Path), default=None,
               help="Max error against dt, log-log.")  # fmt: skip
-@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True)  # fmt: skip
+@format_option("text", "json")
 def compare_command(
     model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,
     t_final: float, params: dict[str, float], options: dict[str, Any], dts: tuple[float, ...],

@@ -41,7 +41,7 @@ from collections.abc import Mapping
 from functools import cache
 from pathlib import Path
 
-from symdyn.codegen import compile as _compile
+from symdyn.codegen.compile import STRICT_FLAGS as _COMPILE_STRICT_FLAGS
 from symdyn.codegen.render import render
 from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.errors import TableauError
@@ -62,7 +62,7 @@ TEMPLATES = Path(__file__).resolve().parent / "templates"
 BLOCK = 32
 
 #: The reference build: IEEE semantics, scalar libm, no OpenMP (one thread).
-STRICT_FLAGS: tuple[str, ...] = tuple(_compile.STRICT_FLAGS)
+STRICT_FLAGS: tuple[str, ...] = tuple(_COMPILE_STRICT_FLAGS)
 
 #: The fast build without the instruction-set level (see :func:`fast_flags`).
 FAST_FLAGS: tuple[str, ...] = (
