@@ -121,15 +121,12 @@ def _is_linear(eqs: list[sp.Expr], unknowns: list[sp.Symbol]) -> bool:
 
 
 def _solve_symbolic(
-    eqs: list[sp.Expr], unknowns: list[sp.Symbol]
-) -> tuple[list[dict[sp.Symbol, sp.Expr]], bool]:
-    """All solutions as dicts, and whether the system is linear (an empty answer is proof)."""
-    linear = _is_linear(eqs, unknowns)
+    eqs: list[sp.Expr], unknowns: list[sp.Symbol], linear: bool
+) -> list[dict[sp.Symbol, sp.Expr]]:
+    """All solutions as dicts (for a linear system, an empty answer is proof there is none)."""
     if linear:
-        solutions = [dict(zip(unknowns, sol)) for sol in sp.linsolve(eqs, unknowns)]
-    else:
-        solutions = sp.solve(eqs, unknowns, dict=True)
-    return solutions, linear
+        return [dict(zip(unknowns, sol)) for sol in sp.linsolve(eqs, unknowns)]
+    return sp.solve(eqs, unknowns, dict=True)
 
 
 def _fill_free(
@@ -239,9 +236,10 @@ def trim(
             f"unknown trim method {method!r}; valid methods are: auto, symbolic, numeric"
         )
     seconds = check_budget(budget)
-    if method == "symbolic" or (method == "auto" and _is_linear(eqs, unknowns)):
-        solutions, linear = _budget.run_within_budget(
-            lambda: _solve_symbolic(eqs, unknowns),
+    linear = _is_linear(eqs, unknowns)
+    if method == "symbolic" or (method == "auto" and linear):
+        solutions = _budget.run_within_budget(
+            lambda: _solve_symbolic(eqs, unknowns, linear),
             seconds,
             f"symbolic trim of {model.name!r}",
             "trim(..., method='numeric')",
