@@ -40,10 +40,10 @@ from _machine import cpu_model, shown_path  # benchmarks/ is on sys.path when a 
 from scipy.integrate import solve_ivp
 
 import symdyn
-from symdyn.backends.casadi import casadi_rhs
-from symdyn.codegen.compile import find_compiler
 from symdyn.codegen.targets import batch_c
+from symdyn.compiled.compile import find_compiler
 from symdyn.files import atomic_write
+from symdyn.numeric.casadi import casadi_rhs
 
 HERE = Path(__file__).resolve().parent
 REFERENCE = HERE / "reference" / "quadrotor_rk4.c"
@@ -104,7 +104,7 @@ def case_single(model, lib, steps: int, dt: float, repeats: int) -> list[dict]:
     rows.append(("hand-written C RK4 loop", best_of(hand, repeats), reference))
 
     try:
-        from symdyn.codegen.casadi_c import CompiledModel
+        from symdyn.compiled.casadi_c import CompiledModel
 
         compiled = CompiledModel.build(model)
         U = np.tile(u[:, None], (1, steps))
@@ -118,7 +118,7 @@ def case_single(model, lib, steps: int, dt: float, repeats: int) -> list[dict]:
         rows.insert(0, (f"symdyn generated C: unavailable ({exc})", float("nan"), None))
 
     try:
-        from symdyn.codegen.batch import BatchKernel
+        from symdyn.compiled.batch import BatchKernel
 
         kernel = BatchKernel.build(model)
         X1 = x0[None, :]
@@ -190,7 +190,7 @@ def case_batch(model, lib, n: int, steps: int, dt: float, repeats: int) -> list[
     reference = hand()
     rows.append(("hand-written SoA SIMD C kernel (2 threads)", best_of(hand, repeats), reference))
     try:
-        from symdyn.codegen.batch import BatchKernel
+        from symdyn.compiled.batch import BatchKernel
 
         kernel = BatchKernel.build(model)
         table = np.tile(u0, (steps, 1))
@@ -203,7 +203,7 @@ def case_batch(model, lib, n: int, steps: int, dt: float, repeats: int) -> list[
     except Exception as exc:
         rows.insert(0, (f"symdyn batch kernel: unavailable ({exc})", float("nan"), None))
     try:
-        from symdyn.codegen.casadi_c import CompiledModel
+        from symdyn.compiled.casadi_c import CompiledModel
 
         compiled = CompiledModel.build(model)
         mapped = compiled.functions["trajectory"].map(n, "thread", 2)
@@ -242,7 +242,8 @@ def _table(rows, reference) -> list[dict]:
 
 
 def case_generation() -> list[dict]:
-    from symdyn.codegen import compile_shared, render_files
+    from symdyn.codegen import render_files
+    from symdyn.compiled import compile_shared
 
     rows = []
     for info in symdyn.list_models():

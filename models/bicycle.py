@@ -22,7 +22,7 @@ CONVENTIONS = """\
 Planar inertial frame (x, y); heading theta measured from +x towards +y. The bicycle moves at
 constant speed v along its heading; L is the wheelbase. Steering input choices (lecture):
 steering angle delta, turn rate thetadot = v tan(delta) / L, or curvature
-kappa = tan(delta) / L; symdyn.steering converts between them in both directions.
+kappa = tan(delta) / L; symdyn.physics.steering converts between them in both directions.
 The steering-angle form is singular at delta = +-pi/2."""
 
 PARAMS = (

@@ -35,7 +35,7 @@ import sympy as sp
 from IPython.display import display
 
 import symdyn
-from symdyn.accuracy import linearization_accuracy
+from symdyn.linear.accuracy import linearization_accuracy
 
 sp.init_printing()
 
@@ -352,7 +352,7 @@ plt.show()
 #
 # ## 5. Where the small-angle approximation stops being valid
 #
-# "$\theta, \delta \ll 1$" becomes a number with `symdyn.accuracy.linearization_accuracy`:
+# "$\theta, \delta \ll 1$" becomes a number with `symdyn.linear.accuracy.linearization_accuracy`:
 # along each state and input direction it finds the largest perturbation at which every
 # component of the linear model is within a relative error (here 1 %) of the nonlinear
 # $f$, $|f_i - f_{\mathrm{lin},i}| \le 0.01\,|f_i|$. It also reports the order of the

@@ -34,7 +34,8 @@
 #   $\mathbf{x}_{k+1} = \mathbf{x}_k
 #   + \tfrac{\Delta t}{6}(\mathbf{w}_1 + 2\mathbf{w}_2 + 2\mathbf{w}_3 + \mathbf{w}_4)$.
 #
-# All four live in one registry, `symdyn.integrators`, and are run through `symdyn.simulate`.
+# All four live in one registry, `symdyn.simulation.integrators`, and are run through
+# `symdyn.simulate`.
 
 # %%
 import matplotlib.pyplot as plt

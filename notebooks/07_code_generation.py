@@ -37,13 +37,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import symdyn
-from symdyn.codegen import (
-    BatchKernel,
-    CompiledModel,
-    CompilerNotFoundError,
-    find_compiler,
-    render_files,
-)
+from symdyn.codegen import render_files
+from symdyn.compiled import BatchKernel, CompiledModel, CompilerNotFoundError, find_compiler
 
 try:
     print("C compiler:", find_compiler())

@@ -41,8 +41,8 @@ from IPython.display import Math, display
 
 import symdyn
 from symdyn import montecarlo as mc
+from symdyn.model.printing import model_to_latex
 from symdyn.montecarlo.seeds import target_key
-from symdyn.printing import model_to_latex
 
 sp.init_printing()
 

@@ -1,6 +1,6 @@
 """A wall-clock budget for exact (symbolic) computations, which sympy cannot cancel.
 
-Shared by :mod:`symdyn.expm`, :mod:`symdyn.discretize`, :mod:`symdyn.lti` and
+Shared by :mod:`symdyn.linear.expm`, :mod:`symdyn.discretize`, :mod:`symdyn.linear.lti` and
 :mod:`symdyn.trim`. A budget is a user-facing guard only: running past it raises
 :class:`~symdyn.errors.SymbolicBudgetExceeded`, naming the limit and how to lift it. Nothing
 in symdyn catches that error to do something else instead, so no result, generated file or

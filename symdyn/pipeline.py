@@ -1,9 +1,9 @@
 """The whole chain for one model: derive, linearise, discretise, generate code, compile.
 
 :func:`run_pipeline` is symdyn's main job in one call: it derives a model's equations
-(:func:`~symdyn.registry.load_model`), linearises them at an operating point
-(:func:`~symdyn.linearize.linearize`), discretises the linearisation with a zero-order hold
-(:func:`~symdyn.discretize.discretize_linearization`), writes the code of every available
+(:func:`~symdyn.model.registry.load_model`), linearises them at an operating point
+(:func:`~symdyn.linear.linearize.linearize`), discretises the linearisation with a zero-order hold
+(:func:`~symdyn.linear.discretize.discretize_linearization`), writes the code of every available
 target (:func:`symdyn.codegen.generate`) and compiles the C target where a compiler exists.
 Each stage is timed; the :class:`PipelineReport` says what came out.
 """
@@ -22,21 +22,15 @@ from typing import Any, TypeVar
 import numpy as np
 
 from .checks import time_step
-from .codegen import (
-    TARGETS,
-    CompilerNotFoundError,
-    compile_shared,
-    find_compiler,
-    generate,
-    get_target,
-)
+from .codegen import TARGETS, generate, get_target
 from .codegen.header import model_hash
-from .discretize import Discretization, discretize_linearization
+from .compiled import CompilerNotFoundError, compile_shared, find_compiler
 from .errors import ModelError
 from .files import writable_folder
-from .linearize import Linearization, linearize
-from .model import Model
-from .registry import load_model
+from .linear.discretize import Discretization, discretize_linearization
+from .linear.linearize import Linearization, linearize
+from .model.model import Model
+from .model.registry import load_model
 
 __all__ = ["PipelineReport", "TargetOutput", "CompileOutput", "run_pipeline"]
 
@@ -231,12 +225,12 @@ def _compile_c(
 ) -> CompileOutput:
     """Compile the generated C sources, load them back and compare them with the numerics.
 
-    The one place that knows :mod:`symdyn.codegen.casadi_c` (imported here: it is optional).
+    The one place that knows :mod:`symdyn.compiled.casadi_c` (imported here: it is optional).
     """
     try:
-        from .codegen.casadi_c import CompiledModel
+        from .compiled.casadi_c import CompiledModel
     except ImportError as exc:
-        return CompileOutput("skipped", f"symdyn.codegen.casadi_c is not available: {exc}")
+        return CompileOutput("skipped", f"symdyn.compiled.casadi_c is not available: {exc}")
     try:
         compiler = find_compiler()
     except CompilerNotFoundError as exc:

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-import symdyn.accuracy
+import symdyn.linear.accuracy
 from symdyn import list_models, load_model
-from symdyn.accuracy import compare_to_golden, linearization_accuracy
+from symdyn.linear.accuracy import compare_to_golden, linearization_accuracy
 
 GOLDEN = Path(__file__).parent / "golden" / "linearization"
 CASES = [
@@ -119,7 +119,7 @@ def test_noise_level_differences_pass_the_golden_comparison():
     ulp. Both are noise by the code's own classification, so they pass; every golden file
     states its tolerances."""
     golden = json.loads((GOLDEN / "mars_entry-entry.json").read_text())
-    assert golden["tolerances"] == dict(symdyn.accuracy.TOLERANCES)
+    assert golden["tolerances"] == dict(symdyn.linear.accuracy.TOLERANCES)
     g = {d["name"]: d for d in golden["directions"]}
     report = linearization_accuracy(load_model("mars_entry"), "entry")
     noisier = dataclasses.replace(
@@ -148,7 +148,7 @@ def test_a_wrong_sign_in_A_fails_the_golden_comparison(name, point, row, column,
     wrong sign) on every model, whatever headroom it leaves for noise."""
     model = load_model(name)
     i, j = model.state_names.index(row), model.state_names.index(column)
-    exact = symdyn.accuracy.linearize
+    exact = symdyn.linear.accuracy.linearize
 
     def wrong(*args, **kwargs):
         lin = exact(*args, **kwargs)
@@ -157,7 +157,7 @@ def test_a_wrong_sign_in_A_fails_the_golden_comparison(name, point, row, column,
         A[i, j] = -A[i, j]
         return dataclasses.replace(lin, A=A)
 
-    monkeypatch.setattr(symdyn.accuracy, "linearize", wrong)
+    monkeypatch.setattr(symdyn.linear.accuracy, "linearize", wrong)
     report = linearization_accuracy(model, point, directions=[column])
     golden = json.loads((GOLDEN / f"{name}-{point}.json").read_text())
     golden["directions"] = [d for d in golden["directions"] if d["name"] == column]

@@ -148,20 +148,94 @@ def test_symdyn_has_no_import_cycles():
 
 
 #: What a model is made of: these declare, the model (and what is above it) evaluates.
-DECLARATIONS = ("constraints", "eom", "events", "rigid_body", "variables")
+DECLARATIONS = (
+    "symdyn.model.constraints", "symdyn.model.events", "symdyn.model.variables",
+    "symdyn.physics.eom", "symdyn.physics.rigid_body",
+)  # fmt: skip
 
 
 @pytest.mark.parametrize("name", DECLARATIONS)
 def test_declarations_do_not_depend_on_the_model(name):
     """Not even inside a function or through another module (annotations only, if any)."""
     graph = import_graph(module_files(PACKAGE))
-    seen, todo = set(), [f"symdyn.{name}"]
+    seen, todo = set(), [name]
     while todo:
         for target in graph[todo.pop()] - seen:
             seen.add(target)
             todo.append(target)
-    assert "symdyn.model" not in seen
+    assert "symdyn.model.model" not in seen
     assert "symdyn" not in seen  # the package's __init__ imports the model
+
+
+#: The stages, lowest first. A module may import its own stage and the stages before it,
+#: never one after it. ``foundation`` is the handful of top-level modules every stage uses
+#: (errors, validators, files, budgets, tables); ``app`` is what ties the stages together
+#: (the package's re-exports, the pipeline, the command line).
+STAGES = (
+    ("foundation", ("symdyn.errors", "symdyn.checks", "symdyn.files", "symdyn._budget",
+                    "symdyn._version", "symdyn.tables")),
+    ("model", ("symdyn.model",)),
+    ("physics", ("symdyn.physics",)),
+    ("numeric", ("symdyn.numeric",)),
+    ("linear", ("symdyn.linear",)),
+    ("simulation", ("symdyn.simulation",)),
+    ("interop", ("symdyn.interop",)),
+    ("codegen", ("symdyn.codegen",)),
+    ("compiled", ("symdyn.compiled",)),
+    ("montecarlo", ("symdyn.montecarlo",)),
+    ("app", ("symdyn", "symdyn.__main__", "symdyn.pipeline", "symdyn.cli")),
+)  # fmt: skip
+
+
+def stage_of(module: str) -> int:
+    """The rank in :data:`STAGES` of ``module`` (the longest matching prefix)."""
+    best, rank = "", None
+    for index, (_, prefixes) in enumerate(STAGES):
+        for prefix in prefixes:
+            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > len(best):
+                best, rank = prefix, index
+    if rank is None:
+        raise AssertionError(f"{module} belongs to no stage: add it to STAGES")
+    return rank
+
+
+def upward_imports(graph: Mapping[str, set[str]]) -> list[str]:
+    """``a -> b`` for every import of a later stage."""
+    return sorted(
+        f"{a} ({STAGES[stage_of(a)][0]}) -> {b} ({STAGES[stage_of(b)][0]})"
+        for a, targets in graph.items()
+        for b in targets
+        if stage_of(b) > stage_of(a)
+    )
+
+
+def test_every_module_belongs_to_a_stage():
+    for module in module_files(PACKAGE):
+        stage_of(module)
+
+
+def test_no_module_imports_a_later_stage():
+    found = upward_imports(import_graph(module_files(PACKAGE)))
+    assert not found, "imports of a later stage:\n  " + "\n  ".join(found)
+
+
+def test_the_upward_import_check_catches_one(tmp_path):
+    root = (
+        _package(
+            tmp_path,
+            {
+                "symdyn/__init__.py": "",
+                "symdyn/errors.py": "",
+                "symdyn/model/__init__.py": "",
+                "symdyn/model/model.py": "def f():\n    from ..linear.linearize import g\n",
+                "symdyn/linear/__init__.py": "",
+                "symdyn/linear/linearize.py": "from ..model.model import f\n",
+            },
+        ).parent
+        / "symdyn"
+    )
+    found = upward_imports(import_graph(module_files(root)))
+    assert found == ["symdyn.model.model (model) -> symdyn.linear.linearize (linear)"]
 
 
 def _package(root: Path, files: Mapping[str, str]) -> Path:

@@ -1,4 +1,4 @@
-"""Numeric backends (symdyn.backends): NumPy and CasADi code from the same symbolic model.
+"""Numeric backends (symdyn.numeric): NumPy and CasADi code from the same symbolic model.
 
 References, per test: ``Model.evaluate`` (the model's own numeric f), sympy's symbolic
 Jacobians evaluated with 30-digit arithmetic, central finite differences, and sympy's
@@ -20,7 +20,8 @@ import pytest
 import sympy as sp
 
 import symdyn
-from symdyn.backends import (
+from symdyn.errors import GimbalLockError, ParameterError, ShapeError, UndeclaredSymbolError
+from symdyn.numeric import (
     UntranslatableError,
     casadi_jacobians,
     casadi_rhs,
@@ -28,8 +29,7 @@ from symdyn.backends import (
     numpy_rhs,
     to_casadi,
 )
-from symdyn.backends.casadi import supported
-from symdyn.errors import GimbalLockError, ParameterError, ShapeError, UndeclaredSymbolError
+from symdyn.numeric.casadi import supported
 
 VARIANTS = [(info.name, ()) for info in symdyn.list_models()] + [
     ("quadrotor", (("layout", "x"),)),

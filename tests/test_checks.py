@@ -77,8 +77,8 @@ def test_time_step_name_and_error_are_the_callers():
 
 
 def test_time_step_is_the_one_behind_every_entry_point():
-    from symdyn.discretize import discretize
-    from symdyn.integrators import get_stepper, integrate_fixed
+    from symdyn.linear.discretize import discretize
+    from symdyn.simulation.integrators import get_stepper, integrate_fixed
 
     A, B = np.zeros((1, 1)), np.ones((1, 1))
     entries = [

@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 from symdyn import load_model, simulate
 from symdyn.cli import main
 from symdyn.cli.simulate_cmd import simulate_command
-from symdyn.trajectory import Trajectory
+from symdyn.simulation.trajectory import Trajectory
 
 BICYCLE = ("bicycle", "--x0", "y=1", "--x0", "theta=0.1", "--t-final", "10", "--dt", "0.1")
 DOUBLE_INTEGRATOR = ("double_integrator", "--x0", "v=1", "--u", "u=1", "--t-final", "1",

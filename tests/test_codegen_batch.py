@@ -5,7 +5,7 @@ References, each test saying which:
 - ``symdyn.simulate(model, x0_i, law, method="rk4", params=params_i)`` per trajectory, with
   the equivalent law (``LinearFeedback``, constants), saturation as in the kernel;
 - for input tables held over each step (which ``simulate``'s ``Sampled`` law does not do at
-  the last RK4 stage, see :mod:`symdyn.codegen.batch`): symdyn's own RK4 stepper
+  the last RK4 stage, see :mod:`symdyn.compiled.batch`): symdyn's own RK4 stepper
   (``get_stepper("rk4")``) on ``numpy_rhs(model, params_i)`` with ``u_k`` held;
 - the strict scalar build for the fast vectorised one.
 
@@ -27,11 +27,11 @@ import pytest
 import sympy as sp
 
 import symdyn
-from symdyn.backends.numpy import numpy_rhs
-from symdyn.codegen import CompilerNotFoundError, check, find_compiler, generate, render_files
-from symdyn.codegen.batch import BatchError, BatchKernel
+from symdyn.codegen import check, generate, render_files
 from symdyn.codegen.targets import batch_c
 from symdyn.codegen.targets.batch_c.printer import UnsupportedExpressionError
+from symdyn.compiled import CompilerNotFoundError, find_compiler
+from symdyn.compiled.batch import BatchError, BatchKernel
 from symdyn.errors import (
     DivergenceError,
     InputSpecError,
@@ -40,7 +40,8 @@ from symdyn.errors import (
     ShapeError,
     TimeStepError,
 )
-from symdyn.integrators import get_stepper
+from symdyn.numeric.numpy import numpy_rhs
+from symdyn.simulation.integrators import get_stepper
 
 try:
     find_compiler()
@@ -465,7 +466,7 @@ def test_a_kernel_cache_compiles_once_and_keys_on_the_source(tmp_path, monkeypat
     def no_compiler(*args, **kwargs):
         raise AssertionError("the cached library should have been loaded, not compiled")
 
-    monkeypatch.setattr("symdyn.codegen.batch.compile_shared", no_compiler)
+    monkeypatch.setattr("symdyn.compiled.batch.compile_shared", no_compiler)
     again = BatchKernel.build(model, cache=tmp_path)
     assert again.library == first.library and again.library.stat().st_mtime_ns == stamp
     x0 = np.array([[0.0, 1.0], [1.0, -1.0]])

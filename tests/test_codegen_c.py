@@ -1,4 +1,4 @@
-"""The ``c`` target: CasADi's generated C, compiled and loaded back (symdyn.codegen.casadi_c).
+"""The ``c`` target: CasADi's generated C, compiled and loaded back (symdyn.compiled.casadi_c).
 
 References, per test: the interpreted CasADi Functions of the same model
 (``casadi_rhs`` / ``casadi_jacobians`` with symbolic parameters), the NumPy backend
@@ -21,12 +21,13 @@ import pytest
 import sympy as sp
 
 import symdyn
-from symdyn.backends import casadi_jacobians, casadi_rhs, numpy_rhs
-from symdyn.codegen import CompilerNotFoundError, find_compiler, render_files
-from symdyn.codegen.casadi_c import CompiledModel, MissingFunctionError
-from symdyn.codegen.compile import STRICT_FLAGS, WARNING_FLAGS
+from symdyn.codegen import render_files
+from symdyn.compiled import CompilerNotFoundError, find_compiler
+from symdyn.compiled.casadi_c import CompiledModel, MissingFunctionError
+from symdyn.compiled.compile import STRICT_FLAGS, WARNING_FLAGS
 from symdyn.errors import ModelError, ShapeError
-from symdyn.integrators import get_stepper
+from symdyn.numeric import casadi_jacobians, casadi_rhs, numpy_rhs
+from symdyn.simulation.integrators import get_stepper
 
 MODELS = [info.name for info in symdyn.list_models()]
 

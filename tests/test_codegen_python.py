@@ -15,10 +15,10 @@ import pytest
 import sympy as sp
 
 from symdyn import Input, Model, Parameter, Singularity, State, list_models, load_model
-from symdyn.backends.numpy import numpy_rhs
 from symdyn.codegen import generate, render_files
 from symdyn.codegen.targets.python import UnsupportedExpressionError
 from symdyn.errors import SymdynError
+from symdyn.numeric.numpy import numpy_rhs
 
 BUILTIN = [info.name for info in list_models()]
 TOL = {"rtol": 1e-12, "atol": 1e-12}

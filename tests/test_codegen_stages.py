@@ -1,7 +1,9 @@
 """The generated RK4 steps (c and python targets) are the RK4 tableau's, stage for stage.
 
-Both targets build their step from :data:`symdyn.integrators.RK4` with the stage loop of the
-interpreted steppers, :func:`symdyn.integrators.explicit_step` (the c target runs it on CasADi
+Both targets build their step from :data:`symdyn.simulation.integrators.RK4` with the stage loop of
+the
+interpreted steppers, :func:`symdyn.simulation.integrators.explicit_step` (the c target runs it on
+CasADi
 expressions, the python target writes it out as text), so on the same ``f`` they do the same
 floating-point operations in the same order as ``get_stepper("rk4").step``.
 """
@@ -18,11 +20,12 @@ import pytest
 import sympy as sp
 
 import symdyn
-from symdyn.codegen import CompilerNotFoundError, render_files
-from symdyn.codegen.casadi_c import CompiledModel
+from symdyn.codegen import render_files
 from symdyn.codegen.targets.python import _step_lines
-from symdyn.integrators import HEUN, RK4, explicit_step, get_stepper
-from symdyn.integrators.tableau import ButcherTableau
+from symdyn.compiled import CompilerNotFoundError
+from symdyn.compiled.casadi_c import CompiledModel
+from symdyn.simulation.integrators import HEUN, RK4, explicit_step, get_stepper
+from symdyn.simulation.integrators.tableau import ButcherTableau
 
 T0, DT, V, K = 0.75, 0.5, 0.3, -1.5
 
@@ -88,7 +91,7 @@ QUADRATURE_RTOL = 1e-15
 
 def test_interpreted_rk4_is_the_tableau():
     model = quadrature_model()
-    rhs = symdyn.backends.numpy_rhs(model, {"k": K})
+    rhs = symdyn.numeric.numpy_rhs(model, {"k": K})
     x, _ = get_stepper("rk4").step(lambda t, x: rhs(t, x, [V]), T0, X0, DT)
     assert_close(x, exact_rk4(X0), QUADRATURE_RTOL)
 

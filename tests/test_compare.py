@@ -1,4 +1,4 @@
-"""The comparison harness :func:`symdyn.compare.compare` and ``symdyn compare``.
+"""The comparison harness :func:`symdyn.simulation.compare.compare` and ``symdyn compare``.
 
 References, per test: compare() measures every method against scipy's DOP853 at rtol 1e-12;
 the ``analytic`` row is the exact LTI solution, so its error bounds the reference's own error;
@@ -19,7 +19,7 @@ from click.testing import CliRunner
 
 from symdyn import SaturationWarning, load_model
 from symdyn.cli import main
-from symdyn.compare import compare
+from symdyn.simulation.compare import compare
 
 DI_METHODS = ["euler", "rk2", "rk4", "backward-euler", "casadi-rk"]
 DI_DTS = [0.1, 0.05]

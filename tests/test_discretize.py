@@ -17,15 +17,15 @@ import scipy.signal
 import sympy as sp
 from references import hover_jacobians
 
-from symdyn.discretize import (
+from symdyn.errors import NonFiniteError, ShapeError, SingularityError
+from symdyn.linear.discretize import (
     METHODS,
     Discretization,
     TimeStepError,
     discretize,
     discretize_symbolic,
 )
-from symdyn.errors import NonFiniteError, ShapeError, SingularityError
-from symdyn.expm import SymbolicBudgetExceeded, SymbolicMatrixError, UnknownMethodError
+from symdyn.linear.expm import SymbolicBudgetExceeded, SymbolicMatrixError, UnknownMethodError
 
 DT = 0.05
 SCIPY_NAME = {

@@ -16,8 +16,8 @@ from scipy.integrate import solve_ivp
 
 from symdyn import Input, Model, ModelError, Parameter, State
 from symdyn.errors import EventError, ShapeError, UndeclaredSymbolError
-from symdyn.events import Event, crossing_steps, event_function, locate_crossings
-from symdyn.integrators import get_stepper, integrate_fixed
+from symdyn.model.events import Event, crossing_steps, event_function, locate_crossings
+from symdyn.simulation.integrators import get_stepper, integrate_fixed
 
 x, v, u, x_wall, c = sp.symbols("x v u x_wall c")
 

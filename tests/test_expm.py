@@ -20,7 +20,7 @@ import sympy as sp
 from references import hover_jacobians
 
 from symdyn.errors import NonFiniteError, ShapeError, SymdynError
-from symdyn.expm import (
+from symdyn.linear.expm import (
     BudgetError,
     ExpmBlock,
     NoClosedFormError,

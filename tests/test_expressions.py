@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 from symdyn import SymdynError, UndeclaredSymbolError, expressions
-from symdyn.expressions import (
+from symdyn.model.expressions import (
     DEFAULT_FUNCTIONS,
     MAX_DEPTH,
     MAX_LENGTH,

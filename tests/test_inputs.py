@@ -16,8 +16,8 @@ from symdyn import (
     load_model,
 )
 from symdyn.errors import UnknownMethodError
-from symdyn.expressions import ExpressionError
-from symdyn.inputs import (
+from symdyn.model.expressions import ExpressionError
+from symdyn.simulation.inputs import (
     AbstractInput,
     ClosedLoop,
     Expression,

@@ -18,7 +18,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from symdyn.errors import ShapeError, SymdynError, TimeStepError, UnknownMethodError
-from symdyn.integrators import (
+from symdyn.simulation.integrators import (
     EULER,
     HEUN,
     METHODS,

@@ -23,8 +23,8 @@ from symdyn.errors import (
     SymbolicBudgetExceeded,
     SymbolicMatrixError,
 )
-from symdyn.expm import expm_symbolic
-from symdyn.lti import lti_response, lti_response_of, superposition_gap
+from symdyn.linear.expm import expm_symbolic
+from symdyn.linear.lti import lti_response, lti_response_of, superposition_gap
 
 t, tau = sp.symbols("t tau")
 a, b, x0 = sp.symbols("a b x0")

@@ -19,10 +19,10 @@ from scipy.integrate import solve_ivp
 
 import symdyn
 from symdyn import NonEquilibriumWarning, SingularityError, linearize, load_model
-from symdyn.backends.numpy import numpy_rhs
-from symdyn.codegen import CompilerNotFoundError, find_compiler
-from symdyn.events import crossing_steps, event_function, locate_crossings
-from symdyn.integrators import get_stepper, integrate_fixed
+from symdyn.compiled import CompilerNotFoundError, find_compiler
+from symdyn.model.events import crossing_steps, event_function, locate_crossings
+from symdyn.numeric.numpy import numpy_rhs
+from symdyn.simulation.integrators import get_stepper, integrate_fixed
 
 try:
     find_compiler()
@@ -179,7 +179,7 @@ def reference(model):
 
 
 def deploy_by_rk4(model, dt):
-    """RK4 on a fixed grid, then the deploy event found with symdyn.events."""
+    """RK4 on a fixed grid, then the deploy event found with symdyn.model.events."""
     x0, u0 = model.operating_point_values("entry")
     f = numpy_rhs(model)
 
@@ -240,7 +240,7 @@ def test_batch_kernel_agrees_with_numpy_rk4(model):
     """Seven dispersed entries (density, ballistic coefficient, L/D, entry angle) over 100 s,
     through the deceleration peak: the compiled kernel vs symdyn's RK4 on numpy_rhs, row by
     row, to 1e-12 of each state's size (measured: 5e-16 fast build, 2e-16 strict)."""
-    from symdyn.codegen.batch import BatchKernel
+    from symdyn.compiled.batch import BatchKernel
 
     rng = np.random.default_rng(3)
     N, steps = 7, 1000

@@ -21,7 +21,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from symdyn import Model, load_model
-from symdyn.codegen.compile import CompilerNotFoundError, find_compiler
+from symdyn.compiled.compile import CompilerNotFoundError, find_compiler
 from symdyn.errors import CampaignError, CampaignInterrupted, DispersionError
 from symdyn.montecarlo import (
     campaign_summary,

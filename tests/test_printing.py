@@ -8,7 +8,7 @@ import pytest
 import sympy as sp
 
 from symdyn import Input, Model, Parameter, State, list_models, load_model
-from symdyn.printing import model_to_dict, model_to_latex, model_to_text
+from symdyn.model.printing import model_to_dict, model_to_latex, model_to_text
 
 BUILTIN = [info.name for info in list_models()]
 REQUIRED_KEYS = ["name", "states", "inputs", "params", "operating_points", "f"]

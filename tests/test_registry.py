@@ -20,7 +20,7 @@ from symdyn import (
     list_models,
     load_model,
 )
-from symdyn.registry import builtin_models_dir
+from symdyn.model.registry import builtin_models_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 BUILTIN = {"bicycle", "double_integrator", "mars_entry", "point_mass_spacecraft", "quadrotor"}

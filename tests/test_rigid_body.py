@@ -19,7 +19,7 @@ from symdyn import (
     total_wrench,
     transport_theorem,
 )
-from symdyn.actuators import Rotor
+from symdyn.physics.actuators import Rotor
 
 t = sp.Symbol("t")
 

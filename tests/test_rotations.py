@@ -14,7 +14,7 @@ import sympy as sp
 from sympy.physics.vector import ReferenceFrame, dynamicsymbols
 
 from symdyn import R1, R2, R3, GimbalLockError, dcm_321, euler_rate_matrix, load_model
-from symdyn.rotations import GIMBAL_LOCK_TOLERANCE
+from symdyn.physics.rotations import GIMBAL_LOCK_TOLERANCE
 
 phi, theta, psi = sp.symbols("phi theta psi")
 

@@ -33,8 +33,8 @@ from symdyn import (
     lqr,
     simulate,
 )
-from symdyn.backends.numpy import numpy_rhs
-from symdyn.inputs import as_input
+from symdyn.numeric.numpy import numpy_rhs
+from symdyn.simulation.inputs import as_input
 
 ORDERS = {"euler": 1, "backward-euler": 1, "rk2": 2, "rk4": 4}
 SLOPE_TOL = {"euler": 0.15, "backward-euler": 0.15, "rk2": 0.15, "rk4": 0.2}

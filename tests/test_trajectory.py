@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from symdyn import ModelError, ShapeError, load_model, simulate
-from symdyn.trajectory import NPZ_FORMAT, Trajectory, TrajectoryFileError
+from symdyn.simulation.trajectory import NPZ_FORMAT, Trajectory, TrajectoryFileError
 
 RNG = np.random.default_rng(3)
 K1 = 11  # grid times

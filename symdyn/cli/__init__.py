@@ -2,14 +2,14 @@
 compare, generate, pipeline and montecarlo.
 
 Each command lives in its own module and only parses arguments and prints; the rendering is
-:mod:`symdyn.printing`.
+:mod:`symdyn.model.printing`.
 """
 
 from __future__ import annotations
 
 import click
 
-from .. import __version__
+from .._version import __version__
 from ._common import vocabulary_text
 from .discretize_cmd import discretize_command
 from .envelope_cmd import envelope_command

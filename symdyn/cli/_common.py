@@ -17,10 +17,10 @@ import click
 
 from ..errors import OutputError, SymdynError, UnknownModelError
 from ..files import writable_file, writable_folder
-from ..linearize import Linearization, linearize, linearize_symbolic
-from ..model import Model
-from ..operating_point import resolve_point
-from ..registry import load_model
+from ..linear.linearize import Linearization, linearize, linearize_symbolic
+from ..model.model import Model
+from ..model.operating_point import resolve_point
+from ..model.registry import load_model
 
 __all__ = [
     "FORMATS",
@@ -143,7 +143,7 @@ def output_file(path: Path, *, create: bool = False, hint: str | None = None) ->
 
 
 def _expression_text(text: str) -> str:
-    # an input law is parsed once the model is built (symdyn.inputs.Expression)
+    # an input law is parsed once the model is built (symdyn.simulation.inputs.Expression)
     if not text.strip():
         raise ValueError("the expression is empty")
     return text.strip()

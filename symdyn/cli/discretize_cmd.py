@@ -10,7 +10,7 @@ import numpy as np
 import sympy as sp
 
 from ..checks import time_step
-from ..discretize import METHODS, discretize_linearization
+from ..linear.discretize import METHODS, discretize_linearization
 from ..tables import matrix_json, matrix_latex, matrix_text, vector_json
 from ._common import format_option, linearization, load, point_options, usage_errors
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from ..accuracy import linearization_accuracy
+from ..linear.accuracy import linearization_accuracy
 from ._common import at_option, build_option, format_option, load, param_option, usage_errors
 
 __all__ = ["envelope_command"]

@@ -10,8 +10,8 @@ from typing import Any
 import click
 
 from ..codegen import TARGETS, OutputError, check, generate, get_target
-from ..model import Model
-from ..registry import list_models
+from ..model.model import Model
+from ..model.registry import list_models
 from ._common import (
     build_option,
     force_option,

@@ -6,7 +6,7 @@ import json
 
 import click
 
-from ..registry import list_models
+from ..model.registry import list_models
 from ._common import format_option
 
 __all__ = ["models"]

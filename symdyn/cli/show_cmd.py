@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from ..printing import model_to_dict, model_to_latex, model_to_text
+from ..model.printing import model_to_dict, model_to_latex, model_to_text
 from ._common import build_option, format_option, load
 
 __all__ = ["show"]

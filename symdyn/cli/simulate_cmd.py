@@ -8,10 +8,10 @@ from typing import Any
 
 import click
 
-from ..compare import DEFAULT_METHODS, compare
 from ..files import save_figure
-from ..inputs import Expression
-from ..simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
+from ..simulation.compare import DEFAULT_METHODS, compare
+from ..simulation.inputs import Expression
+from ..simulation.simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
 from ._common import (
     at_option,
     build_option,

@@ -20,7 +20,7 @@ from typing import Any
 
 from ..errors import OutputError, UnknownMethodError
 from ..files import atomic_write_all, writable_folder
-from ..model import Model
+from ..model.model import Model
 from .header import header_lines, is_generated_header
 from .target import CodeTarget, GeneratedFile
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from ..model import Model
+from ..model.model import Model
 
 __all__ = ["model_hash", "source_label", "header_lines", "is_generated_header", "tool_versions"]
 

@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..model import Model
+from ..model.model import Model
 
 __all__ = ["CodeTarget", "GeneratedFile"]
 

@@ -14,7 +14,7 @@ Two coordinate systems meet here, and the two systems differ on purpose:
 python-control's ``StateSpace`` is ``dx' = A dx + B du``; it has no affine term, so the offset
 ``f0 = f(x0, u0)`` of a point that is not an equilibrium cannot be carried silently. :func:`to_ss`
 refuses such a point unless asked (``allow_offset=True``) to carry ``f0`` as an extra input
-column, :data:`OFFSET_INPUT`, to be held at 1. A :class:`~symdyn.discretize.Discretization`
+column, :data:`OFFSET_INPUT`, to be held at 1. A :class:`~symdyn.linear.discretize.Discretization`
 follows the same policy with its discrete offset, ``dx_{k+1} = Ad dx_k + Bd du_k + offset``.
 """
 
@@ -26,10 +26,10 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 import sympy as sp
 
-from ..discretize import Discretization
 from ..errors import ModelError, ShapeError, SymbolicMatrixError
-from ..linearize import EQUILIBRIUM_TOLERANCE, Linearization
-from ..model import Model
+from ..linear.discretize import Discretization
+from ..linear.linearize import EQUILIBRIUM_TOLERANCE, Linearization
+from ..model.model import Model
 
 if TYPE_CHECKING:  # annotations only: the import itself is deferred to the functions
     import control
@@ -152,7 +152,7 @@ def to_ss(
     (``C = I``, ``D = 0``); its states, inputs and outputs carry the model's state and input
     names (the outputs are named like the states), and its name is the model's.
 
-    A :class:`~symdyn.discretize.Discretization` gives the discrete-time system
+    A :class:`~symdyn.linear.discretize.Discretization` gives the discrete-time system
     ``dx_{k+1} = Ad dx_k + Bd du_k``, ``y_k = dx_k`` with ``dt`` set: ``C = I`` and ``D = 0``,
     except first-order hold, whose state is ``xi_k = x_k - Bd1 u_k`` so that ``D = Bd1``
     (as ``control.c2d(sys, dt, "foh")``). For ``"tustin"`` and ``"backward-euler"`` the

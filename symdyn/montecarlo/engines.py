@@ -1,7 +1,7 @@
 """The engines that advance a batch of trajectories for a campaign: the C batch kernel or NumPy.
 
 Both advance N trajectories, each with its own constant inputs and parameters, by the classical
-RK4 of :mod:`symdyn.integrators` on the grid ``t_k = k dt``, and return every state of a
+RK4 of :mod:`symdyn.simulation.integrators` on the grid ``t_k = k dt``, and return every state of a
 segment of steps (for event location) or only the last. A trajectory whose state becomes NaN
 or infinite is flagged and frozen at NaN, in both. Each trajectory's numbers depend only on its
 own data, never on the other rows of the batch (the kernel computes whole blocks in the same
@@ -25,10 +25,10 @@ from typing import Literal
 
 import numpy as np
 
-from ..backends.numpy import ParametricRHS, parametric_rhs
 from ..errors import CampaignError
-from ..integrators import get_stepper
-from ..model import TIME, Model
+from ..model.model import TIME, Model
+from ..numeric.numpy import ParametricRHS, parametric_rhs
+from ..simulation.integrators import get_stepper
 
 __all__ = [
     "AbstractEngine", "KernelEngine", "NumpyEngine", "Segment", "kernel_cache", "select_engine",
@@ -78,7 +78,7 @@ class AbstractEngine(ABC):
 
 
 class NumpyEngine(AbstractEngine):
-    """RK4 on NumPy arrays, structure of arrays, with :func:`~symdyn.backends.parametric_rhs`."""
+    """RK4 on NumPy arrays, structure of arrays, with :func:`~symdyn.numeric.parametric_rhs`."""
 
     name = "numpy"
 
@@ -120,12 +120,12 @@ class NumpyEngine(AbstractEngine):
 
 
 class KernelEngine(AbstractEngine):
-    """The compiled batch kernel (:class:`~symdyn.codegen.batch.BatchKernel`, fast build)."""
+    """The compiled batch kernel (:class:`~symdyn.compiled.batch.BatchKernel`, fast build)."""
 
     name = "batch-c"
 
     def __init__(self, model: Model, n_threads: int = 1) -> None:
-        from ..codegen.batch import BatchKernel
+        from ..compiled.batch import BatchKernel
 
         if TIME in model.f.free_symbols:
             raise CampaignError(
@@ -182,7 +182,7 @@ def select_engine(model: Model, backend: Backend = "auto", n_threads: int = 1) -
         raise CampaignError(f"backend must be 'auto', 'c' or 'numpy', not {backend!r}")
     if backend == "numpy":
         return NumpyEngine(model)
-    from ..codegen.compile import CompileError, CompilerNotFoundError
+    from ..compiled.compile import CompileError, CompilerNotFoundError
 
     try:
         return KernelEngine(model, n_threads=n_threads)

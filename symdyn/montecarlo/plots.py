@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import CampaignError, NonFiniteError, OutputError, ShapeError
 from ..files import save_figure, writable_file
-from ..trajectory import _pyplot
+from ..simulation.trajectory import _pyplot
 from .stats import Ellipse, constant_value, footprint_ellipses
 
 if TYPE_CHECKING:

@@ -5,7 +5,7 @@ The batch advances in segments of :data:`SEGMENT` steps on the fixed grid ``t_k 
 batch). After each segment the event function is evaluated on every grid point of every
 trajectory still running; a trajectory whose event function crosses zero between ``t_k`` and
 ``t_k+1`` stops there, its crossing located on the cubic Hermite interpolant of that step
-(:func:`symdyn.events.locate_crossings`, errors of the order of RK4's), and leaves the batch.
+(:func:`symdyn.model.events.locate_crossings`, errors of the order of RK4's), and leaves the batch.
 
 Each sample ends with one status (:data:`STATUS`):
 
@@ -27,8 +27,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..events import Event, crossing_steps, event_function, locate_crossings
-from ..model import TIME
+from ..model.events import Event, crossing_steps, event_function, locate_crossings
+from ..model.model import TIME
 from .engines import AbstractEngine, Segment
 
 __all__ = ["SEGMENT", "STATUS", "Outcome", "propagate"]

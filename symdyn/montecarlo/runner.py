@@ -38,15 +38,15 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .. import __version__
+from .._version import __version__
 from ..checks import count
 from ..codegen.header import model_hash
-from ..constraints import check_param_rows
 from ..errors import CampaignError, CampaignInterrupted, OutputError
 from ..files import writable_folder
-from ..model import Model
-from ..registry import load_model
-from ..simulate import time_grid
+from ..model.constraints import check_param_rows
+from ..model.model import Model
+from ..model.registry import load_model
+from ..simulation.simulate import time_grid
 from .engines import AbstractEngine, Backend, select_engine
 from .propagate import STATUS, propagate
 from .spec import Spec, load_spec

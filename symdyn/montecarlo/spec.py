@@ -76,7 +76,7 @@ from .distributions import (
 from .seeds import check_seed, target_key, uniforms
 
 if TYPE_CHECKING:  # only the annotations need the model
-    from ..model import Model
+    from ..model.model import Model
 
 __all__ = [
     "AbstractDistribution",
@@ -512,7 +512,7 @@ def _spec_path(source: str | os.PathLike[str]) -> Path:
     path = Path(source)
     if path.exists() or path.suffix or len(path.parts) != 1:
         return path
-    from ..registry import builtin_models_dir
+    from ..model.registry import builtin_models_dir
 
     builtin = builtin_models_dir() / f"{path.name}.toml"
     return builtin if builtin.is_file() else path

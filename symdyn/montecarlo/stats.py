@@ -50,7 +50,7 @@ _COLLINEAR_TOL = 1e-12
 #: A value fixed by a terminal event (h at parachute deployment) is the cubic Hermite
 #: interpolant at the located crossing, ``x0 + h01 (x1 - x0) + dt (h10 f0 + h11 f1)``. It is
 #: off the exact value by half an ulp (the last addition) plus about 8 eps |dx|, dx the step's
-#: change of x: the crossing's bracket is 4 eps of the step wide (symdyn.events) and the
+#: change of x: the crossing's bracket is 4 eps of the step wide (symdyn.model.events) and the
 #: correction terms round by a few eps of their size. Two samples then differ by at most
 #: eps |x| + 16 eps |dx|: one ulp or two when a step changes x by a small fraction of x (h: 15 m
 #: of 10 km in a 0.1 s step; the README's 10 000-sample campaign spreads by one ulp, 0.82 eps

@@ -2,15 +2,16 @@
 
 Two rendered files, ``<model>_batch.c`` and ``<model>_batch.h``, hold one function
 ``<model>_batch_rk4`` (documented in the header) that advances N trajectories of
-``x' = f(t, x, u, p)`` by the classical fixed-step RK4 of :mod:`symdyn.integrators` (the same
+``x' = f(t, x, u, p)`` by the classical fixed-step RK4 of :mod:`symdyn.simulation.integrators` (the
+same
 tableau, the same order of operations), every parameter a per-trajectory runtime value. The
 layout is structure of arrays (component ``j`` of trajectory ``i`` at ``[j*N + i]``); blocks of
 :data:`BLOCK` trajectories are the unit of vectorisation and of work per thread.
-:mod:`symdyn.codegen.batch` compiles and runs it from NumPy.
+:mod:`symdyn.compiled.batch` compiles and runs it from NumPy.
 
-Build flags (both sets are passed after :data:`symdyn.codegen.compile.WARNING_FLAGS`):
+Build flags (both sets are passed after :data:`symdyn.codegen.build_flags.WARNING_FLAGS`):
 
-- :data:`STRICT_FLAGS`, the reference: :data:`symdyn.codegen.compile.STRICT_FLAGS` (``-O2``,
+- :data:`STRICT_FLAGS`, the reference: :data:`symdyn.codegen.build_flags.STRICT_FLAGS` (``-O2``,
   IEEE semantics, no FMA contraction), no OpenMP: scalar libm, one thread.
 - :func:`fast_flags`: ``-O3 -fopenmp`` (``omp simd`` loops, threads), ``-fno-math-errno``
   (``sin``/``cos`` must not write ``errno`` to be vectorised, and ``sqrt`` becomes one
@@ -41,13 +42,13 @@ from collections.abc import Mapping
 from functools import cache
 from pathlib import Path
 
-from symdyn.codegen.compile import STRICT_FLAGS as _COMPILE_STRICT_FLAGS
+from symdyn.codegen.build_flags import STRICT_FLAGS as _COMPILE_STRICT_FLAGS
 from symdyn.codegen.render import render
 from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.errors import TableauError
-from symdyn.integrators.explicit import RK4
-from symdyn.integrators.tableau import ButcherTableau
-from symdyn.model import Model
+from symdyn.model.model import Model
+from symdyn.simulation.integrators.explicit import RK4
+from symdyn.simulation.integrators.tableau import ButcherTableau
 
 from .printer import RhsCode, rhs_code
 
@@ -132,7 +133,7 @@ def _stages(tableau: ButcherTableau) -> list[dict[str, object]]:
     """The stages as the template writes them: one slope buffer, stages chained.
 
     The non-zero coefficients of the tableau's ``explicit_stages`` and ``weights``, in the
-    order of operations of :func:`symdyn.integrators.explicit_step`.
+    order of operations of :func:`symdyn.simulation.integrators.explicit_step`.
     """
     stages = tableau.explicit_stages
     for i, stage in enumerate(stages):
@@ -176,7 +177,7 @@ def build(
 ) -> list[GeneratedFile]:
     """The kernel's source and header for ``model``; ``params`` are recorded as defaults.
 
-    ``params`` are the checked values (:meth:`~symdyn.model.Model.param_values`), or None for
+    ``params`` are the checked values (:meth:`~symdyn.model.model.Model.param_values`), or None for
     the model's defaults; the kernel takes every parameter at run time either way.
     """
     values = model.param_values(params)

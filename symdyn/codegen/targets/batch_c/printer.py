@@ -31,7 +31,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 
 from symdyn.errors import UnsupportedExpressionError
-from symdyn.model import TIME, Model
+from symdyn.model.model import TIME, Model
 
 __all__ = ["BatchCPrinter", "RhsCode", "UnsupportedExpressionError", "c_names", "rhs_code"]
 

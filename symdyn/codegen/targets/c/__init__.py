@@ -10,7 +10,7 @@ the C, which goes verbatim into two rendered files next to a third one of symdyn
   ``_N_STEPS``, CasADi's declarations and ``<model>_info()``;
 - ``<model>_meta.c``: the names of states, inputs and parameters and the default ``p``.
 
-:mod:`symdyn.codegen.casadi_c` compiles the files and loads the functions back into Python.
+:mod:`symdyn.compiled.casadi_c` compiles the files and loads the functions back into Python.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from symdyn.codegen.header import model_hash, source_label
 from symdyn.codegen.render import render
 from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.errors import ModelError
-from symdyn.model import TIME, Model
+from symdyn.model.model import TIME, Model
 
 from .functions import build_functions
 from .zoh import CLOSED_FORM_ULPS, MAX_SQUARINGS, SymbolicZoh

@@ -7,7 +7,8 @@ order of ``f(t, x, u, p)``:
 - ``<model>_jac(t, x, u, p) -> (A, B)``, CasADi's Jacobians of the translated ``f``;
 - ``<model>_rk4_step(t, x, u, p, dt) -> x_next``: the classical RK4 step, ``u`` held over the
   step, stages at ``t``, ``t + dt/2`` (twice) and ``t + dt``, built from the tableau
-  :data:`symdyn.integrators.RK4` by :func:`symdyn.integrators.explicit_step` (the stage loop
+  :data:`symdyn.simulation.integrators.RK4` by :func:`symdyn.simulation.integrators.explicit_step`
+  (the stage loop
   of the interpreted steppers);
 - ``<model>_trajectory(x0, U, p, dt) -> X``: :data:`N_STEPS` RK4 steps from ``t = 0``
   (``mapaccum`` of the step; ``U[:, k]`` held over step ``k``, ``X[:, k]`` the state at
@@ -25,10 +26,10 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from symdyn.backends.casadi import casadi_symbols, to_casadi
 from symdyn.errors import UntranslatableError
-from symdyn.integrators import RK4, explicit_step
-from symdyn.model import Model
+from symdyn.model.model import Model
+from symdyn.numeric.casadi import casadi_symbols, to_casadi
+from symdyn.simulation.integrators import RK4, explicit_step
 
 from .zoh import SymbolicZoh, symbolic_zoh, zoh_function
 
@@ -77,7 +78,7 @@ def build_functions(model: Model, *, n_steps: int = N_STEPS) -> CFunctions:
     )  # fmt: skip
 
     # mapaccum feeds output 0 back into input 0, so the state comes first; t_k = k dt is
-    # computed, not accumulated, as in symdyn.integrators.integrate_fixed. p and dt are
+    # computed, not accumulated, as in symdyn.simulation.integrators.integrate_fixed. p and dt are
     # the same in every step (CasADi repeats them); an empty p is left out, because
     # CasADi 3.8.2 writes the repetition of an empty matrix as casadi_copy(0, 0, 0 + i*0),
     # an integer passed as a pointer, which compilers reject.

@@ -1,7 +1,7 @@
 """The zero-order hold of a model at its first operating point as a CasADi Function of (p, dt).
 
-The exact ZOH (:func:`~symdyn.linearize.linearize_symbolic`, then
-:func:`~symdyn.discretize.discretize_linearization` with a positive symbol ``dt``) is exact
+The exact ZOH (:func:`~symdyn.linear.linearize.linearize_symbolic`, then
+:func:`~symdyn.linear.discretize.discretize_linearization` with a positive symbol ``dt``) is exact
 in sympy but not in doubles: the quadrotor's ``Bd`` holds
 ``g l m^3 (e^{-x} - 1 + x - x^2/2) / (D^3 Iy)`` with ``x = D dt / m``, whose terms cancel to
 about ``x^3 / 6`` of their size. Evaluated as written it loses 7 digits at ``dt = 1e-4`` and is
@@ -15,7 +15,7 @@ squaring (the same ``A(p)``, ``B(p)``, at runtime). Both parts are computed in e
 Whether a closed form is attempted at all is decided by the structure of ``M`` alone, never by
 how long sympy takes (a wall-clock limit would make the generated file depend on the machine
 that generated it): only when every independent block of ``M`` is nilpotent or triangular
-under a permutation (:func:`~symdyn.expm.expm_plan`), whose exponentials sympy forms in
+under a permutation (:func:`~symdyn.linear.expm.expm_plan`), whose exponentials sympy forms in
 polynomial time. A block with a cycle (``mars_entry``'s coupled ``h, V, gamma``) would need the
 eigenvalues of a symbolic matrix; there every entry comes from the series.
 """
@@ -28,12 +28,12 @@ from typing import Any
 
 import sympy as sp
 
-from symdyn.backends.casadi import CasadiSymbols, to_casadi
-from symdyn.discretize import Discretization, discretize_linearization
 from symdyn.errors import NoClosedFormError, UntranslatableError
-from symdyn.expm import expm_plan
-from symdyn.linearize import Linearization, linearize_symbolic
-from symdyn.model import Model, OperatingPoint
+from symdyn.linear.discretize import Discretization, discretize_linearization
+from symdyn.linear.expm import expm_plan
+from symdyn.linear.linearize import Linearization, linearize_symbolic
+from symdyn.model.model import Model, OperatingPoint
+from symdyn.numeric.casadi import CasadiSymbols, to_casadi
 
 __all__ = ["CLOSED_FORM_ULPS", "CLOSED_FORM_METHODS", "SymbolicZoh", "symbolic_zoh", "zoh_function"]
 
@@ -46,7 +46,7 @@ TAYLOR_DEGREE = 16
 #: Squarings available; beyond ``|M dt|_1 > THETA 2^MAX_SQUARINGS`` the series entries are NaN.
 MAX_SQUARINGS = 40
 
-#: The exact methods of :func:`~symdyn.expm.expm_plan` with which a closed form is attempted.
+#: The exact methods of :func:`~symdyn.linear.expm.expm_plan` with which a closed form is attempted.
 CLOSED_FORM_METHODS = frozenset({"nilpotent", "triangular"})
 
 #: The time step of the symbolic ZOH.

@@ -29,9 +29,9 @@ from sympy.printing.precedence import PRECEDENCE
 from symdyn.codegen.render import render
 from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.errors import UndeclaredSymbolError, UnsupportedExpressionError
-from symdyn.integrators import RK4
-from symdyn.integrators.tableau import ButcherTableau
-from symdyn.model import TIME, Model
+from symdyn.model.model import TIME, Model
+from symdyn.simulation.integrators import RK4
+from symdyn.simulation.integrators.tableau import ButcherTableau
 
 __all__ = ["TARGET", "NumPyModulePrinter", "UnsupportedExpressionError", "build"]
 
@@ -188,7 +188,7 @@ def _singular_checks(printer: _Printer, model: Model) -> tuple[_Block, dict[str,
 
 
 def _step_lines(tableau: ButcherTableau) -> list[str]:
-    """The body of the generated step: :func:`symdyn.integrators.explicit_step` as text.
+    """The body of the generated step: :func:`symdyn.simulation.integrators.explicit_step` as text.
 
     Stage ``i`` is ``k<i+1> = f(t + c_i * dt, x + a_ij * dt * k<j+1> + ..., u, p)`` and the
     step ``x + dt * (b_0 * k1 + ...)``, the zero coefficients left out and no factor 1

@@ -1,0 +1,6 @@
+"""The linear stage: from ``f`` to A, B, their exponentials and discrete maps.
+
+:mod:`.trim` finds operating points, :mod:`.linearize` gives A and B (exact Jacobians),
+:mod:`.expm` the matrix exponential (numeric and exact), :mod:`.discretize` Ad, Bd (ZOH, FOH,
+Euler), :mod:`.lti` closed-form responses and :mod:`.accuracy` how far the linearisation holds.
+"""

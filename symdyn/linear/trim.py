@@ -1,0 +1,338 @@
+"""Trim: inputs (and optionally some states) that make the state derivatives vanish.
+
+``trim(model, x={...}, free_states=[...])`` solves ``f(x, u) = 0`` for the inputs and the
+named free states, the other states held at given values (0 by default). Where the equations
+are linear in the unknowns, sympy solves them exactly and symbolically in the parameters (the
+quadrotor's hover gives ``T_i = m g / 4``); otherwise scipy's bounded least squares does. The
+choice is made by that structure alone, never by how long sympy takes, so a trim is the same
+on every machine; sympy's ``solve`` on nonlinear equations is used only when asked for
+(``method="symbolic"``), under a time guard that raises rather than changes the answer.
+Unknowns that the equations leave free (the point-mass spacecraft's opposing thrusters) are
+set to their lower bound, the least actuation.
+
+There is no silent failure: inconsistent equations (no trim exists), a trim that needs an
+input outside its bounds (a one-sided thruster pushing back), or a numeric search that does
+not converge each raise :class:`~symdyn.errors.TrimError` with the reason.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import sympy as sp
+from scipy.optimize import least_squares
+
+from .. import _budget
+from .._budget import check_budget
+from ..errors import ModelError, TrimError, UnknownMethodError
+from ..model.model import TIME, Model, OperatingPoint
+from ..model.operating_point import PointValues, resolve_point
+
+__all__ = ["Trim", "trim"]
+
+#: A trim is accepted when ``max |f| <= RESIDUAL_TOLERANCE * (1 + max |x|, |u|)``.
+RESIDUAL_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class Trim:
+    """A trimmed operating point.
+
+    Attributes
+    ----------
+    model : str
+    x, u : dict of str to float
+        Every state and input at the trim, at the parameter values used.
+    params : dict of str to float
+    method : {"symbolic", "numeric"}
+    residual : float
+        ``max |f|`` over the rows that were required to vanish, evaluated independently of
+        the solver.
+    expressions : dict of str to sympy expression, or None
+        The solved unknowns in closed form (symbolic in the parameters), when sympy found them.
+    at_lower_bound : tuple of str
+        Unknowns the equations left free, set to their lower bound (or 0 if unbounded).
+    """
+
+    model: str
+    x: Mapping[str, float]
+    u: Mapping[str, float]
+    params: Mapping[str, float]
+    method: Literal["symbolic", "numeric"]
+    residual: float
+    expressions: Mapping[str, sp.Expr] | None = None
+    at_lower_bound: tuple[str, ...] = ()
+
+    @property
+    def x0(self) -> np.ndarray:
+        """The trimmed states as an array, in the model's order."""
+        return np.array(list(self.x.values()))
+
+    @property
+    def u0(self) -> np.ndarray:
+        """The trimmed inputs as an array, in the model's order."""
+        return np.array(list(self.u.values()))
+
+    def operating_point(self, name: str = "trim", description: str = "") -> OperatingPoint:
+        """The trim as an :class:`OperatingPoint`, in closed form where it was solved so."""
+        exprs = dict(self.expressions or {})
+        x = {n: exprs.get(n, v) for n, v in self.x.items()}
+        u = {n: exprs.get(n, v) for n, v in self.u.items()}
+        return OperatingPoint(name, x, u, description)
+
+
+def _unknowns(
+    model: Model, free_states: Sequence[str], free_inputs: Sequence[str] | None
+) -> list[sp.Symbol]:
+    inputs = list(model.input_names if free_inputs is None else free_inputs)
+    for name, pool, what in ((free_states, model.state_names, "state"),
+                             (inputs, model.input_names, "input")):  # fmt: skip
+        bad = [n for n in name if n not in pool]
+        if bad:
+            raise ModelError(
+                f"model {model.name!r} has no {what} {', '.join(map(repr, bad))}; "
+                f"its {what}s are {', '.join(pool) or 'none'}"
+            )
+    unknowns = [model.symbol(n) for n in (*free_states, *inputs)]
+    if not unknowns:
+        raise ModelError("nothing to trim: give free inputs or free states")
+    return unknowns
+
+
+def _bounds(model: Model, unknowns: list[sp.Symbol], params: Mapping[str, float]):
+    lower, upper = model.input_bounds(params)
+    lo = {s: -np.inf for s in unknowns}
+    hi = {s: np.inf for s in unknowns}
+    for sym, a, b in zip(model.u, lower, upper):
+        if sym in lo:
+            lo[sym], hi[sym] = float(a), float(b)
+    return lo, hi
+
+
+def _is_linear(eqs: list[sp.Expr], unknowns: list[sp.Symbol]) -> bool:
+    try:
+        sp.linear_eq_to_matrix(eqs, unknowns)
+    except (ValueError, sp.polys.polyerrors.PolynomialError):  # sympy's NonlinearError
+        return False
+    return True
+
+
+def _solve_symbolic(
+    eqs: list[sp.Expr], unknowns: list[sp.Symbol], linear: bool
+) -> list[dict[sp.Symbol, sp.Expr]]:
+    """All solutions as dicts (for a linear system, an empty answer is proof there is none)."""
+    if linear:
+        return [dict(zip(unknowns, sol)) for sol in sp.linsolve(eqs, unknowns)]
+    return sp.solve(eqs, unknowns, dict=True)
+
+
+def _fill_free(
+    solution: dict[sp.Symbol, sp.Expr],
+    unknowns: list[sp.Symbol],
+    lo: Mapping[sp.Symbol, float],
+) -> tuple[dict[sp.Symbol, sp.Expr], list[sp.Symbol]]:
+    # Unknowns sympy leaves free (parametric families) take their lower bound: least effort.
+    free = [s for s in unknowns if s not in solution or solution[s] == s]
+    free += [s for s in unknowns if any(s in v.free_symbols for v in solution.values())]
+    free = list(dict.fromkeys(free))
+    fill = {s: sp.Rational(repr(lo[s])) if np.isfinite(lo[s]) else sp.Integer(0) for s in free}
+    filled = {s: sp.simplify(solution.get(s, s).xreplace(fill)) for s in unknowns}
+    return filled, free
+
+
+def trim(
+    model: Model,
+    at: str | None = None,
+    *,
+    x: PointValues | None = None,
+    u: PointValues | None = None,
+    free_states: Sequence[str] = (),
+    free_inputs: Sequence[str] | None = None,
+    rows: Sequence[str] | None = None,
+    params: Mapping[str, Any] | None = None,
+    method: Literal["auto", "symbolic", "numeric"] = "auto",
+    budget: float | None = 10.0,
+) -> Trim:
+    """Inputs (and free states) with ``f = 0``: symbolically where sympy can, else numerically.
+
+    Parameters
+    ----------
+    model : Model
+    at : str, optional
+        Operating point whose values fix the states (and start the numeric search).
+    x, u : mapping of name to value, optional
+        Values of the fixed states (and initial guesses of the unknowns); states and inputs
+        not given are 0.
+    free_states : sequence of str
+        States solved for as well (e.g. the pitch angle of a quadrotor in forward flight).
+    free_inputs : sequence of str, optional
+        The inputs solved for; all by default, the others held at their given values.
+    rows : sequence of str, optional
+        States whose derivative must vanish; all by default. The bicycle can only trim its
+        heading: ``rows=["theta"]``.
+    params : mapping of str to float, optional
+        Parameter values (checked) for the bounds check and the numeric search.
+    method : {"auto", "symbolic", "numeric"}
+        ``"auto"``: sympy where the equations are linear in the unknowns, scipy otherwise.
+        ``"symbolic"``: sympy in every case (``solve`` for nonlinear equations).
+    budget : float or None
+        Seconds allowed for a symbolic solve (``None``: no limit). Running past it raises
+        :class:`~symdyn.errors.SymbolicBudgetExceeded`; it never switches methods.
+
+    Returns
+    -------
+    Trim
+
+    Raises
+    ------
+    TrimError
+        No trim exists, a trim needs inputs outside their bounds, or none was found.
+    SymbolicBudgetExceeded
+        A symbolic solve ran past ``budget``.
+    UnknownMethodError
+        ``method`` is not one of the three.
+
+    Examples
+    --------
+    >>> from symdyn import load_model
+    >>> trim(load_model("quadrotor")).expressions["T1"]
+    g*m/4
+    """
+    values = model.param_values(params)
+    psubs = {sp.Symbol(k): sp.Float(v) for k, v in values.items()}
+    x_fixed, u_fixed = resolve_point(model, at, x, u, default=0, exact=True)
+    unknowns = _unknowns(model, free_states, free_inputs)
+    row_names = list(model.state_names if rows is None else rows)
+    bad_rows = [r for r in row_names if r not in model.state_names]
+    if bad_rows:
+        raise ModelError(f"rows {bad_rows} are not states of {model.name!r}")
+    fixed = {model.symbol(n): v for n, v in {**x_fixed, **u_fixed}.items()}
+    for s in unknowns:
+        fixed.pop(s)
+    eqs = [model.f[model.state_names.index(r)].xreplace({**fixed, TIME: 0}) for r in row_names]
+    stuck = [
+        f"d({r})/dt = {e}"
+        for r, e in zip(row_names, eqs)
+        if not (e.free_symbols & set(unknowns)) and sp.simplify(e.xreplace(psubs)) != 0
+    ]
+    if stuck:
+        raise TrimError(
+            f"no trim of {model.name!r}: {', '.join(stuck)} does not depend on the unknowns "
+            f"({', '.join(map(str, unknowns))}) and is not zero; leave such states out with "
+            "rows=[...] (e.g. positions in steady flight) or free more states"
+        )
+    eqs = [e for e in eqs if e.free_symbols & set(unknowns)]
+    lo, hi = _bounds(model, unknowns, values)
+    guess = {s: float(sp.sympify({**x_fixed, **u_fixed}[str(s)]).xreplace(psubs)) for s in unknowns}
+
+    solved: dict[sp.Symbol, sp.Expr] | None = None
+    free: list[sp.Symbol] = []
+    used: Literal["symbolic", "numeric"] = "numeric"
+    if method not in ("auto", "symbolic", "numeric"):
+        raise UnknownMethodError(
+            f"unknown trim method {method!r}; valid methods are: auto, symbolic, numeric"
+        )
+    seconds = check_budget(budget)
+    linear = _is_linear(eqs, unknowns)
+    if method == "symbolic" or (method == "auto" and linear):
+        solutions = _budget.run_within_budget(
+            lambda: _solve_symbolic(eqs, unknowns, linear),
+            seconds,
+            f"symbolic trim of {model.name!r}",
+            "trim(..., method='numeric')",
+        )
+        if linear and not solutions:
+            raise TrimError(
+                f"no trim of {model.name!r} exists: f = 0 has no solution for "
+                f"{', '.join(map(str, unknowns))} (the equations are inconsistent, e.g. a net "
+                "force no combination of the inputs can cancel)"
+            )
+        candidates = []
+        for sol in solutions:
+            filled, free_here = _fill_free(sol, unknowns, lo)
+            num = {s: complex(v.xreplace(psubs).evalf()) for s, v in filled.items()}
+            if any(abs(c.imag) > 1e-12 for c in num.values()):
+                continue
+            candidates.append((filled, free_here, {s: c.real for s, c in num.items()}))
+        feasible = [c for c in candidates if _within(c[2], lo, hi)]
+        if candidates and not feasible:
+            raise TrimError(_bounds_message(model, candidates[0][2], lo, hi))
+        if feasible:
+            filled, free, numbers = min(
+                feasible, key=lambda c: sum((c[2][s] - guess[s]) ** 2 for s in unknowns)
+            )
+            solved, used = filled, "symbolic"
+        elif method == "symbolic":
+            raise TrimError(
+                f"sympy found no closed-form trim of {model.name!r}; use method='numeric'"
+            )
+    if solved is None:
+        numbers = _solve_numeric(model, eqs, unknowns, psubs, guess, lo, hi)
+    else:
+        numbers = {s: float(v.xreplace(psubs)) for s, v in solved.items()}
+
+    point = {n: float(v.xreplace(psubs)) for n, v in {**x_fixed, **u_fixed}.items()}
+    point.update({str(s): float(numbers[s]) for s in unknowns})
+    xt = {n: point[n] for n in model.state_names}
+    ut = {n: point[n] for n in model.input_names}
+    f = model.evaluate(xt, ut, params=values)
+    residual = float(max((abs(f[model.state_names.index(r)]) for r in row_names), default=0.0))
+    scale = 1.0 + max(map(abs, point.values()), default=0.0)
+    if residual > RESIDUAL_TOLERANCE * scale:
+        raise TrimError(f"trim of {model.name!r} left a residual max|f| = {residual:.3g}")
+    return Trim(
+        model.name, xt, ut, values, used, residual,
+        {str(s): v for s, v in solved.items()} if solved is not None else None,
+        tuple(str(s) for s in free),
+    )  # fmt: skip
+
+
+def _within(numbers: Mapping[sp.Symbol, float], lo, hi) -> bool:
+    tol = 1e-12
+    return all(lo[s] - tol * (1 + abs(v)) <= v <= hi[s] + tol * (1 + abs(v))
+               for s, v in numbers.items())  # fmt: skip
+
+
+def _bounds_message(model: Model, numbers, lo, hi) -> str:
+    bad = [
+        f"{s} = {v:.6g} {'<' if v < lo[s] else '>'} {lo[s] if v < lo[s] else hi[s]:g}"
+        for s, v in numbers.items()
+        if not _within({s: v}, lo, hi)
+    ]
+    return (
+        f"the trim of {model.name!r} would violate the input bounds: {', '.join(bad)} "
+        "(a one-sided actuator cannot provide it)"
+    )
+
+
+def _solve_numeric(model, eqs, unknowns, psubs, guess, lo, hi) -> dict[sp.Symbol, float]:
+    residual = sp.lambdify([unknowns], [e.xreplace(psubs) for e in eqs], "numpy", cse=True)
+    x0 = np.array([guess[s] for s in unknowns])
+    lower = np.array([lo[s] for s in unknowns])
+    upper = np.array([hi[s] for s in unknowns])
+    x0 = np.clip(x0, lower, upper)
+    if not eqs:
+        return dict(zip(unknowns, x0))
+
+    def fun(z: np.ndarray) -> np.ndarray:
+        return np.asarray(residual(z), dtype=float)
+
+    def solve(lb: np.ndarray, ub: np.ndarray, start: np.ndarray):
+        return least_squares(fun, start, bounds=(lb, ub), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+
+    result = solve(lower, upper, x0)
+    scale = 1.0 + float(np.max(np.abs(result.x), initial=0.0))
+    if np.max(np.abs(result.fun), initial=0.0) <= RESIDUAL_TOLERANCE * scale:
+        return dict(zip(unknowns, result.x))
+    free = solve(np.full_like(lower, -np.inf), np.full_like(upper, np.inf), x0)
+    scale = 1.0 + float(np.max(np.abs(free.x), initial=0.0))
+    if np.max(np.abs(free.fun), initial=0.0) <= RESIDUAL_TOLERANCE * scale:
+        raise TrimError(_bounds_message(model, dict(zip(unknowns, free.x)), lo, hi))
+    raise TrimError(
+        f"no trim of {model.name!r} found: the best point leaves max|f| = "
+        f"{np.max(np.abs(result.fun)):.3g}; no trim may exist here, or try another starting "
+        "point (x=..., u=...)"
+    )

@@ -1,0 +1,127 @@
+"""Resolving an operating point from a name and/or values for named states and inputs.
+
+Shared by linearisation and trim: ``at="hover"`` takes a model's named point, ``x`` and ``u``
+give values by name (on top of the named point, or on their own, when they must name every
+state and input), and sequences in declaration order are accepted too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from ..errors import ModelError, NonFiniteError, ShapeError
+from .model import Model
+
+__all__ = ["PointValues", "resolve_point"]
+
+PointValues = Mapping[str, Any] | Sequence[Any] | np.ndarray
+
+
+def _as_mapping(
+    values: PointValues | None, names: tuple[str, ...], what: str, model: Model
+) -> dict[str, Any]:
+    if values is None:
+        return {}
+    if isinstance(values, Mapping):
+        unknown = [k for k in values if k not in names]
+        if unknown:
+            raise ModelError(
+                f"model {model.name!r} has no {what} {', '.join(map(repr, unknown))}; "
+                f"its {what}s are {', '.join(names) or 'none'}"
+            )
+        return dict(values)
+    if isinstance(values, np.ndarray) and values.ndim != 1:
+        raise ShapeError(f"{what} values must be a 1-D sequence, got shape {values.shape}")
+    seq = values.tolist() if isinstance(values, np.ndarray) else list(values)
+    if len(seq) != len(names):
+        raise ShapeError(
+            f"model {model.name!r} has {len(names)} {what}s {list(names)}, got {len(seq)} values"
+        )
+    return dict(zip(names, seq))
+
+
+def _check_value(name: str, value: Any, exact: bool) -> sp.Expr:
+    if isinstance(value, str) or isinstance(value, bool):
+        raise ModelError(f"value of {name!r} must be a number or expression, not {value!r}")
+    if exact and isinstance(value, float | np.floating) and np.isfinite(value):
+        # 5.0 -> 5 and 0.1 -> 1/10, so that symbolic results stay exact
+        value = sp.Rational(repr(float(value)))
+    expr = sp.sympify(value)
+    if expr.is_number and expr.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+        raise NonFiniteError(f"value of {name!r} is not finite: {value!r}")
+    if expr.is_number and not expr.is_real:
+        raise ModelError(f"value of {name!r} must be real, got {value!r}")
+    return expr
+
+
+def resolve_point(
+    model: Model,
+    at: str | None = None,
+    x: PointValues | None = None,
+    u: PointValues | None = None,
+    *,
+    default: float | None = None,
+    exact: bool = False,
+) -> tuple[dict[str, sp.Expr], dict[str, sp.Expr]]:
+    """The values of every state and input at an operating point, as sympy expressions.
+
+    Parameters
+    ----------
+    model : Model
+    at : str, optional
+        Name of one of the model's operating points, the base of the point.
+    x, u : mapping of name to value, or sequence in declaration order, optional
+        Values (numbers or expressions of parameters) that set or override the base.
+    default : float, optional
+        Value of the states and inputs neither ``at`` nor ``x``/``u`` give; when omitted,
+        every state and input must be given.
+    exact : bool
+        Turn floats into the exact rationals of their decimal form (``0.1 -> 1/10``), for
+        symbolic work.
+
+    Returns
+    -------
+    x0, u0 : dict of str to sympy expression
+
+    Raises
+    ------
+    ModelError
+        Unknown operating point or name, or a missing value.
+    ShapeError
+        A sequence of the wrong length.
+    """
+    xs = _as_mapping(x, model.state_names, "state", model)
+    us = _as_mapping(u, model.input_names, "input", model)
+    base_x: dict[str, Any] = {}
+    base_u: dict[str, Any] = {}
+    if at is not None:
+        op = model.operating_point(at)
+        base_x, base_u = dict(op.x), dict(op.u)
+    elif default is not None:
+        base_x = dict.fromkeys(model.state_names, default)
+        base_u = dict.fromkeys(model.input_names, default)
+    x0 = {**base_x, **xs}
+    u0 = {**base_u, **us}
+    missing = [n for n in model.state_names if n not in x0]
+    missing += [n for n in model.input_names if n not in u0]
+    if missing:
+        points = ", ".join(op.name for op in model.operating_points) or "none"
+        raise ModelError(
+            f"model {model.name!r}: no value for {', '.join(missing)}; give an operating point "
+            f"(at=..., the model has: {points}) or values for every state and input"
+        )
+    x0 = {n: _check_value(n, x0[n], exact) for n in model.state_names}
+    u0 = {n: _check_value(n, u0[n], exact) for n in model.input_names}
+    allowed = frozenset(model.p)
+    for name, value in {**x0, **u0}.items():
+        extra = value.free_symbols - allowed
+        if extra:
+            raise ModelError(
+                f"value of {name!r} may depend on parameters only, but holds "
+                f"{', '.join(sorted(map(str, extra)))}"
+            )
+    return x0, u0

@@ -1,0 +1,152 @@
+"""Declarations of a model's named quantities: states, inputs and parameters.
+
+Each declaration carries a name (a Python identifier, so that equations printed with it can be
+read back), a unit, a one-line description and, for LaTeX output, an optional LaTeX name. The
+sympy symbol of a declaration is created from its name with ``sympy.Symbol`` (never by parsing),
+so names that collide with sympy's built-ins (``I``, ``E``, ``S``, ``N``, ``O``, ``Q``,
+``gamma``, ...) are ordinary symbols here.
+"""
+
+from __future__ import annotations
+
+import keyword
+import math
+import numbers
+from dataclasses import dataclass
+
+import sympy as sp
+
+from ..errors import ModelError
+
+__all__ = ["State", "Input", "Parameter", "RESERVED_NAMES"]
+
+#: Names a state, input or parameter may not take: ``t`` is the time symbol of every model.
+RESERVED_NAMES: frozenset[str] = frozenset({"t"})
+
+
+def _check_name(name: object, what: str) -> None:
+    if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
+        raise ModelError(
+            f"{what} name {name!r} is not a valid identifier: use letters, digits and "
+            "underscores (e.g. 'f_xp' rather than 'f_x+'), so equations can be read back"
+        )
+    if name in RESERVED_NAMES:
+        raise ModelError(f"{what} name {name!r} is reserved for time; choose another name")
+
+
+@dataclass(frozen=True)
+class State:
+    """A state variable of a model.
+
+    Parameters
+    ----------
+    name : str
+        Identifier, e.g. ``"theta"``.
+    unit : str
+        Unit, e.g. ``"rad"``.
+    description : str
+        One line, e.g. ``"pitch angle (3-2-1 Euler)"``.
+    latex : str, optional
+        LaTeX name; sympy's default rendering of ``name`` when omitted.
+    """
+
+    name: str
+    unit: str = ""
+    description: str = ""
+    latex: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_name(self.name, "state")
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        """The sympy symbol of this state."""
+        return sp.Symbol(self.name)
+
+
+@dataclass(frozen=True)
+class Input:
+    """A control input of a model, with optional bounds.
+
+    Parameters
+    ----------
+    name : str
+        Identifier, e.g. ``"T1"``.
+    unit, description, latex : str
+        As for :class:`State`.
+    lower, upper : float or sympy expression of parameters, optional
+        Bounds of the input; ``None`` means unbounded. A one-sided thruster has ``lower=0``.
+    """
+
+    name: str
+    unit: str = ""
+    description: str = ""
+    latex: str | None = None
+    lower: float | sp.Expr | None = None
+    upper: float | sp.Expr | None = None
+
+    def __post_init__(self) -> None:
+        _check_name(self.name, "input")
+        for bound in (self.lower, self.upper):
+            # Strings are refused rather than parsed: sympify would run them as code.
+            ok = (
+                bound is None
+                or isinstance(bound, sp.Basic)
+                or (isinstance(bound, numbers.Real) and not isinstance(bound, bool))
+            )
+            if not ok:
+                raise ModelError(
+                    f"input {self.name!r}: a bound must be a number, a sympy expression of "
+                    f"parameters, or None (unbounded), not {bound!r}"
+                )
+            if isinstance(bound, numbers.Real) and not math.isfinite(bound):
+                raise ModelError(
+                    f"input {self.name!r}: bounds must be finite numbers or None (unbounded)"
+                )
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        """The sympy symbol of this input."""
+        return sp.Symbol(self.name)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A model parameter with a default value.
+
+    Parameters
+    ----------
+    name : str
+        Identifier, e.g. ``"m"``.
+    default : float
+        Default value; must be a finite real number.
+    unit, description, latex : str
+        As for :class:`State`.
+    positive : bool
+        Whether the value must be strictly positive (masses, lengths, gravity).
+    """
+
+    name: str
+    default: float
+    unit: str = ""
+    description: str = ""
+    latex: str | None = None
+    positive: bool = False
+
+    def __post_init__(self) -> None:
+        _check_name(self.name, "parameter")
+        if isinstance(self.default, bool) or not isinstance(self.default, (int, float)):
+            raise ModelError(
+                f"parameter {self.name!r}: default must be a real number, not {self.default!r}"
+            )
+        if not math.isfinite(self.default):
+            raise ModelError(f"parameter {self.name!r}: default {self.default!r} is not finite")
+        if self.positive and self.default <= 0:
+            raise ModelError(
+                f"parameter {self.name!r} must be positive, but its default is {self.default!r}"
+            )
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        """The sympy symbol of this parameter."""
+        return sp.Symbol(self.name)

@@ -1,0 +1,415 @@
+"""Simulation: a model, an initial state and an input law, stepped on a fixed time grid.
+
+:func:`simulate` runs the project's own fixed-step methods (``euler``, ``rk2``, ``rk4``,
+``backward-euler``, see :mod:`symdyn.simulation.integrators`) on the NumPy backend, or CasADi's
+integrators (``casadi-rk``, ``cvodes``, ``idas``, ``collocation``, see
+:mod:`symdyn.simulation.casadi_integrators`), on the same grid and returning the same
+:class:`~symdyn.simulation.trajectory.Trajectory`.
+
+Conventions:
+
+- the grid is ``t_k = k dt``, ``k = 0..K`` with ``K = t_final / dt``; a ``t_final`` that is
+  not a whole number of steps is an error (no silent partial step);
+- the input law is evaluated wherever the method evaluates ``f`` (RK4: at ``t_k``,
+  ``t_k + dt/2`` and ``t_k + dt``), on the stage state for closed-loop laws: the simulated
+  system is the continuous-time closed loop ``x' = f(t, x, sat(u(t, x)))``;
+- saturation to the model's input bounds is applied to every evaluation (one-sided thrusters
+  never push back); the result records, per grid time, which inputs were saturated, and a run
+  that was clipped warns once with :class:`SaturationWarning`;
+- a state that becomes non-finite stops the run with
+  :class:`~symdyn.errors.DivergenceError`, which for an explicit method names the stability
+  limit and the fastest mode of the model's Jacobian at the start.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from ..checks import positive_real, time_step
+from ..errors import DivergenceError, EventError, ModelError, ShapeError, TimeStepError
+from ..model.events import crossing_steps, event_function, locate_crossings
+from ..model.model import Model
+from ..model.operating_point import resolve_point
+from ..numeric.numpy import numpy_rhs
+from .inputs import AbstractInput, Saturated, as_input
+from .integrators import get_stepper, integrate_fixed, stiffness_hint
+from .trajectory import Trajectory
+
+__all__ = [
+    "CASADI_METHODS",
+    "HAND_WRITTEN_METHODS",
+    "SaturationWarning",
+    "simulate",
+    "time_grid",
+    "initial_state",
+]
+
+#: The project's own fixed-step methods.
+HAND_WRITTEN_METHODS: tuple[str, ...] = ("euler", "rk2", "rk4", "backward-euler")
+#: CasADi's integrators, on the same grid.
+CASADI_METHODS: tuple[str, ...] = ("casadi-rk", "cvodes", "idas", "collocation")
+
+
+class SaturationWarning(UserWarning):
+    """A simulation clipped its inputs to the model's bounds: the run is of the saturated system.
+
+    Emitted once per :func:`simulate` call; ``Trajectory.saturated`` says which input was
+    clipped at which grid time, ``Trajectory.u_saturated`` at how many.
+    """
+
+
+def _warn_saturation(traj: Trajectory) -> None:
+    """Warn, from simulate's caller, if any input of ``traj`` was clipped."""
+    counts = np.atleast_1d(traj.u_saturated)
+    if not counts.any():
+        return
+    hit = traj.saturated.reshape(-1, len(traj.input_names)).any(axis=0)
+    inputs = ", ".join(n for n, h in zip(traj.input_names, hit) if h)
+    if traj.is_batch:
+        runs = int(np.count_nonzero(counts))
+        where = (
+            f"in {runs} of {counts.size} runs, at up to {int(counts.max())} of {traj.t.size} "
+            "grid times"
+        )
+        see = "traj.u_saturated (per run) and traj.saturated (per grid time, run and input)"
+    else:
+        where = f"at {int(counts[0])} of {traj.t.size} grid times"
+        see = "traj.u_saturated and traj.saturated (per grid time and input)"
+    warnings.warn(
+        f"model {traj.model!r}: inputs clipped to their bounds {where} ({inputs}); the run is "
+        f"of the saturated system, not of the commanded law. Details: {see}",
+        SaturationWarning,
+        stacklevel=3,
+    )
+
+
+def time_grid(t_final: float, dt: float) -> tuple[np.ndarray, int]:
+    """The grid ``k dt``, ``k = 0..K``, and ``K``; ``t_final`` must be a whole number of steps.
+
+    Raises
+    ------
+    TimeStepError
+        ``dt <= 0``, ``t_final <= 0``, either non-finite, or ``t_final / dt`` not an integer
+        (to 1e-9 relative): choose ``dt = t_final / K``.
+    """
+    dt = time_step(dt)
+    t_final = positive_real(t_final, "t_final", error=TimeStepError)
+    steps = round(t_final / dt)
+    if steps < 1 or abs(steps * dt - t_final) > 1e-9 * t_final:
+        raise TimeStepError(
+            f"t_final = {t_final!r} is not a whole number of steps of dt = {dt!r} "
+            f"({t_final / dt:.6g} steps); symdyn takes no partial last step: use "
+            f"dt = {t_final / max(math.ceil(t_final / dt), 1):.6g} or t_final = {steps * dt:.6g}"
+        )
+    return np.arange(steps + 1) * dt, steps
+
+
+def initial_state(
+    model: Model,
+    x0: Mapping[str, float] | np.ndarray | list[float] | None,
+    at: str | None = None,
+    params: Mapping[str, Any] | None = None,
+) -> np.ndarray:
+    """The initial state as an array (n,) or (N, n): by name (others 0 or from ``at``) or full.
+
+    Raises
+    ------
+    ModelError
+        An unknown state name.
+    ShapeError, NonFiniteError
+        A wrong shape, or NaN or infinity.
+    """
+    if isinstance(x0, Mapping) or x0 is None:
+        xs, _ = resolve_point(model, at, dict(x0 or {}), None, default=0)
+        values = model.param_values(params)
+        subs = {sp.Symbol(k): v for k, v in values.items()}
+        return model.vector([float(xs[n].xreplace(subs)) for n in model.state_names], "x")
+    arr = np.asarray(x0, dtype=float)
+    if arr.ndim == 2:
+        if arr.shape[1] != model.n_states:
+            raise ShapeError(
+                f"a batch of initial states must have shape (N, {model.n_states}), got {arr.shape}"
+            )
+        for row in arr:
+            model.vector(row, "x")  # finiteness, per row
+        return arr
+    return model.vector(arr, "x")
+
+
+def _default_input(model: Model, u: Any, at: str | None, params: Mapping[str, Any] | None) -> Any:
+    if u is not None or at is None:
+        return u
+    _, u0 = model.operating_point_values(at, params)
+    return u0
+
+
+def simulate(
+    model: Model,
+    x0: Mapping[str, float] | np.ndarray | list[float] | None = None,
+    u: Any = None,
+    *,
+    t_final: float,
+    dt: float,
+    method: str = "rk4",
+    params: Mapping[str, Any] | None = None,
+    at: str | None = None,
+    saturate: bool = True,
+    post_step: Callable[[float, np.ndarray], np.ndarray] | None = None,
+    tolerance: float = 1e-10,
+    event: str | None = None,
+) -> Trajectory:
+    """Simulate ``x' = f(t, x, u)`` on the grid ``0, dt, ..., t_final``, or to a terminal event.
+
+    Parameters
+    ----------
+    model : Model
+    x0 : mapping of state name to value, array (n,), or batch (N, n)
+        Initial state; named states not given start at 0, or at operating point ``at``.
+    u : input specification, optional
+        Anything :func:`symdyn.simulation.inputs.as_input` accepts: an input law (open loop,
+        sampled,
+        an expression of t and the states, linear feedback, a callable ``fn(t)``), a mapping
+        ``{name: expression}``, or constants. Default: the operating point's ``u0`` when
+        ``at`` is given, else zeros.
+    t_final, dt : float
+        Horizon and step (s); ``t_final`` must be a whole number of steps.
+    method : str
+        ``"euler"``, ``"rk2"``, ``"rk4"``, ``"backward-euler"``, or CasADi's ``"casadi-rk"``,
+        ``"cvodes"``, ``"idas"``, ``"collocation"``.
+    params : mapping of str to float, optional
+        Parameter overrides (checked).
+    at : str, optional
+        Operating point supplying unnamed initial states and the default input.
+    saturate : bool
+        Clip inputs to the model's bounds (recorded in the result, and a
+        :class:`SaturationWarning` when it happens).
+    post_step : callable, optional
+        ``x = post_step(t, x)`` after each step (e.g. angle wrapping); hand-written methods only.
+    tolerance : float
+        Relative and absolute tolerance of the adaptive CasADi methods (cvodes, idas).
+    event : str, optional
+        A terminal event of the model (e.g. ``"deploy"`` of ``mars_entry``): the run stops
+        at the first step across which the event function crosses zero in the event's
+        direction; the last point of the trajectory is the crossing, located on the step's
+        cubic Hermite interpolant (:func:`symdyn.model.events.locate_crossings`), and a note says
+        so. Without a crossing the run goes to ``t_final`` (and a note says that too).
+        Hand-written methods and single trajectories only.
+
+    Returns
+    -------
+    Trajectory
+
+    Warns
+    -----
+    SaturationWarning
+        Once, if the inputs were clipped to the model's bounds at any grid time: on how many,
+        which inputs, and where to look (``Trajectory.saturated``, ``Trajectory.u_saturated``).
+
+    Raises
+    ------
+    TimeStepError
+        Bad ``dt`` or ``t_final``.
+    UnknownMethodError
+        An unknown method.
+    DivergenceError
+        The states became non-finite (with the stability limit for explicit methods).
+    SingularityError
+        The trajectory reached a declared singularity (gimbal lock).
+    EventError
+        An unknown or non-terminal event, an event with a CasADi method or a batch, or an
+        initial state already past the event.
+
+    Examples
+    --------
+    >>> from symdyn import load_model
+    >>> traj = simulate(load_model("double_integrator"), {"v": 1.0}, [0.0], t_final=1.0, dt=0.1)
+    >>> round(float(traj.x_final[0]), 12)  # x = v t
+    1.0
+    """
+    grid, steps = time_grid(t_final, dt)
+    x_start = initial_state(model, x0, at, params)
+    law = as_input(model, _default_input(model, u, at, params), params=params)
+    if saturate:
+        lower, upper = model.input_bounds(params)
+        law = Saturated(law, lower, upper)
+    if method in CASADI_METHODS:
+        from .casadi_integrators import simulate_casadi
+
+        if post_step is not None:
+            raise ModelError("post_step hooks run only with the hand-written methods")
+        if event is not None:
+            raise EventError("events stop the hand-written methods only, not CasADi's")
+        traj = simulate_casadi(model, x_start, law, grid, method, params, tolerance)
+        _warn_saturation(traj)
+        return traj
+    stepper = get_stepper(method)
+    f = numpy_rhs(model, params)
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return f(t, x, law(t, x))
+
+    stop = None
+    if event is not None:
+        stop, g = _event_stop(model, event, law, params, x_start, float(dt))
+
+    jac = None
+    if stepper.implicit:
+        jac = _closed_loop_jacobian(f, law)
+
+    # numpy_rhs checks the declared singularities (gimbal lock) on every evaluation
+    hint = _stiffness(stepper, f, law, x_start, dt)
+    hook = post_step if hint is None else _growth_guard(hint, stepper, x_start, post_step)
+    start = time.perf_counter()
+    try:
+        grid, X, n_evals = integrate_fixed(stepper, rhs, 0.0, x_start, dt, steps, jac=jac,
+                                           post_step=hook, stop=stop)  # fmt: skip
+    except DivergenceError as exc:
+        if hint is None or hint in str(exc):
+            raise
+        raise DivergenceError(f"{exc} {hint}", stability_limit=exc.stability_limit) from None
+    notes: tuple[str, ...] = ()
+    if event is not None:
+        grid, X, notes = _locate_event(event, stop, g, rhs, grid, X, float(dt))
+    wall = time.perf_counter() - start
+    U, mask = _record_inputs(law, grid, X)
+    traj = Trajectory(
+        t=grid, x=X, u=U,
+        state_names=model.state_names, input_names=model.input_names,
+        state_units=tuple(s.unit for s in model.states),
+        input_units=tuple(i.unit for i in model.inputs),
+        model=model.name, method=stepper.name, dt=float(dt), saturated=mask,
+        n_evals=int(n_evals), wall_time=wall, notes=notes,
+    )  # fmt: skip
+    _warn_saturation(traj)
+    return traj
+
+
+def _event_stop(
+    model: Model,
+    name: str,
+    law: AbstractInput,
+    params: Mapping[str, Any] | None,
+    x_start: np.ndarray,
+    dt: float,
+) -> tuple[Callable[[float, np.ndarray, np.ndarray], bool], Callable[..., Any]]:
+    """The ``stop`` test of a terminal event, and its event function ``g(t, X (N, n))``."""
+    ev = model.event(name)
+    if not ev.terminal:
+        raise EventError(f"event {name!r} of model {model.name!r} is not terminal: it cannot "
+                         "end a simulation")  # fmt: skip
+    if x_start.ndim != 1:
+        raise EventError("an event ends a single trajectory; for batches use symdyn.montecarlo")
+    fn = event_function(model, ev)
+    p = np.array(list(model.param_values(params).values()), dtype=float)
+
+    def g(t: float, X: np.ndarray) -> np.ndarray:
+        return fn(X, np.array([law(t, x) for x in X]), p)
+
+    start = g(0.0, x_start[None])
+    g0 = float(start[0])
+    if (ev.direction < 0 and not g0 > 0) or (ev.direction > 0 and not g0 < 0) or g0 == 0:
+        raise EventError(
+            f"the initial state is already at or past event {name!r} ({ev.expr} = {g0:.6g}), "
+            "so it cannot happen"
+        )
+
+    # g of the step's start is the previous step's end: kept, not evaluated twice per step
+    last = {"x": x_start.copy(), "g": start}
+
+    def stop(t: float, x_prev: np.ndarray, x_next: np.ndarray) -> bool:
+        g_prev = last["g"] if np.array_equal(x_prev, last["x"]) else g(t - dt, x_prev[None])
+        g_next = g(t, x_next[None])
+        last["x"], last["g"] = x_next.copy(), g_next
+        return bool(crossing_steps(np.concatenate([g_prev, g_next])[:, None], ev.direction)[0] == 0)
+
+    return stop, g
+
+
+def _locate_event(
+    name: str, stop: Callable[[float, np.ndarray, np.ndarray], bool],
+    g: Callable[[float, np.ndarray], Any], rhs: Callable[[float, np.ndarray], np.ndarray],
+    grid: np.ndarray, X: np.ndarray, dt: float,
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:  # fmt: skip
+    """Replace the last point of a run a terminal event stopped by the located crossing."""
+    ta, xa, xb = float(grid[-2]), X[-2], X[-1]
+    if not stop(float(grid[-1]), xa, xb):
+        return grid, X, (f"event {name!r} did not happen before t_final",)
+    fa, fb = rhs(ta, xa), rhs(ta + dt, xb)
+    t_star, x_star = locate_crossings(
+        lambda Y: g(ta, Y), np.array([ta]), dt, xa[None], fa[None], xb[None], fb[None], 0
+    )
+    grid, X = grid.copy(), X.copy()
+    grid[-1], X[-1] = t_star[0], x_star[0]
+    return grid, X, (f"event {name!r} at t = {t_star[0]:.9g} (terminal; the last point)",)
+
+
+def _closed_loop_jacobian(f: Any, law: AbstractInput) -> Callable[[float, np.ndarray], np.ndarray]:
+    """d/dx f(t, x, u(t, x)) = f_x + f_u du/dx (du/dx = 0 for open-loop laws)."""
+
+    def jac(t: float, x: np.ndarray) -> np.ndarray:
+        u = law(t, x)
+        fx = f.jacobian_x(t, x, u)
+        if not law.closed_loop:
+            return fx
+        du = law.jacobian(t, x)
+        if du is None:
+            raise ModelError(
+                "backward-euler needs du/dx of the closed-loop law; give a law with a "
+                "jacobian (Expression, LinearFeedback, ClosedLoop(..., jacobian=...))"
+            )
+        return fx + f.jacobian_u(t, x, u) @ du
+
+    return jac
+
+
+def _record_inputs(law: AbstractInput, grid: np.ndarray, X: np.ndarray):
+    U = np.stack([law(t, x) for t, x in zip(grid, X)])
+    if isinstance(law, Saturated):
+        mask = np.stack([law.mask(t, x) for t, x in zip(grid, X)])
+    else:
+        mask = np.zeros(U.shape, dtype=bool)
+    return U, mask
+
+
+def _stiffness(stepper: Any, f: Any, law: AbstractInput, x0: np.ndarray, dt: float) -> str | None:
+    """The stepper's stability problem at the start (explicit methods), or None."""
+    if stepper.implicit:
+        return None
+    x = x0 if x0.ndim == 1 else x0[0]
+    try:
+        J = _closed_loop_jacobian(f, law)(0.0, x)
+    except ModelError:  # a closed-loop law without du/dx: judge the open-loop part
+        J = f.jacobian_x(0.0, x, law(0.0, x))
+    if not np.all(np.isfinite(J)):
+        return None
+    return stiffness_hint(stepper, np.linalg.eigvals(J), dt)
+
+
+#: With a known instability, growth past this factor of the initial size is divergence.
+GROWTH_LIMIT = 1e8
+
+
+def _growth_guard(
+    hint: str, stepper: Any, x0: np.ndarray, post_step: Callable[..., np.ndarray] | None
+) -> Callable[[float, np.ndarray], np.ndarray]:
+    # An explicit method outside its stability region grows geometrically but may take many
+    # steps to overflow; stop at a huge amplification and say why, instead of returning 1e95.
+    scale = GROWTH_LIMIT * (1.0 + float(np.max(np.abs(x0))))
+
+    def guard(t: float, x: np.ndarray) -> np.ndarray:
+        if float(np.max(np.abs(x))) > scale:
+            raise DivergenceError(
+                f"{stepper.name} diverged by t = {t:.6g} s (states grew past {scale:.3g}): {hint}",
+                stability_limit=stepper.stability_limit,
+                t=t,
+            )
+        return x if post_step is None else post_step(t, x)
+
+    return guard
