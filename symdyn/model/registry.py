@@ -25,7 +25,7 @@ from .model import Model
 
 __all__ = ["ModelInfo", "builtin_models_dir", "list_models", "load_model", "model_path"]
 
-_PACKAGE_DIR = Path(__file__).resolve().parent
+_PACKAGE_DIR = Path(__file__).resolve().parent.parent  # symdyn/, above symdyn/model/
 
 
 @dataclass(frozen=True)
