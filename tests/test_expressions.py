@@ -9,7 +9,8 @@ import sys
 import pytest
 import sympy as sp
 
-from symdyn import SymdynError, UndeclaredSymbolError, expressions
+from symdyn import SymdynError, UndeclaredSymbolError
+from symdyn.model import expressions
 from symdyn.model.expressions import (
     DEFAULT_FUNCTIONS,
     MAX_DEPTH,
