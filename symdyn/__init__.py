@@ -69,6 +69,7 @@ from .model.expressions import parse_expression as parse_expression
 from .model.model import TIME as TIME
 from .model.model import Model as Model
 from .model.model import OperatingPoint as OperatingPoint
+from .model.params import BoundParams as BoundParams
 from .model.registry import list_models as list_models
 from .model.registry import load_model as load_model
 from .model.variables import Input as Input
@@ -127,8 +128,9 @@ from .simulation.simulate import simulate as simulate
 from .simulation.trajectory import Trajectory as Trajectory
 
 __all__ = [
-    "AbstractInput", "AbstractLoad", "as_input", "BatchError", "BodyKinematics", "BudgetError",
-    "CampaignError", "CampaignInterrupted", "casadi_jacobians", "casadi_rhs", "casadi_symbols",
+    "AbstractInput", "AbstractLoad", "as_input", "BatchError", "BodyKinematics", "BoundParams",
+    "BudgetError", "CampaignError", "CampaignInterrupted", "casadi_jacobians", "casadi_rhs",
+    "casadi_symbols",
     "ClosedLoop", "compare", "Comparison", "Constraint", "curvature_to_steering",
     "curvature_to_turn_rate", "dcm_321", "Discretization", "discretize",
     "discretize_linearization", "discretize_symbolic", "DispersionError", "DivergenceError",

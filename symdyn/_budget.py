@@ -6,7 +6,7 @@ Shared by :mod:`symdyn.linear.expm`, :mod:`symdyn.discretize`, :mod:`symdyn.line
 in symdyn catches that error to do something else instead, so no result, generated file or
 operating point depends on how fast the machine is; callers reach this module's function as
 ``_budget.run_within_budget`` so that a test can make every timer expire at once (see
-tests/test_portability.py).
+tests/project/test_portability.py).
 """
 
 from __future__ import annotations

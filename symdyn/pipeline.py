@@ -30,6 +30,7 @@ from .files import writable_folder
 from .linear.discretize import Discretization, discretize_linearization
 from .linear.linearize import Linearization, linearize
 from .model.model import Model
+from .model.params import BoundParams
 from .model.registry import load_model
 
 __all__ = ["PipelineReport", "TargetOutput", "CompileOutput", "run_pipeline"]
@@ -125,8 +126,8 @@ class PipelineReport:
         """Every file written, target by target."""
         return tuple(path for out in self.targets for path in out.files)
 
-    def summary(self) -> str:
-        """A few lines for a terminal: sizes, equilibrium, spectra, files and timings."""
+    def to_text(self) -> str:
+        """What ``symdyn pipeline`` prints: sizes, equilibrium, spectra, files and timings."""
         lin, d = self.linearization, self.discretization
         lines = [
             f"{self.model}: {_count(self.state_names, 'state')}, "
@@ -156,7 +157,14 @@ class PipelineReport:
         total = sum(self.timings.values())
         shown = ", ".join(f"{stage} {seconds:.3f} s" for stage, seconds in self.timings.items())
         lines.append(f"timings: {shown}; total {total:.3f} s")
-        return "\n".join(lines) + "\n"
+        return "\n".join(lines)
+
+    def summary(self) -> str:
+        """:meth:`to_text` and a final newline (its older name)."""
+        return self.to_text() + "\n"
+
+    def __str__(self) -> str:
+        return self.to_text()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (see the keys below); numbers are floats, paths strings.
@@ -221,7 +229,12 @@ def _first_point(model: Model) -> str:
 
 
 def _compile_c(
-    model: Model, c_files: Sequence[Path], lin: Linearization, d: Discretization, first: bool
+    model: Model,
+    c_files: Sequence[Path],
+    lin: Linearization,
+    d: Discretization,
+    first: bool,
+    bound: BoundParams,
 ) -> CompileOutput:
     """Compile the generated C sources, load them back and compare them with the numerics.
 
@@ -235,14 +248,13 @@ def _compile_c(
         compiler = find_compiler()
     except CompilerNotFoundError as exc:
         return CompileOutput("skipped", str(exc))
-    params = dict(lin.params or {})
     sources = [path for path in c_files if path.suffix == ".c"]
     folder = sources[0].parent
     # The hash in the name: a rebuilt library never meets an old one in dlopen's cache.
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
-    library = folder / f"{model.name}-{model_hash(model, 'c', params)}{suffix}"
+    library = folder / f"{model.name}-{model_hash(model, 'c', dict(bound.values))}{suffix}"
     compile_shared(sources, library)
-    compiled = CompiledModel.load(library, model, params=params)
+    compiled = CompiledModel.load(library, model, params=bound)
     f0 = compiled.f(float(lin.t0), lin.x0, lin.u0)
     checks = [f"|f_C(x0, u0) - f0| = {float(np.max(np.abs(f0 - lin.f0), initial=0.0)):.3g}"]
     if first and compiled.has_zoh:
@@ -268,7 +280,7 @@ def run_pipeline(
     at: str | None = None,
     dt: float = 0.01,
     out_dir: str | Path | None = None,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
     options: Mapping[str, Any] | None = None,
     targets: Sequence[str] | None = None,
     force: bool = False,
@@ -287,8 +299,8 @@ def run_pipeline(
     out_dir : str or Path, optional
         An existing, writable folder for the generated files; by default a fresh temporary
         folder (which is kept: its path is in the report).
-    params : mapping of str to float, optional
-        Parameter values for every stage (checked).
+    params : mapping of str to float, or BoundParams, optional
+        Parameter values for every stage, checked once (:meth:`symdyn.Model.bind`).
     options : mapping, optional
         Build options of the model (only with a name or path).
     targets : sequence of str, optional
@@ -332,9 +344,9 @@ def run_pipeline(
         built = model
     else:
         built = _timed(timings, "derive", lambda: _derive(model, dict(options or {})))
-    values = built.param_values(params)
+    bound = built.bind(params)  # checked once: every stage below takes the bound values
     point = at if at is not None else _first_point(built)
-    lin = _timed(timings, "linearize", lambda: linearize(built, point, params=values, warn=False))
+    lin = _timed(timings, "linearize", lambda: linearize(built, point, params=bound, warn=False))
     d = _timed(timings, "discretize", lambda: discretize_linearization(lin, float(dt), "zoh"))
     eigenvalues = np.linalg.eigvals(lin.A)
     eigenvalues = eigenvalues[np.lexsort((-eigenvalues.imag, -eigenvalues.real))]
@@ -349,7 +361,7 @@ def run_pipeline(
             continue
         files = _timed(
             timings, f"generate {name}",
-            lambda: generate(built, name, folder, params=values, force=force),  # noqa: B023
+            lambda: generate(built, name, folder, params=bound, force=force),  # noqa: B023
         )  # fmt: skip
         outputs.append(TargetOutput(name, tuple(files)))
     c_files = next((out.files for out in outputs if out.target == "c" and out.files), ())
@@ -359,7 +371,7 @@ def run_pipeline(
         c = CompileOutput("skipped", "the c target was not generated")
     else:
         first = point == built.operating_points[0].name
-        c = _timed(timings, "compile c", lambda: _compile_c(built, c_files, lin, d, first))
+        c = _timed(timings, "compile c", lambda: _compile_c(built, c_files, lin, d, first, bound))
     return PipelineReport(
         model=built.name,
         state_names=built.state_names,

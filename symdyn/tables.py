@@ -1,19 +1,34 @@
-"""Rendering named matrices and vectors (A, B, Ad, Bd, x0, ...) as text, LaTeX and JSON.
+"""Rendering named matrices and vectors (A, B, Ad, Bd, x0, ...) as text, LaTeX, JSON and CSV.
 
-Numeric entries are floats (``repr`` precision in JSON, ``%.6g`` in text tables); symbolic
-entries are sympy expressions, written with ``str`` (JSON, text) or ``sympy.latex``.
+Numeric entries are floats (``repr`` precision in JSON and CSV, so they read back exactly;
+``%.6g`` in text tables); symbolic entries are sympy expressions, written with ``str`` (JSON,
+text, CSV) or ``sympy.latex``. The result objects (``Linearization``, ``Discretization``, ...)
+render themselves with these (``to_text``, ``to_latex``, ``to_dict``, ``to_csv``).
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 import sympy as sp
 
-__all__ = ["matrix_json", "matrix_text", "matrix_latex", "vector_json"]
+__all__ = [
+    "aligned_rows",
+    "array_json",
+    "columns",
+    "csv_blocks",
+    "matrix_csv",
+    "matrix_json",
+    "matrix_latex",
+    "matrix_text",
+    "scalar_json",
+    "vector_json",
+]
 
 
 def _is_symbolic(m: Any) -> bool:
@@ -109,3 +124,90 @@ def matrix_latex(name: str, m: Any, symbol_names: dict | None = None) -> str:
         mat = mat.applyfunc(_latex_number)
     body = sp.latex(mat, mat_delim="", mat_str="bmatrix", symbol_names=symbol_names or {})
     return f"{name} = {body}"
+
+
+def columns(*vectors: Any) -> Any:
+    """Vectors side by side as the columns of one matrix (sympy when the first is symbolic).
+
+    Examples
+    --------
+    >>> columns([1.0, 2.0], [3.0, 4.0]).tolist()
+    [[1.0, 3.0], [2.0, 4.0]]
+    """
+    if _is_symbolic(vectors[0]):
+        return sp.Matrix.hstack(*(sp.Matrix(v) for v in vectors))
+    return np.column_stack([np.asarray(v, float).reshape(-1) for v in vectors])
+
+
+def scalar_json(value: Any) -> float | str | None:
+    """A number as a float (``None`` when not finite), a symbolic expression as its string."""
+    return _json_entry(value if isinstance(value, sp.Basic) else float(value))
+
+
+def array_json(a: Any) -> Any:
+    """A numeric array of any shape as nested lists of floats, ``None`` where not finite
+    (JSON has no NaN); booleans stay booleans."""
+    arr = np.asarray(a)
+    if arr.dtype == bool:
+        return arr.tolist()
+    out = np.asarray(arr, dtype=float).tolist()
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, list):
+            return [clean(e) for e in v]
+        return v if math.isfinite(v) else None
+
+    return clean(out)
+
+
+def _csv_entry(value: Any) -> str:
+    if isinstance(value, sp.Basic):
+        return str(value)  # exact: 1/3 stays 1/3
+    return repr(float(value))  # the shortest string that reads back as the same float
+
+
+def matrix_csv(
+    name: str, m: Any, row_names: Sequence[str], col_names: Sequence[str]
+) -> list[list[str]]:
+    """The rows of one CSV block: ``[name, *col_names]``, then ``[row name, *entries]``.
+
+    Numbers are written with ``repr`` (they read back as the same floats), entries of a
+    symbolic matrix with ``str`` (exact: ``1/3``, ``v/L``).
+
+    Examples
+    --------
+    >>> matrix_csv("A", [[0.0, 1.0], [0.0, -0.5]], ["x", "v"], ["x", "v"])
+    [['A', 'x', 'v'], ['x', '0.0', '1.0'], ['v', '0.0', '-0.5']]
+    """
+    rows = _rows(m) if len(row_names) else []
+    block = [[name, *col_names]]
+    block += [[r, *(_csv_entry(v) for v in row)] for r, row in zip(row_names, rows)]
+    return block
+
+
+def csv_blocks(blocks: Iterable[list[list[str]]]) -> str:
+    """CSV text of :func:`matrix_csv` blocks, an empty line between two blocks.
+
+    Read it back with :mod:`csv`: a block starts at its header row (its first cell the
+    block's name) and ends at an empty row.
+    """
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    for i, block in enumerate(blocks):
+        if i:
+            writer.writerow([])
+        writer.writerows(block)
+    return buffer.getvalue()
+
+
+def aligned_rows(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
+    """A text table: ``header``, a rule of dashes, then ``rows``, columns left-aligned.
+
+    Columns are separated by two spaces and trailing blanks are stripped, as every table
+    symdyn prints (``symdyn compare``, ``symdyn envelope``) does.
+    """
+    table = [tuple(header), *(tuple(r) for r in rows)]
+    widths = [max(len(r[i]) for r in table) for i in range(len(header))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in table]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return lines

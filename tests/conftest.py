@@ -2,7 +2,7 @@
 
 ``--update-golden`` rewrites the committed golden files on purpose. The environment variable
 ``SYMDYN_TEST_EXPIRE_TIMERS=1`` makes every wall-clock budget in symdyn expire at once, as on
-an infinitely slow machine (tests/test_portability.py runs the golden and generated-code
+an infinitely slow machine (tests/project/test_portability.py runs the golden and generated-code
 checks so, to prove that no result depends on the machine's speed).
 """
 

@@ -20,14 +20,14 @@ Conventions:
     Planar inertial frame (x, y); heading theta measured from +x towards +y. The bicycle moves at
     constant speed v along its heading; L is the wheelbase. Steering input choices (lecture):
     steering angle delta, turn rate thetadot = v tan(delta) / L, or curvature
-    kappa = tan(delta) / L; symdyn.steering converts between them in both directions.
+    kappa = tan(delta) / L; symdyn.physics.steering converts between them in both directions.
     The steering-angle form is singular at delta = +-pi/2.
 
 Every function takes one point (x of shape (n,)) or a batch (shape (..., n)); u, of shape
 (m,) or (..., m), and p, of shape (k,) or (..., k), broadcast against x, so one u or one p
 may serve a whole batch. t is a scalar, or an array that broadcasts with the batch.
 
-Operations after common-subexpression elimination: f 7, jacobians 10.
+Operations after common-subexpression elimination: f 9, jacobians 13.
 
 >>> import numpy
 >>> x = numpy.array([0.0, 0.0, 0.0])
@@ -94,10 +94,11 @@ def f(t, x, u, p=DEFAULT_P):
     delta = u[..., 0]
     v = p[..., 0]
     L = p[..., 1]
+    q0 = v/L
     dx = numpy.zeros(shape + (3,))
     dx[..., 0] = v*numpy.cos(theta)
     dx[..., 1] = v*numpy.sin(theta)
-    dx[..., 2] = v*numpy.tan(delta)/L
+    dx[..., 2] = q0*numpy.sin(delta)/numpy.cos(delta)
     return dx
 
 
@@ -110,11 +111,12 @@ def jacobians(t, x, u, p=DEFAULT_P):
     delta = u[..., 0]
     v = p[..., 0]
     L = p[..., 1]
+    q0 = v/L
     A = numpy.zeros(shape + (3, 3))
     B = numpy.zeros(shape + (3, 1))
     A[..., 0, 2] = -v*numpy.sin(theta)
     A[..., 1, 2] = v*numpy.cos(theta)
-    B[..., 2, 0] = v*(numpy.tan(delta)**2 + 1)/L
+    B[..., 2, 0] = q0*((numpy.sin(delta)*numpy.sin(delta))/(numpy.cos(delta)*numpy.cos(delta)) + 1)
     return A, B
 
 

@@ -21,7 +21,7 @@ Every function takes one point (x of shape (n,)) or a batch (shape (..., n)); u,
 (m,) or (..., m), and p, of shape (k,) or (..., k), broadcast against x, so one u or one p
 may serve a whole batch. t is a scalar, or an array that broadcasts with the batch.
 
-Operations after common-subexpression elimination: f 1, jacobians 1.
+Operations after common-subexpression elimination: f 2, jacobians 1.
 
 >>> import numpy
 >>> x = numpy.array([0.0, 0.0])
@@ -85,9 +85,10 @@ def f(t, x, u, p=DEFAULT_P):
     v = x[..., 1]
     u_ = u[..., 0]
     m = p[..., 0]
+    q0 = 1/m
     dx = numpy.zeros(shape + (2,))
     dx[..., 0] = v
-    dx[..., 1] = u_/m
+    dx[..., 1] = q0*u_
     return dx
 
 
@@ -97,10 +98,11 @@ def jacobians(t, x, u, p=DEFAULT_P):
     _check(x, u, p)
     shape = _batch_shape(t, x, u, p)
     m = p[..., 0]
+    q0 = 1/m
     A = numpy.zeros(shape + (2, 2))
     B = numpy.zeros(shape + (2, 1))
     A[..., 0, 1] = 1
-    B[..., 1, 0] = 1/m
+    B[..., 1, 0] = q0
     return A, B
 
 

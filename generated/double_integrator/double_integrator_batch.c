@@ -280,6 +280,31 @@ static void advance_block(const struct batch *a, int64_t b)
     }
 }
 
+int double_integrator_batch_f(int64_t N, double t, const double *x, const double *u, const double *p,
+    double *dx)
+{
+    if (N < 0 || (N > 0 && (!x || !dx || (NU > 0 && !u) || (NP > 0 && !p))))
+        return SYMDYN_BATCH_EINVAL;
+    for (int64_t i0 = 0; i0 < N; i0 += BLOCK) {
+        const int len = (int)(N - i0 < BLOCK ? N - i0 : BLOCK);
+        /* Lanes past N repeat the block's first trajectory: computed, never stored. */
+        int64_t lane[BLOCK];
+        for (int i = 0; i < BLOCK; ++i)
+            lane[i] = i0 + (i < len ? i : 0);
+        double xb[NX][BLOCK], ub[NU > 0 ? NU : 1][BLOCK], pb[NP > 0 ? NP : 1][BLOCK];
+        double qb[NQ > 0 ? NQ : 1][BLOCK], dxb[NX][BLOCK];
+        load_block(x, NX, N, 0, lane, xb);
+        if (NU > 0)
+            load_block(u, NU, N, 0, lane, ub);
+        if (NP > 0)
+            load_block(p, NP, N, 0, lane, pb);
+        parameter_terms(pb, qb);
+        rhs_block(t, xb, ub, pb, qb, dxb);
+        store_block(dxb, NX, N, len, dx + i0);
+    }
+    return 0;
+}
+
 int double_integrator_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const double *p,
     int u_mode, const double *u_table, const double *u0, const double *K, const double *x_ref,
     const double *u_lower, const double *u_upper, int64_t out_stride, double *samples,

@@ -41,7 +41,7 @@ Every function takes one point (x of shape (n,)) or a batch (shape (..., n)); u,
 (m,) or (..., m), and p, of shape (k,) or (..., k), broadcast against x, so one u or one p
 may serve a whole batch. t is a scalar, or an array that broadcasts with the batch.
 
-Operations after common-subexpression elimination: f 28, jacobians 61.
+Operations after common-subexpression elimination: f 34, jacobians 75.
 
 >>> import numpy
 >>> x = numpy.array([125000.0, 5800.0, -0.27052603405912107, 0.0])
@@ -106,7 +106,7 @@ def f(t, x, u, p=DEFAULT_P):
     shape = _batch_shape(t, x, u, p)
     h = x[..., 0]
     V = x[..., 1]
-    gamma = x[..., 2]
+    gamma_ = x[..., 2]
     sigma = u[..., 0]
     beta = p[..., 0]
     LD = p[..., 1]
@@ -115,17 +115,20 @@ def f(t, x, u, p=DEFAULT_P):
     k_rho = p[..., 4]
     R = p[..., 5]
     mu = p[..., 6]
-    c0 = numpy.sin(gamma)
-    c1 = R + h
-    c2 = mu/c1**2
-    c3 = (1/2)*k_rho*rho0*numpy.exp(-h/H)/beta
-    c4 = numpy.cos(gamma)
-    c5 = V*c4/c1
+    q0 = -1/H
+    q1 = -0.5*k_rho*rho0/beta
+    q2 = 0.5*LD*k_rho*rho0/beta
+    w0 = numpy.sin(gamma_)
+    w1 = numpy.exp(h*q0)
+    w2 = R + h
+    w3 = mu/(w2*w2)
+    w4 = numpy.cos(gamma_)
+    w5 = V*w4/w2
     dx = numpy.zeros(shape + (4,))
-    dx[..., 0] = V*c0
-    dx[..., 1] = -V**2*c3 - c0*c2
-    dx[..., 2] = LD*V*c3*numpy.cos(sigma) + c5 - c2*c4/V
-    dx[..., 3] = R*c5
+    dx[..., 0] = V*w0
+    dx[..., 1] = (V*V)*q1*w1 - w0*w3
+    dx[..., 2] = V*q2*w1*numpy.cos(sigma) + w5 - w3*w4/V
+    dx[..., 3] = R*w5
     return dx
 
 
@@ -136,7 +139,7 @@ def jacobians(t, x, u, p=DEFAULT_P):
     shape = _batch_shape(t, x, u, p)
     h = x[..., 0]
     V = x[..., 1]
-    gamma = x[..., 2]
+    gamma_ = x[..., 2]
     sigma = u[..., 0]
     beta = p[..., 0]
     LD = p[..., 1]
@@ -145,39 +148,43 @@ def jacobians(t, x, u, p=DEFAULT_P):
     k_rho = p[..., 4]
     R = p[..., 5]
     mu = p[..., 6]
-    c0 = numpy.sin(gamma)
-    c1 = numpy.cos(gamma)
-    c2 = V*c1
-    c3 = R + h
-    c4 = c3**(-3.0)
-    c5 = 1/H
-    c6 = V**2
-    c7 = k_rho*rho0*numpy.exp(-c5*h)/beta
-    c8 = (1/2)*c7
-    c9 = V*c7
-    c10 = c3**(-2.0)
-    c11 = c1*c10*mu
-    c12 = c10*c2
-    c13 = 1/V
-    c14 = LD*numpy.cos(sigma)
-    c15 = (1/2)*c9
-    c16 = 1/c3
-    c17 = c1*c16
-    c18 = V*c0*c16
+    q0 = 2*mu
+    q1 = -1/H
+    q2 = 0.5*k_rho*rho0/(H*beta)
+    q3 = -k_rho*rho0/beta
+    q4 = -0.5*LD*k_rho*rho0/(H*beta)
+    q5 = 0.5*LD*k_rho*rho0/beta
+    q6 = -0.5*LD*k_rho*rho0/beta
+    w0 = numpy.sin(gamma_)
+    w1 = numpy.cos(gamma_)
+    w2 = V*w1
+    w3 = V*V
+    w4 = numpy.exp(h*q1)
+    w5 = R + h
+    w6 = q0/(w5*w5*w5)
+    w7 = V*w4
+    w8 = 1/(w5*w5)
+    w9 = mu*w1*w8
+    w10 = numpy.cos(sigma)
+    w11 = w2*w8
+    w12 = 1/V
+    w13 = 1/w5
+    w14 = w1*w13
+    w15 = V*w0*w13
     A = numpy.zeros(shape + (4, 4))
     B = numpy.zeros(shape + (4, 1))
-    A[..., 0, 1] = c0
-    A[..., 0, 2] = c2
-    A[..., 1, 0] = 2*c0*c4*mu + c5*c6*c8
-    A[..., 1, 1] = -c9
-    A[..., 1, 2] = -c11
-    A[..., 2, 0] = 2*c1*c13*c4*mu - c12 - c14*c15*c5
-    A[..., 2, 1] = c11/c6 + c14*c8 + c17
-    A[..., 2, 2] = c0*c10*c13*mu - c18
-    A[..., 3, 0] = -R*c12
-    A[..., 3, 1] = R*c17
-    A[..., 3, 2] = -R*c18
-    B[..., 2, 0] = -LD*c15*numpy.sin(sigma)
+    A[..., 0, 1] = w0
+    A[..., 0, 2] = w2
+    A[..., 1, 0] = q2*w3*w4 + w0*w6
+    A[..., 1, 1] = q3*w7
+    A[..., 1, 2] = -w9
+    A[..., 2, 0] = q4*w10*w7 + w1*w12*w6 - w11
+    A[..., 2, 1] = q5*w10*w4 + w14 + w9/w3
+    A[..., 2, 2] = mu*w0*w12*w8 - w15
+    A[..., 3, 0] = -R*w11
+    A[..., 3, 1] = R*w14
+    A[..., 3, 2] = -R*w15
+    B[..., 2, 0] = q6*w7*numpy.sin(sigma)
     return A, B
 
 

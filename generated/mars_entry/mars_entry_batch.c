@@ -9,7 +9,7 @@
 // trajectories are contiguous and vectorised (omp simd), and blocks run on OpenMP threads.
 // Every parameter is a per-trajectory value (p, np x N); the checked defaults are listed below.
 //
-// f: 25 operations per evaluation, 6 common subexpressions, 2 parameter terms computed
+// f: 24 operations per evaluation, 6 common subexpressions, 3 parameter terms computed
 // once per trajectory; math calls per evaluation: cos 2, exp 1, sin 1.
 // rk4 from symdyn's tableau: c = (0.0, 0.5, 0.5, 1.0), b = (1/6, 1/3, 1/3, 1/6).
 //
@@ -34,7 +34,7 @@
 #define NX 4
 #define NU 1
 #define NP 8
-#define NQ 2
+#define NQ 3
 #define BLOCK MARS_ENTRY_BATCH_BLOCK
 
 #if defined(_OPENMP)
@@ -93,9 +93,11 @@ static void parameter_terms(double (*restrict p)[BLOCK], double (*restrict q)[BL
         const double p_beta = p[0][i];
         const double p_LD = p[1][i];
         const double p_rho0 = p[2][i];
+        const double p_H = p[3][i];
         const double p_k_rho = p[4][i];
-        q[0][i] = -1.0/2.0*p_k_rho*p_rho0/p_beta;
-        q[1][i] = (1.0/2.0)*p_LD*p_k_rho*p_rho0/p_beta;
+        q[0][i] = -1/p_H;
+        q[1][i] = -0.5*p_k_rho*p_rho0/p_beta;
+        q[2][i] = 0.5*p_LD*p_k_rho*p_rho0/p_beta;
     }
 }
 
@@ -111,20 +113,20 @@ static inline void rhs_block(double t, double (*restrict x)[BLOCK], double (*res
         const double x_V = x[1][i];
         const double x_gamma = x[2][i];
         const double u_sigma = u[0][i];
-        const double p_H = p[3][i];
         const double p_R = p[5][i];
         const double p_mu = p[6][i];
         const double q0 = q[0][i];
         const double q1 = q[1][i];
+        const double q2 = q[2][i];
         const double w0 = sin(x_gamma);
-        const double w1 = p_R + x_h;
-        const double w2 = p_mu/(w1*w1);
-        const double w3 = exp(-x_h/p_H);
+        const double w1 = exp(x_h*q0);
+        const double w2 = p_R + x_h;
+        const double w3 = p_mu/(w2*w2);
         const double w4 = cos(x_gamma);
-        const double w5 = w4*x_V/w1;
-        dx[0][i] = w0*x_V;
-        dx[1][i] = q0*w3*(x_V*x_V) - w0*w2;
-        dx[2][i] = q1*w3*x_V*cos(u_sigma) - w2*w4/x_V + w5;
+        const double w5 = x_V*w4/w2;
+        dx[0][i] = x_V*w0;
+        dx[1][i] = (x_V*x_V)*q1*w1 - w0*w3;
+        dx[2][i] = x_V*q2*w1*cos(u_sigma) + w5 - w3*w4/x_V;
         dx[3][i] = p_R*w5;
     }
 }
@@ -315,6 +317,31 @@ static void advance_block(const struct batch *a, int64_t b)
         if (a->x_max)
             store_block(x_max, NX, a->N, len, a->x_max + i0);
     }
+}
+
+int mars_entry_batch_f(int64_t N, double t, const double *x, const double *u, const double *p,
+    double *dx)
+{
+    if (N < 0 || (N > 0 && (!x || !dx || (NU > 0 && !u) || (NP > 0 && !p))))
+        return SYMDYN_BATCH_EINVAL;
+    for (int64_t i0 = 0; i0 < N; i0 += BLOCK) {
+        const int len = (int)(N - i0 < BLOCK ? N - i0 : BLOCK);
+        /* Lanes past N repeat the block's first trajectory: computed, never stored. */
+        int64_t lane[BLOCK];
+        for (int i = 0; i < BLOCK; ++i)
+            lane[i] = i0 + (i < len ? i : 0);
+        double xb[NX][BLOCK], ub[NU > 0 ? NU : 1][BLOCK], pb[NP > 0 ? NP : 1][BLOCK];
+        double qb[NQ > 0 ? NQ : 1][BLOCK], dxb[NX][BLOCK];
+        load_block(x, NX, N, 0, lane, xb);
+        if (NU > 0)
+            load_block(u, NU, N, 0, lane, ub);
+        if (NP > 0)
+            load_block(p, NP, N, 0, lane, pb);
+        parameter_terms(pb, qb);
+        rhs_block(t, xb, ub, pb, qb, dxb);
+        store_block(dxb, NX, N, len, dx + i0);
+    }
+    return 0;
 }
 
 int mars_entry_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const double *p,

@@ -51,6 +51,11 @@ int mars_entry_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const
     const double *u_lower, const double *u_upper, int64_t out_stride, double *samples,
     double *x_min, double *x_max, uint8_t *flags, int n_threads);
 
+/* dx = f(t, x, u, p) for N trajectories (x n x N, u m x N, p np x N, dx n x N): the right-hand
+ * side the step evaluates, the same code; returns 0, or SYMDYN_BATCH_EINVAL. */
+int mars_entry_batch_f(int64_t N, double t, const double *x, const double *u, const double *p,
+    double *dx);
+
 /* Names in the order of the SoA rows, each list ending with NULL. */
 extern const char *const mars_entry_batch_state_names[];
 extern const char *const mars_entry_batch_input_names[];

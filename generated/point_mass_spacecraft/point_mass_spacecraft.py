@@ -33,7 +33,7 @@ Every function takes one point (x of shape (n,)) or a batch (shape (..., n)); u,
 (m,) or (..., m), and p, of shape (k,) or (..., k), broadcast against x, so one u or one p
 may serve a whole batch. t is a scalar, or an array that broadcasts with the batch.
 
-Operations after common-subexpression elimination: f 9, jacobians 2.
+Operations after common-subexpression elimination: f 10, jacobians 3.
 
 >>> import numpy
 >>> x = numpy.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -105,14 +105,15 @@ def f(t, x, u, p=DEFAULT_P):
     f_zm = u[..., 5]
     m = p[..., 0]
     g = p[..., 1]
-    c0 = 1/m
+    q0 = 1/m
+    q1 = -g*m
     dx = numpy.zeros(shape + (6,))
     dx[..., 0] = xdot
     dx[..., 1] = ydot
     dx[..., 2] = zdot
-    dx[..., 3] = c0*(-f_xm + f_xp)
-    dx[..., 4] = c0*(-f_ym + f_yp)
-    dx[..., 5] = c0*(-f_zm + f_zp - g*m)
+    dx[..., 3] = q0*(-f_xm + f_xp)
+    dx[..., 4] = q0*(-f_ym + f_yp)
+    dx[..., 5] = q0*(-f_zm + f_zp + q1)
     return dx
 
 
@@ -122,19 +123,19 @@ def jacobians(t, x, u, p=DEFAULT_P):
     _check(x, u, p)
     shape = _batch_shape(t, x, u, p)
     m = p[..., 0]
-    c0 = 1/m
-    c1 = -c0
+    q0 = 1/m
+    q1 = -1/m
     A = numpy.zeros(shape + (6, 6))
     B = numpy.zeros(shape + (6, 6))
     A[..., 0, 3] = 1
     A[..., 1, 4] = 1
     A[..., 2, 5] = 1
-    B[..., 3, 0] = c0
-    B[..., 3, 1] = c1
-    B[..., 4, 2] = c0
-    B[..., 4, 3] = c1
-    B[..., 5, 4] = c0
-    B[..., 5, 5] = c1
+    B[..., 3, 0] = q0
+    B[..., 3, 1] = q1
+    B[..., 4, 2] = q0
+    B[..., 4, 3] = q1
+    B[..., 5, 4] = q0
+    B[..., 5, 5] = q1
     return A, B
 
 

@@ -103,7 +103,7 @@ static inline void rhs_block(double t, double (*restrict x)[BLOCK], double (*res
         dx[2][i] = x_zdot;
         dx[3][i] = q0*(-u_f_xm + u_f_xp);
         dx[4][i] = q0*(-u_f_ym + u_f_yp);
-        dx[5][i] = q0*(q1 - u_f_zm + u_f_zp);
+        dx[5][i] = q0*(-u_f_zm + u_f_zp + q1);
     }
 }
 
@@ -293,6 +293,31 @@ static void advance_block(const struct batch *a, int64_t b)
         if (a->x_max)
             store_block(x_max, NX, a->N, len, a->x_max + i0);
     }
+}
+
+int point_mass_spacecraft_batch_f(int64_t N, double t, const double *x, const double *u, const double *p,
+    double *dx)
+{
+    if (N < 0 || (N > 0 && (!x || !dx || (NU > 0 && !u) || (NP > 0 && !p))))
+        return SYMDYN_BATCH_EINVAL;
+    for (int64_t i0 = 0; i0 < N; i0 += BLOCK) {
+        const int len = (int)(N - i0 < BLOCK ? N - i0 : BLOCK);
+        /* Lanes past N repeat the block's first trajectory: computed, never stored. */
+        int64_t lane[BLOCK];
+        for (int i = 0; i < BLOCK; ++i)
+            lane[i] = i0 + (i < len ? i : 0);
+        double xb[NX][BLOCK], ub[NU > 0 ? NU : 1][BLOCK], pb[NP > 0 ? NP : 1][BLOCK];
+        double qb[NQ > 0 ? NQ : 1][BLOCK], dxb[NX][BLOCK];
+        load_block(x, NX, N, 0, lane, xb);
+        if (NU > 0)
+            load_block(u, NU, N, 0, lane, ub);
+        if (NP > 0)
+            load_block(p, NP, N, 0, lane, pb);
+        parameter_terms(pb, qb);
+        rhs_block(t, xb, ub, pb, qb, dxb);
+        store_block(dxb, NX, N, len, dx + i0);
+    }
+    return 0;
 }
 
 int point_mass_spacecraft_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const double *p,

@@ -9,7 +9,7 @@
 // trajectories are contiguous and vectorised (omp simd), and blocks run on OpenMP threads.
 // Every parameter is a per-trajectory value (p, np x N); the checked defaults are listed below.
 //
-// f: 78 operations per evaluation, 13 common subexpressions, 5 parameter terms computed
+// f: 64 operations per evaluation, 11 common subexpressions, 11 parameter terms computed
 // once per trajectory; math calls per evaluation: cos 3, sin 3.
 // rk4 from symdyn's tableau: c = (0.0, 0.5, 0.5, 1.0), b = (1/6, 1/3, 1/3, 1/6).
 //
@@ -34,7 +34,7 @@
 #define NX 12
 #define NU 4
 #define NP 8
-#define NQ 5
+#define NQ 11
 #define BLOCK QUADROTOR_BATCH_BLOCK
 
 #if defined(_OPENMP)
@@ -89,15 +89,23 @@ static void parameter_terms(double (*restrict p)[BLOCK], double (*restrict q)[BL
     SYMDYN_SIMD
     for (int i = 0; i < BLOCK; ++i) {
         const double p_m = p[0][i];
-        const double p_g = p[1][i];
+        const double p_l = p[2][i];
+        const double p_k = p[3][i];
         const double p_Ix = p[4][i];
         const double p_Iy = p[5][i];
         const double p_Iz = p[6][i];
-        q[0][i] = 1.0/p_m;
-        q[1][i] = p_g*p_m;
-        q[2][i] = 1.0/p_Ix;
-        q[3][i] = 1.0/p_Iy;
-        q[4][i] = 1.0/p_Iz;
+        const double p_D = p[7][i];
+        q[0][i] = -p_D/p_m;
+        q[1][i] = -1/p_m;
+        q[2][i] = p_l/p_Ix;
+        q[3][i] = -p_l/p_Ix;
+        q[4][i] = (p_Iy - p_Iz)/p_Ix;
+        q[5][i] = p_l/p_Iy;
+        q[6][i] = -p_l/p_Iy;
+        q[7][i] = (-p_Ix + p_Iz)/p_Iy;
+        q[8][i] = p_k/p_Iz;
+        q[9][i] = -p_k/p_Iz;
+        q[10][i] = (p_Ix - p_Iy)/p_Iz;
     }
 }
 
@@ -122,42 +130,41 @@ static inline void rhs_block(double t, double (*restrict x)[BLOCK], double (*res
         const double u_T2 = u[1][i];
         const double u_T3 = u[2][i];
         const double u_T4 = u[3][i];
-        const double p_l = p[2][i];
-        const double p_k = p[3][i];
-        const double p_Ix = p[4][i];
-        const double p_Iy = p[5][i];
-        const double p_Iz = p[6][i];
-        const double p_D = p[7][i];
+        const double p_g = p[1][i];
         const double q0 = q[0][i];
         const double q1 = q[1][i];
         const double q2 = q[2][i];
         const double q3 = q[3][i];
         const double q4 = q[4][i];
-        const double w0 = u_T1 + u_T2 + u_T3 + u_T4;
-        const double w1 = sin(x_phi);
-        const double w2 = sin(x_psi);
-        const double w3 = cos(x_psi);
-        const double w4 = cos(x_phi);
-        const double w5 = sin(x_theta);
-        const double w6 = w4*w5;
+        const double q5 = q[5][i];
+        const double q6 = q[6][i];
+        const double q7 = q[7][i];
+        const double q8 = q[8][i];
+        const double q9 = q[9][i];
+        const double q10 = q[10][i];
+        const double w0 = sin(x_phi);
+        const double w1 = sin(x_psi);
+        const double w2 = cos(x_psi);
+        const double w3 = cos(x_phi);
+        const double w4 = sin(x_theta);
+        const double w5 = w3*w4;
+        const double w6 = q1*(u_T1 + u_T2 + u_T3 + u_T4);
         const double w7 = cos(x_theta);
         const double w8 = 1.0/w7;
-        const double w9 = w1*w8*x_q;
-        const double w10 = w8*x_r;
-        const double w11 = x_q*x_r;
-        const double w12 = x_p*x_q;
+        const double w9 = x_q*w0*w8;
+        const double w10 = x_r*w8;
         dx[0][i] = x_vx;
         dx[1][i] = x_vy;
         dx[2][i] = x_vz;
-        dx[3][i] = q0*(-p_D*x_vx - w0*(w1*w2 + w3*w6));
-        dx[4][i] = q0*(-p_D*x_vy - w0*(-w1*w3 + w2*w4*w5));
-        dx[5][i] = q0*(-p_D*x_vz + q1 - w0*w4*w7);
-        dx[6][i] = w10*w6 + w5*w9 + x_p;
-        dx[7][i] = -w1*x_r + w4*x_q;
-        dx[8][i] = w10*w4 + w9;
-        dx[9][i] = q2*(p_Iy*w11 - p_Iz*w11 - p_l*u_T2 + p_l*u_T4);
-        dx[10][i] = q3*(-p_Ix*x_p*x_r + p_Iz*x_p*x_r + p_l*u_T1 - p_l*u_T3);
-        dx[11][i] = q4*(p_Ix*w12 - p_Iy*w12 + p_k*u_T1 - p_k*u_T2 + p_k*u_T3 - p_k*u_T4);
+        dx[3][i] = q0*x_vx + w6*(w0*w1 + w2*w5);
+        dx[4][i] = q0*x_vy + w6*(-w0*w2 + w1*w3*w4);
+        dx[5][i] = p_g + q0*x_vz + w3*w6*w7;
+        dx[6][i] = x_p + w10*w5 + w4*w9;
+        dx[7][i] = x_q*w3 - x_r*w0;
+        dx[8][i] = w10*w3 + w9;
+        dx[9][i] = u_T2*q3 + u_T4*q2 + q4*x_q*x_r;
+        dx[10][i] = u_T1*q5 + u_T3*q6 + x_p*q7*x_r;
+        dx[11][i] = u_T1*q8 + u_T2*q9 + u_T3*q8 + u_T4*q9 + x_p*q10*x_q;
     }
 }
 
@@ -347,6 +354,31 @@ static void advance_block(const struct batch *a, int64_t b)
         if (a->x_max)
             store_block(x_max, NX, a->N, len, a->x_max + i0);
     }
+}
+
+int quadrotor_batch_f(int64_t N, double t, const double *x, const double *u, const double *p,
+    double *dx)
+{
+    if (N < 0 || (N > 0 && (!x || !dx || (NU > 0 && !u) || (NP > 0 && !p))))
+        return SYMDYN_BATCH_EINVAL;
+    for (int64_t i0 = 0; i0 < N; i0 += BLOCK) {
+        const int len = (int)(N - i0 < BLOCK ? N - i0 : BLOCK);
+        /* Lanes past N repeat the block's first trajectory: computed, never stored. */
+        int64_t lane[BLOCK];
+        for (int i = 0; i < BLOCK; ++i)
+            lane[i] = i0 + (i < len ? i : 0);
+        double xb[NX][BLOCK], ub[NU > 0 ? NU : 1][BLOCK], pb[NP > 0 ? NP : 1][BLOCK];
+        double qb[NQ > 0 ? NQ : 1][BLOCK], dxb[NX][BLOCK];
+        load_block(x, NX, N, 0, lane, xb);
+        if (NU > 0)
+            load_block(u, NU, N, 0, lane, ub);
+        if (NP > 0)
+            load_block(p, NP, N, 0, lane, pb);
+        parameter_terms(pb, qb);
+        rhs_block(t, xb, ub, pb, qb, dxb);
+        store_block(dxb, NX, N, len, dx + i0);
+    }
+    return 0;
 }
 
 int quadrotor_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const double *p,

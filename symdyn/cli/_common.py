@@ -5,15 +5,14 @@ from __future__ import annotations
 import functools
 import json
 import math
-import textwrap
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
 import click
+from click.core import ParameterSource
 
 from ..errors import OutputError, SymdynError, UnknownModelError
 from ..files import writable_file, writable_folder
@@ -21,19 +20,33 @@ from ..linear.linearize import Linearization, linearize, linearize_symbolic
 from ..model.model import Model
 from ..model.operating_point import resolve_point
 from ..model.registry import load_model
+from ._vocabulary import (
+    FORMATS,
+    VOCABULARY,
+    Flag,
+    flag_help,
+    vocabulary_markdown,
+    vocabulary_text,
+)
 
 __all__ = [
+    "FIGURE_SUFFIXES",
     "FORMATS",
     "VOCABULARY",
     "Flag",
     "at_option",
     "build_option",
     "deprecated_alias",
+    "deprecated_list",
+    "dt_option",
+    "figure_file",
+    "figure_suffix",
     "force_option",
     "format_option",
     "input_option",
     "key_values",
     "linearization",
+    "method_option",
     "load",
     "out_option",
     "output_file",
@@ -42,6 +55,7 @@ __all__ = [
     "parse_laws",
     "parse_numbers",
     "parse_options",
+    "plot_option",
     "point",
     "point_options",
     "state_option",
@@ -129,7 +143,9 @@ def output_folder(
 def output_file(path: Path, *, create: bool = False, hint: str | None = None) -> Path:
     """:func:`symdyn.files.writable_file` for an option: its refusal is a usage error (exit 2).
 
-    ``create=True`` first creates the file's folder when it is missing (the ``--out`` rule).
+    ``create=True`` first creates the file's folder when it is missing (the ``--out`` rule,
+    that of every output file: ``--out`` and ``--plot``). A folder in the way, a file where
+    the folder should be, or a folder without write permission is refused before any work.
     """
     if create and not path.is_dir():
         try:
@@ -137,7 +153,7 @@ def output_file(path: Path, *, create: bool = False, hint: str | None = None) ->
         except OutputError as exc:
             raise click.BadParameter(f"cannot write {path}: {exc}", param_hint=hint) from None
     try:
-        return writable_file(path, check_access=False)
+        return writable_file(path)
     except OutputError as exc:
         raise click.BadParameter(str(exc), param_hint=hint) from None
 
@@ -151,78 +167,6 @@ def _expression_text(text: str) -> str:
 
 parse_laws = key_values(_expression_text)
 """``NAME=LAW`` pairs: a number or an expression of t, the states and the parameters."""
-
-
-# ------------------------------------------------------------------ the vocabulary
-
-#: The output formats a command may offer (each offers the subset it can print).
-FORMATS = ("text", "json", "latex", "csv")
-
-
-@dataclass(frozen=True)
-class Flag:
-    """One word of the command-line vocabulary: its spellings, its metavar, its meaning."""
-
-    names: tuple[str, ...]
-    metavar: str | None
-    meaning: str
-
-    @property
-    def usage(self) -> str:
-        return "/".join(self.names) + (f" {self.metavar}" if self.metavar else "")
-
-
-VOCABULARY: tuple[Flag, ...] = (
-    Flag(("--at",), "NAME",
-         "A named operating point of the model (e.g. hover): the values of the states and "
-         "inputs not given."),
-    Flag(("--x0",), "NAME=VALUE",
-         "A state's value (the initial state where the command simulates); states not given "
-         "take --at's values, or 0. Repeatable."),
-    Flag(("--u",), "NAME=VALUE",
-         "An input's value: a number, or where the command simulates a law in t, the states "
-         "and the parameters; inputs not given take --at's values, or 0. Repeatable."),
-    Flag(("--param",), "NAME=VALUE",
-         "A parameter's value; the others keep the model's defaults. Repeatable."),
-    Flag(("-o", "--option"), "KEY=VALUE",
-         "A build option of the model (VALUE read as JSON when it parses, else as text). "
-         "Repeatable."),
-    Flag(("--format",), "FORMAT",
-         "What is printed: " + ", ".join(FORMATS[:-1]) + " or " + FORMATS[-1]
-         + "; each command offers those it can print."),
-    Flag(("--out",), "PATH",
-         "Where the results are written; created when missing (a folder, or a file's "
-         "folder)."),
-    Flag(("--force",), None,
-         "Replace symdyn's own earlier outputs in --out; never any other file."),
-)  # fmt: skip
-"""What each shared flag means, in every command (``symdyn --help``, the README's table)."""
-
-_BY_NAME = {flag.names[-1]: flag for flag in VOCABULARY}
-
-
-def vocabulary_text(width: int = 78) -> str:
-    """The vocabulary as ``symdyn --help`` shows it (a click ``\\b`` block, pre-wrapped)."""
-    column = max(len(flag.usage) for flag in VOCABULARY) + 4
-    lines = ["Command-line vocabulary: each shared flag means the same in every command.", "",
-             "\b"]  # fmt: skip
-    for flag in VOCABULARY:
-        wrapped = textwrap.wrap(flag.meaning, width - column)
-        lines.append(f"  {flag.usage.ljust(column - 2)}{wrapped[0]}")
-        lines += [" " * column + more for more in wrapped[1:]]
-    return "\n".join(lines)
-
-
-def vocabulary_markdown() -> str:
-    """The vocabulary as the README's table (tests/test_cli_vocabulary.py keeps them equal)."""
-    rows = ["| flag | meaning |", "|---|---|"]
-    rows += [f"| `{flag.usage}` | {flag.meaning} |" for flag in VOCABULARY]
-    return "\n".join(rows) + "\n"
-
-
-def _help(name: str, extra: str) -> str:
-    meaning = _BY_NAME[name].meaning
-    return f"{meaning} {extra}" if extra else meaning
 
 
 def _warn_deprecated(old: str, new: str) -> None:
@@ -260,7 +204,7 @@ def deprecated_alias(
 
 def at_option(extra: str = "") -> Callable[..., Any]:
     """``--at NAME``: a named operating point."""
-    return click.option("--at", "at", metavar="NAME", default=None, help=_help("--at", extra))
+    return click.option("--at", "at", metavar="NAME", default=None, help=flag_help("--at", extra))
 
 
 def state_option(
@@ -268,7 +212,7 @@ def state_option(
 ) -> Callable[..., Any]:
     """``--x0 NAME=VALUE``, repeatable: state values; ``old`` spellings as hidden aliases."""
     option = click.option("--x0", dest, multiple=True, metavar="NAME=VALUE",
-                          callback=parse_numbers, help=_help("--x0", extra))  # fmt: skip
+                          callback=parse_numbers, help=flag_help("--x0", extra))  # fmt: skip
     aliases = [deprecated_alias(o, "--x0", dest, parse_numbers, "NAME=VALUE") for o in old]
     return with_options(option, *aliases)
 
@@ -280,19 +224,19 @@ def input_option(
     (a number or an expression, :func:`parse_laws`) where the command simulates."""
     return click.option("--u", dest, multiple=True, metavar="NAME=VALUE",
                         callback=parse_laws if laws else parse_numbers,
-                        help=_help("--u", extra))  # fmt: skip
+                        help=flag_help("--u", extra))  # fmt: skip
 
 
 def param_option() -> Callable[..., Any]:
     """``--param NAME=VALUE``, repeatable."""
     return click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
-                        callback=parse_numbers, help=_help("--param", ""))  # fmt: skip
+                        callback=parse_numbers, help=flag_help("--param", ""))  # fmt: skip
 
 
 def build_option() -> Callable[..., Any]:
     """``-o/--option KEY=VALUE``, repeatable: the model's build options."""
     return click.option("-o", "--option", "options", multiple=True, metavar="KEY=VALUE",
-                        callback=parse_options, help=_help("--option", ""))  # fmt: skip
+                        callback=parse_options, help=flag_help("--option", ""))  # fmt: skip
 
 
 class _Formats(click.Choice):
@@ -319,7 +263,7 @@ def format_option(
     """``--format``: the command's subset of :data:`FORMATS`, the first the default."""
     return click.option("--format", "fmt", type=_Formats(choices, aliases or {}),
                         default=choices[0], show_default=True,
-                        help=_help("--format", extra))  # fmt: skip
+                        help=flag_help("--format", extra))  # fmt: skip
 
 
 def out_option(dest: str = "out", *, required: bool = False, extra: str = "") -> Callable[..., Any]:
@@ -327,12 +271,118 @@ def out_option(dest: str = "out", *, required: bool = False, extra: str = "") ->
     ``create=True``, or :func:`output_file` with ``create=True``)."""
     return click.option("--out", dest, metavar="PATH", required=required,
                         type=click.Path(readable=False, path_type=Path),
-                        help=_help("--out", extra))  # fmt: skip
+                        help=flag_help("--out", extra))  # fmt: skip
+
+
+def dt_option(
+    dest: str = "dt",
+    *,
+    multiple: bool = False,
+    required: bool = False,
+    default: float | None = None,
+    callback: Callable[..., Any] | None = None,
+    extra: str = "",
+) -> Callable[..., Any]:
+    """``--dt DT``: a time step; ``multiple`` only where the vocabulary says so (compare)."""
+    return click.option("--dt", dest, type=float, metavar="DT", multiple=multiple,
+                        required=required, default=default, show_default=default is not None,
+                        callback=callback, help=flag_help("--dt", extra))  # fmt: skip
+
+
+def method_option(
+    choices: Sequence[str],
+    default: str | tuple[str, ...],
+    dest: str = "method",
+    *,
+    multiple: bool = False,
+    extra: str = "",
+) -> Callable[..., Any]:
+    """``--method NAME``, one of ``choices`` (listed in the help); ``multiple`` where the
+    vocabulary says so (compare), its ``default`` then a tuple of names."""
+    listed = f"One of: {', '.join(choices)}."
+    return click.option("--method", dest, type=click.Choice(list(choices)), metavar="NAME",
+                        multiple=multiple, default=default, show_default=True,
+                        help=flag_help("--method", f"{extra} {listed}".strip()))  # fmt: skip
+
+
+def deprecated_list(old: str, new: str, dest: str, choices: Sequence[str]) -> Callable[..., Any]:
+    """A hidden option ``old A,B`` whose comma-separated items replace those of the repeatable
+    option ``new`` (``new A new B``, stored in ``dest``), with a deprecation warning on stderr;
+    for one release. Giving both ``old`` and ``new`` is a usage error."""
+    hidden_dest = f"{dest}__{old.lstrip('-').replace('-', '_')}"
+
+    def parse(ctx: click.Context, param: click.Parameter, value: str | None) -> tuple[str, ...]:
+        if value is None:
+            return ()
+        _warn_deprecated(f"{old} A,B", f"{new} A {new} B")
+        items = tuple(item.strip() for item in value.split(",") if item.strip())
+        unknown = [item for item in items if item not in choices]
+        if unknown:
+            what = f"{new.lstrip('-')}s"  # --method: "unknown methods ['rk45']"
+            raise click.BadParameter(f"unknown {what} {unknown}; choose from {list(choices)}",
+                                     ctx, param)  # fmt: skip
+        if not items:
+            raise click.BadParameter(f"give at least one name, e.g. {new} {choices[0]}", ctx, param)
+        return items
+
+    def decorate(command: Callable[..., Any]) -> Callable[..., Any]:
+        @functools.wraps(command)
+        def merged(*args: Any, **kwargs: Any) -> Any:
+            extra = kwargs.pop(hidden_dest)
+            if extra:
+                source = click.get_current_context().get_parameter_source(dest)
+                if source is not ParameterSource.DEFAULT:
+                    raise click.UsageError(f"give {new} (repeatable) or {old}, not both")
+                kwargs[dest] = extra
+            return command(*args, **kwargs)
+
+        return click.option(old, hidden_dest, default=None, hidden=True, metavar="A,B",
+                            callback=parse)(merged)  # fmt: skip
+
+    return decorate
+
+
+def plot_option(dest: str = "plot", *, check: bool = False, extra: str = "") -> Callable[..., Any]:
+    """``--plot PATH``: a figure file, checked by :func:`figure_file` (which creates its folder
+    when missing, the ``--out`` rule): by the command, or with ``check`` as it is parsed."""
+
+    def checked(ctx: click.Context, param: click.Parameter, value: Path | None) -> Path | None:
+        figure_file(value, hint=f"'{param.opts[-1]}'")
+        return value
+
+    return click.option("--plot", dest, metavar="PATH", default=None,
+                        type=click.Path(readable=False, path_type=Path),
+                        callback=checked if check else None,
+                        help=flag_help("--plot", extra))  # fmt: skip
+
+
+#: The figure formats of ``--plot`` (matplotlib writes them all without extra packages).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def figure_suffix(path: Path | None, hint: str = "'--plot'") -> None:
+    """Refuse a figure path whose extension is not one of :data:`FIGURE_SUFFIXES` (exit 2);
+    nothing is written or created (check it before the work, :func:`figure_file` after)."""
+    if path is not None and path.suffix.lower() not in FIGURE_SUFFIXES:
+        raise click.BadParameter(
+            f"{path}: a figure must end in {', '.join(FIGURE_SUFFIXES[:-1])} or "
+            f"{FIGURE_SUFFIXES[-1]}",
+            param_hint=hint,
+        )
+
+
+def figure_file(path: Path | None, hint: str = "'--plot'") -> None:
+    """Check a figure path: its extension (:func:`figure_suffix`), then :func:`output_file`
+    with ``create=True`` (a missing folder is created; a folder in the way, a file where the
+    folder should be, or an unwritable folder is a usage error)."""
+    if path is not None:
+        figure_suffix(path, hint)
+        output_file(path, create=True, hint=hint)
 
 
 def force_option(extra: str = "") -> Callable[..., Any]:
     """``--force``: replace symdyn's own outputs, never anything else."""
-    return click.option("--force", is_flag=True, help=_help("--force", extra))
+    return click.option("--force", is_flag=True, help=flag_help("--force", extra))
 
 
 def with_options(*decorators: Callable[..., Any]) -> Callable[..., Any]:

@@ -2,17 +2,23 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import click
-import numpy as np
 import sympy as sp
 
 from ..checks import time_step
 from ..linear.discretize import METHODS, discretize_linearization
-from ..tables import matrix_json, matrix_latex, matrix_text, vector_json
-from ._common import format_option, linearization, load, point_options, usage_errors
+from ._common import (
+    dt_option,
+    format_option,
+    linearization,
+    load,
+    method_option,
+    point_options,
+    usage_errors,
+)
+from ._output import echo_formatted
 
 __all__ = ["discretize_command"]
 
@@ -25,17 +31,14 @@ def _dt_option(ctx: click.Context, param: click.Parameter, value: float | None) 
 
 @click.command("discretize")
 @click.argument("model_name", metavar="MODEL")
-@click.option(
-    "--dt",
-    type=float,
-    default=None,
-    callback=_dt_option,
-    help="Time step in seconds (> 0). With --symbolic it may be omitted: Ad(dt, p).",
-)
-@click.option("--method", type=click.Choice(sorted(METHODS)), default="zoh", show_default=True)
+@dt_option(callback=_dt_option, extra="With --symbolic it may be omitted: Ad(dt, p).")
+@method_option(sorted(METHODS), "zoh")
 @point_options
 @click.option("--symbolic", is_flag=True, help="Exact Ad, Bd in the parameters (and dt).")
-@format_option("text", "latex", "json", extra="Labelled tables, LaTeX bmatrix, or JSON.")
+@format_option("text", "latex", "json", "csv",
+               extra="Labelled tables, LaTeX bmatrix, JSON, or CSV blocks (Ad, Bd; Bd1 for "
+                     "foh; the offset away from an equilibrium) with row and column "
+                     "names.")  # fmt: skip
 def discretize_command(
     model_name: str,
     dt: float | None,
@@ -68,35 +71,4 @@ def discretize_command(
         if symbolic:
             step = sp.Symbol("dt", positive=True) if dt is None else sp.Rational(repr(dt))
         d = discretize_linearization(lin, step, method)
-    if fmt == "json":
-        data = lin.to_dict()
-        data.update(
-            dt=float(d.dt) if not symbolic or dt is not None else str(d.dt),
-            method=d.method, Ad=matrix_json(d.Ad), Bd=matrix_json(d.Bd),
-        )  # fmt: skip
-        if d.Bd1 is not None:
-            data["Bd1"] = matrix_json(d.Bd1)
-        if d.offset is not None:
-            data["offset"] = vector_json(d.offset)
-        click.echo(json.dumps(data, indent=2, allow_nan=False))
-        return
-    what = {"A_d": d.Ad, "B_d": d.Bd}
-    if d.Bd1 is not None:
-        what["B_{d1}"] = d.Bd1
-    if d.offset is not None:
-        what["c_d"] = d.offset
-    if fmt == "latex":
-        names = model.latex_names
-        click.echo(",\\quad\n".join(matrix_latex(k, m, names) for k, m in what.items()))
-        return
-    text = f"{lin.model}: {d.method} discretisation, dt = {d.dt}\n"
-    text += "x_{k+1} = Ad x_k + Bd u_k" + (" + offset" if d.offset is not None else "")
-    text += " (deviations from x0, u0)\n"
-    text += matrix_text("Ad", d.Ad, lin.state_names, lin.state_names)
-    text += matrix_text("Bd", d.Bd, lin.state_names, lin.input_names)
-    if d.Bd1 is not None:
-        text += matrix_text("Bd1 (foh: xi = x - Bd1 u)", d.Bd1, lin.state_names, lin.input_names)
-    if d.offset is not None:
-        column = sp.Matrix(d.offset) if symbolic else np.asarray(d.offset).reshape(-1, 1)
-        text += matrix_text("offset", column, lin.state_names, ["offset"])
-    click.echo(text, nl=False)
+    echo_formatted(d, fmt, model.latex_names)

@@ -2,13 +2,23 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import click
 
 from ..linear.accuracy import linearization_accuracy
-from ._common import at_option, build_option, format_option, load, param_option, usage_errors
+from ._common import (
+    at_option,
+    build_option,
+    format_option,
+    input_option,
+    load,
+    param_option,
+    point,
+    state_option,
+    usage_errors,
+)
+from ._output import echo_formatted
 
 __all__ = ["envelope_command"]
 
@@ -16,6 +26,8 @@ __all__ = ["envelope_command"]
 @click.command("envelope")
 @click.argument("model_name", metavar="MODEL")
 @at_option(extra="Default: the model's first one.")
+@state_option(extra="The point is --at's with these values.")
+@input_option(extra="The point is --at's with these values.")
 @click.option("--threshold", type=float, default=0.01, show_default=True,
               help="Relative error per component that ends the envelope (0.01 = 1 %).")  # fmt: skip
 @param_option()
@@ -24,20 +36,28 @@ __all__ = ["envelope_command"]
 def envelope_command(
     model_name: str,
     at: str | None,
+    x_values: dict[str, float],
+    u_values: dict[str, float],
     threshold: float,
     params: dict[str, float],
     options: dict[str, Any],
     fmt: str,
 ) -> None:
-    """Validity envelope and error scaling of MODEL's linearisation, per direction."""
+    """Validity envelope and error scaling of MODEL's linearisation, per direction.
+
+    The linearisation is at --at (default: the model's first operating point) with the
+    --x0, --u values; states and inputs not given take --at's values, or 0.
+
+    \b
+    symdyn envelope bicycle --at straight
+    symdyn envelope bicycle --x0 theta=0.05 --u delta=0.02
+    """
     model = load(model_name, options)
-    if at is None:
-        if not model.operating_points:
-            raise click.UsageError(f"model {model.name!r} has no operating points; give --at")
+    if at is None and model.operating_points:
         at = model.operating_points[0].name
     with usage_errors():
-        report = linearization_accuracy(model, at, threshold=threshold, params=params)
-    if fmt == "json":
-        click.echo(json.dumps(report.to_dict(), indent=2, allow_nan=False))
-    else:
-        click.echo(report.table(), nl=False)
+        if at is None:  # no operating point to start from: what is not given is 0
+            x_values, u_values = point(model, None, x_values, u_values)
+        report = linearization_accuracy(model, at, x=x_values, u=u_values, threshold=threshold,
+                                        params=params)  # fmt: skip
+    echo_formatted(report, fmt)

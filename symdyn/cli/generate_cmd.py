@@ -11,6 +11,7 @@ import click
 
 from ..codegen import TARGETS, OutputError, check, generate, get_target
 from ..model.model import Model
+from ..model.params import BoundParams
 from ..model.registry import list_models
 from ._common import (
     build_option,
@@ -46,9 +47,7 @@ def _repeat(flag: str, pairs: dict[str, Any]) -> list[str]:
     return out
 
 
-def _write(
-    model: Model, target: str, folder: Path, params: dict[str, float], force: bool
-) -> list[Path]:
+def _write(model: Model, target: str, folder: Path, params: BoundParams, force: bool) -> list[Path]:
     try:
         return generate(model, target, folder, params=params, force=force)
     except OutputError:
@@ -133,15 +132,16 @@ def generate_command(
     for model in models:
         folder = out_dir / model.name if all_models else out_dir
         with usage_errors():
+            bound = model.bind(params)  # checked once per model, for every target
             if check_only:
                 for each in targets:
-                    diff = check(model, each, folder, params=params)
+                    diff = check(model, each, folder, params=bound)
                     if diff:
                         stale_targets[each] = stale_targets.get(each, "") + diff
                 continue
             if all_models:
                 folder = output_folder(out_dir / model.name, create=True)
-            for path in _write(model, targets[0], folder, params, force):
+            for path in _write(model, targets[0], folder, bound, force):
                 click.echo(str(path))
     if not check_only:
         return

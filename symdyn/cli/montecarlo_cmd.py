@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from contextlib import nullcontext
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -17,8 +16,10 @@ from ._common import (
     load,
     out_option,
     output_folder,
+    plot_option,
     usage_errors,
 )
+from ._output import echo_formatted
 
 if TYPE_CHECKING:
     from ..montecarlo import CampaignData
@@ -90,7 +91,7 @@ def run_command(
     Samples are reproducible one by one (the spec's seed): the result does not depend on
     --chunk, --workers or --scheduler, and an interrupted run (Ctrl-C) finishes with --resume
     to the same bits. --force deletes only a symdyn campaign (a folder with symdyn's
-    manifest.json): it refuses any other folder that is not empty.
+    manifest.json): run_campaign refuses any other folder that is not empty.
     """
     from ..montecarlo import dask_executor, load_spec, run_campaign
 
@@ -98,8 +99,6 @@ def run_command(
     with usage_errors():
         spec = load_spec(spec_path)
         spec.validate(model)
-        if force and not resume:
-            _only_a_campaign(out)
         output_folder(out, create=True)
         scale = dask_executor(scheduler, n_workers=workers) if scheduler else nullcontext(None)
         try:
@@ -124,28 +123,6 @@ def run_command(
     )
 
 
-def _only_a_campaign(out: Path) -> None:
-    """Refuse --force on a folder that is not empty and is not a symdyn campaign."""
-    from ..montecarlo.storage import read_manifest
-
-    if not out.is_dir():
-        return  # missing (created), or a file in the way (output_folder says so)
-    # an empty chunks/ folder is what a run that failed before its first chunk leaves
-    contents = [
-        p for p in out.iterdir() if not (p.name == "chunks" and p.is_dir() and not any(p.iterdir()))
-    ]  # fmt: skip
-    if not contents:
-        return
-    try:
-        read_manifest(out)
-    except SymdynError as exc:
-        raise click.BadParameter(
-            f"--force deletes only a symdyn campaign, and {exc}; choose a new --out folder "
-            "(or empty this one yourself)",
-            param_hint="'--out'",
-        ) from None
-
-
 @montecarlo.command("report")
 @click.argument("out", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
 @format_option("text", "json")
@@ -155,13 +132,7 @@ def _only_a_campaign(out: Path) -> None:
     metavar="X,Y",
     help="The two columns of the footprint (default: the spec's [report] footprint).",
 )
-@click.option(
-    "--plot",
-    "plot",
-    default=None,
-    type=click.Path(dir_okay=False, path_type=Path),
-    help="Write the footprint and histograms to this image (png, pdf, svg).",
-)
+@plot_option(check=True, extra="Here: the footprint and the histograms.")
 @click.option(
     "--by",
     "by",
@@ -179,7 +150,8 @@ def report_command(
     Only samples whose status is 'event' (or 'no_event' for a campaign without an event)
     enter the statistics; the others are counted, never averaged.
     """
-    from ..montecarlo import campaign_summaries, campaign_summary, load_campaign
+    from ..montecarlo import load_campaign
+    from ..montecarlo.report import campaign_report
 
     with usage_errors():
         data = load_campaign(out, allow_partial=partial)
@@ -190,22 +162,10 @@ def report_command(
                 raise click.BadParameter("give two column names, e.g. s,V",
                                          param_hint="'--footprint'")  # fmt: skip
             pair = (names[0], names[1])
-        summary = campaign_summary(data, footprint=pair)
-        groups = {} if by is None else campaign_summaries(data, by, footprint=pair)
+        report = campaign_report(data, footprint=pair, by=by)
     if plot is not None:
         _write_figure(data, plot, pair)
-    if fmt == "json":
-        report = summary.to_dict()
-        if by is not None:
-            report["groups"] = {"by": by, "values": [
-                {"value": value, "summary": part.to_dict()} for value, part in groups.items()
-            ]}  # fmt: skip
-        click.echo(json.dumps(report, indent=2))
-    else:
-        click.echo(summary.format_text())
-        for value, part in groups.items():
-            click.echo(f"\n== {by} = {value:.6g} ({part.n_samples} samples) ==")
-            click.echo(part.format_text())
+    echo_formatted(report, fmt, allow_nan=True)
     if plot is not None:
         click.echo(f"wrote {plot}", err=True)
 

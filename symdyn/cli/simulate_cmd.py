@@ -9,22 +9,30 @@ from typing import Any
 import click
 
 from ..files import save_figure
+from ..model.params import BoundParams
 from ..simulation.compare import DEFAULT_METHODS, compare
 from ..simulation.inputs import Expression
 from ..simulation.simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
 from ._common import (
     at_option,
     build_option,
+    deprecated_list,
+    dt_option,
+    figure_file,
+    figure_suffix,
     format_option,
     input_option,
     load,
+    method_option,
     out_option,
     output_file,
     param_option,
+    plot_option,
     state_option,
     usage_errors,
     with_options,
 )
+from ._output import echo_formatted
 
 __all__ = ["simulate_command", "compare_command"]
 
@@ -43,30 +51,24 @@ scenario_options = with_options(
 """The scenario options shared by simulate and compare."""
 
 
-def _law(model: Any, laws: dict[str, str], at: str | None, params: dict[str, float]) -> Any:
+def _law(model: Any, laws: dict[str, str], at: str | None, params: BoundParams) -> Any:
     if not laws:
         return None
     return Expression(model, laws, defaults=at, params=params)
 
 
-def _check_output(
-    path: Path | None, suffixes: tuple[str, ...], what: str, *, create: bool = False
-) -> None:
-    if path is None:
-        return
-    if path.suffix.lower() not in suffixes:
-        raise click.BadParameter(f"{path}: {what} must end in {' or '.join(suffixes)}")
-    output_file(path, create=create)
+def _trajectory_suffix(path: Path | None) -> None:
+    if path is not None and path.suffix.lower() not in (".csv", ".npz"):
+        raise click.BadParameter(f"{path}: --out must end in .csv or .npz", param_hint="'--out'")
 
 
 @click.command("simulate")
 @click.argument("model_name", metavar="MODEL")
 @scenario_options
-@click.option("--dt", type=float, required=True, help="Time step [s]; must divide --t-final.")
-@click.option("--method", type=click.Choice(_METHODS), default="rk4", show_default=True)
+@dt_option(required=True)
+@method_option(_METHODS, "rk4")
 @out_option(extra="Here: the trajectory, a .csv or .npz file.")
-@click.option("--plot", type=click.Path(path_type=Path), default=None,
-              help="Plot the states (grouped by unit) to a .png/.pdf/.svg file.")  # fmt: skip
+@plot_option(extra="Here: the states, grouped by unit.")
 @format_option("text", "json")
 @click.option(
     "--event",
@@ -83,46 +85,38 @@ def simulate_command(
 
     States not given start at --at's values, or 0; inputs without a law take --at's values,
     or 0. With --event the run stops at the model's terminal event, its last point the
-    located crossing. --out is a file; its folder is created when missing.
+    located crossing. --out and --plot are files; their folders are created when missing.
     """
-    _check_output(out, (".csv", ".npz"), "--out", create=True)
-    _check_output(plot, (".png", ".pdf", ".svg"), "--plot")
+    _trajectory_suffix(out)
+    figure_suffix(plot)
     model = load(model_name, options)
+    if out is not None:
+        output_file(out, create=True, hint="'--out'")
+    figure_file(plot)
     with usage_errors():
-        law = _law(model, laws, at, params)
-        traj = simulate(model, x0, law, t_final=t_final, dt=dt, method=method, params=params,
+        bound = model.bind(params)  # checked once, for the law and the run
+        law = _law(model, laws, at, bound)
+        traj = simulate(model, x0, law, t_final=t_final, dt=dt, method=method, params=bound,
                         at=at, event=event)  # fmt: skip
     if out is not None:
         traj.to_npz(out) if out.suffix.lower() == ".npz" else traj.to_csv(out)
     if plot is not None:
         axes = traj.plot()
         save_figure(axes[0].figure, plot, dpi=120, tight=True)
-    summary = {
-        "model": model.name, "method": traj.method, "dt": dt, "t_final": t_final,
-        "steps": traj.n_steps, "states": list(model.state_names),
-        "x_final": [float(v) for v in traj.x_final], "u_saturated": int(traj.u_saturated),
-        "t_end": float(traj.t[-1]), "notes": list(traj.notes),
-    }  # fmt: skip
     if fmt == "json":
-        click.echo(json.dumps(summary, indent=2, allow_nan=False))
-        return
-    click.echo(f"{model.name}: {traj.method}, dt = {dt:g} s, {traj.n_steps} steps to "
-               f"t = {float(traj.t[-1]):.9g} s, {traj.n_evals} f evaluations")  # fmt: skip
-    for note in traj.notes:
-        click.echo(f"  {note}")
-    width = max(len(n) for n in model.state_names)
-    for name, value in zip(model.state_names, traj.x_final):
-        click.echo(f"  {name.ljust(width)}  {value: .10g}")
+        click.echo(json.dumps(traj.summary_dict(t_final), indent=2, allow_nan=False))
+    else:
+        click.echo(traj.to_text())
     # a clipped run was reported by simulate's SaturationWarning, on stderr (usage_errors)
 
 
 @click.command("compare")
 @click.argument("model_name", metavar="MODEL")
 @scenario_options
-@click.option("--dt", "dts", type=float, multiple=True, required=True,
-              help="Step size(s) [s], each dividing --t-final; repeatable.")  # fmt: skip
-@click.option("--methods", default=",".join(DEFAULT_METHODS), show_default=True,
-              help="Comma-separated methods.")  # fmt: skip
+@dt_option("dts", multiple=True, required=True, extra="Here: a table row per method and step.")
+@method_option(_METHODS, tuple(DEFAULT_METHODS), "methods", multiple=True,
+               extra="E.g. --method rk4 --method euler.")  # fmt: skip
+@deprecated_list("--methods", "--method", "methods", _METHODS)
 @click.option(
     "--linearized-at",
     "linearized_at",
@@ -130,46 +124,38 @@ def simulate_command(
     default=None,
     help="Also the exact solution of the linearisation at this operating point.",
 )
-@click.option(
-    "--plot",
-    type=click.Path(path_type=Path),
-    default=None,
-    help="The trajectories of the methods at the largest dt in one figure.",
-)
+@plot_option(extra="Here: the trajectories of the methods at the largest dt in one figure.")
 @click.option("--plot-x", "plot_x", default=None, help="State on the horizontal axis of --plot.")
 @click.option("--plot-y", "plot_y", default=None, help="State on the vertical axis of --plot.")
-@click.option("--plot-error", "plot_error", type=click.Path(path_type=Path), default=None,
-              help="Max error against dt, log-log.")  # fmt: skip
+@click.option("--plot-error", "plot_error", metavar="PATH", default=None,
+              type=click.Path(readable=False, path_type=Path),
+              help="The max error against dt, log-log, to a figure file (as --plot).")  # fmt: skip
 @format_option("text", "json")
 def compare_command(
     model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,
     t_final: float, params: dict[str, float], options: dict[str, Any], dts: tuple[float, ...],
-    methods: str, linearized_at: str | None, plot: Path | None, plot_x: str | None,
+    methods: tuple[str, ...], linearized_at: str | None, plot: Path | None, plot_x: str | None,
     plot_y: str | None, plot_error: Path | None, fmt: str,
 ) -> None:  # fmt: skip
     """Run one scenario through several integrators; tabulate the errors against DOP853."""
-    chosen = [m.strip() for m in methods.split(",") if m.strip()]
-    unknown = [m for m in chosen if m not in _METHODS]
-    if unknown:
-        raise click.BadParameter(f"unknown methods {unknown}; choose from {list(_METHODS)}",
-                                 param_hint="--methods")  # fmt: skip
-    for path in (plot, plot_error):
-        _check_output(path, (".png", ".pdf", ".svg"), "a plot")
+    chosen = list(methods)
+    figure_suffix(plot)
+    figure_suffix(plot_error, "'--plot-error'")
     model = load(model_name, options)
     for name in (plot_x, plot_y):
         if name is not None and name not in model.state_names:
             raise click.BadParameter(f"{name!r} is not a state of {model.name}")
+    figure_file(plot)
+    figure_file(plot_error, "'--plot-error'")
     with usage_errors():
-        law = _law(model, laws, at, params)
+        bound = model.bind(params)  # checked once, for the law and every run
+        law = _law(model, laws, at, bound)
         result = compare(model, x0, law, t_final=t_final, dt=list(dts), methods=chosen,
-                         params=params, at=at, linearized_at=linearized_at)  # fmt: skip
+                         params=bound, at=at, linearized_at=linearized_at)  # fmt: skip
     if plot is not None:
         ax = result.plot_trajectories(plot_x, plot_y)
         save_figure(ax.figure, plot, dpi=120, tight=True)
     if plot_error is not None:
         ax = result.plot_error()
         save_figure(ax.figure, plot_error, dpi=120, tight=True)
-    if fmt == "json":
-        click.echo(json.dumps(result.to_dict(), indent=2, allow_nan=False))
-    else:
-        click.echo(result.table(), nl=False)
+    echo_formatted(result, fmt)

@@ -21,6 +21,7 @@ from typing import Any
 from ..errors import OutputError, UnknownMethodError
 from ..files import atomic_write_all, writable_folder
 from ..model.model import Model
+from ..model.params import BoundParams
 from .header import header_lines, is_generated_header
 from .target import CodeTarget, GeneratedFile
 
@@ -51,17 +52,17 @@ def _commented(target: CodeTarget, name: str, header: list[str]) -> str:
 
 
 def render_files(
-    model: Model, target: str, params: Mapping[str, Any] | None = None
+    model: Model, target: str, params: Mapping[str, Any] | BoundParams | None = None
 ) -> list[GeneratedFile]:
     """The files of ``target`` for ``model``, rendered in memory, each starting with its header.
 
-    Parameters are checked (``model.param_values``) and baked in; the remaining free symbols of
+    Parameters are checked once (``model.bind``) and baked in; the remaining free symbols of
     ``f`` must be states, inputs or ``t`` (an unsubstituted symbol is an error).
     """
     code_target = get_target(target)
-    values = model.param_values(params)
-    header = header_lines(model, target, values)
-    files = code_target.build(model, values, header)
+    bound = model.bind(params)
+    header = header_lines(model, target, dict(bound.values))
+    files = code_target.build(model, bound, header)
     out = []
     for file in files:
         text = file.text
@@ -108,7 +109,7 @@ def generate(
     target: str,
     out_dir: Path,
     *,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
     force: bool = False,
 ) -> list[Path]:
     """Render ``target`` for ``model`` and write its files into ``out_dir``.
@@ -148,7 +149,11 @@ def _without_tools_line(text: str) -> list[str]:
 
 
 def check(
-    model: Model, target: str, out_dir: Path, *, params: Mapping[str, Any] | None = None
+    model: Model,
+    target: str,
+    out_dir: Path,
+    *,
+    params: Mapping[str, Any] | BoundParams | None = None,
 ) -> str:
     """A unified diff of what :func:`generate` would write against ``out_dir`` ('' if fresh).
 

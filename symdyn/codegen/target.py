@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..model.model import Model
+from ..model.params import BoundParams
 
 __all__ = ["CodeTarget", "GeneratedFile"]
 
@@ -38,8 +39,8 @@ class CodeTarget:
         The target's Jinja templates folder.
     build : callable
         ``build(model, params, header) -> list[GeneratedFile]``: ``params`` are the checked
-        numeric parameter values (or None to keep parameters as runtime arguments where the
-        target supports it), ``header`` the lines every file starts with (see
+        numeric parameter values, the model's :class:`~symdyn.model.params.BoundParams` (or
+        None for the defaults), ``header`` the lines every file starts with (see
         :func:`symdyn.codegen.header.header_lines`), without comment markers.
     comment : mapping of file suffix to comment prefix
         How each kind of file comments its header (``{".c": "//", ".py": "#"}``).
@@ -49,6 +50,6 @@ class CodeTarget:
 
     name: str
     templates: Path
-    build: Callable[[Model, Mapping[str, float] | None, list[str]], list[GeneratedFile]]
+    build: Callable[[Model, BoundParams | None, list[str]], list[GeneratedFile]]
     comment: Mapping[str, str]
     description: str = ""

@@ -22,45 +22,33 @@ Conventions (those of :func:`symdyn.simulate` with ``method="rk4"``):
 - a trajectory whose state becomes NaN or infinite is flagged in ``diverged`` and frozen at
   NaN (final state, later samples, extremes); the others are unaffected. The model's declared
   singularities (gimbal lock) are not checked: only non-finite states.
+
+The arguments' checks and conversions are in :mod:`symdyn.compiled.batch_args`, the compiled
+libraries and their cache in :mod:`symdyn.compiled.library_cache`.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import shutil
 import tempfile
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import sympy as sp
 
 from ..checks import count, time_step
 from ..codegen.generate import render_files
 from ..codegen.targets import batch_c
-from ..errors import (
-    BatchError,
-    InputSpecError,
-    ModelError,
-    NonFiniteError,
-    ParameterError,
-    ShapeError,
-    TimeStepError,
-)
-from ..model.constraints import check_param_rows
+from ..errors import BatchError, ModelError, TimeStepError
 from ..model.model import Model
-from ..simulation.inputs import LinearFeedback
-from .compile import compile_shared, find_compiler
+from ..model.params import BoundParams
+from .batch_args import kernel_bounds, kernel_inputs, kernel_params, kernel_states
+from .library_cache import cached_library, compile_library
 
 __all__ = ["BatchError", "BatchKernel", "BatchResult"]
-
-# The kernel's input modes (SYMDYN_BATCH_INPUT_* in the generated header).
-_ZERO, _TABLE, _FEEDBACK, _SHARED = 0, 1, 2, 4
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _ARGTYPES = [
@@ -104,21 +92,6 @@ class BatchResult:
 
 def _pointer(array: np.ndarray | None) -> Any:
     return None if array is None else array.ctypes.data_as(_DOUBLE_P)
-
-
-def _finite_array(value: Any, what: str, shapes: Sequence[tuple[int, ...]]) -> np.ndarray:
-    """``value`` as a float array of one of ``shapes``, finite."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(f"{what} must be numeric: {exc}") from None
-    if arr.shape not in shapes:
-        shown = " or ".join(str(s) for s in shapes)
-        raise ShapeError(f"{what} must have shape {shown}, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        where = np.argwhere(~np.isfinite(arr))[0].tolist()
-        raise NonFiniteError(f"{what} holds NaN or infinity (first at index {where})")
-    return arr
 
 
 class BatchKernel:
@@ -180,7 +153,7 @@ class BatchKernel:
     def build(
         cls,
         model: Model,
-        params: Mapping[str, Any] | None = None,
+        params: Mapping[str, Any] | BoundParams | None = None,
         fast: bool = True,
         workdir: Path | str | None = None,
         cache: Path | str | None = None,
@@ -190,9 +163,9 @@ class BatchKernel:
         Parameters
         ----------
         model : Model
-        params : mapping of str to float, optional
-            Overrides of the default parameters (checked): the parameters of a run given
-            none, and the defaults recorded in the generated C.
+        params : mapping of str to float, or BoundParams, optional
+            Overrides of the default parameters, checked once (:meth:`symdyn.Model.bind`):
+            the parameters of a run given none, and the defaults recorded in the generated C.
         fast : bool
             The vectorised, threaded build (:func:`~symdyn.codegen.targets.batch_c.fast_flags`)
             or the strict scalar reference
@@ -211,16 +184,16 @@ class BatchKernel:
         CompilerNotFoundError, CompileError
         ParameterError
         """
-        values = model.param_values(params)
-        files = render_files(model, "batch-c", values)
+        bound = model.bind(params)
+        files = render_files(model, "batch-c", bound)
         flags = batch_c.fast_flags() if fast else batch_c.STRICT_FLAGS
         source_name, _ = batch_c.file_names(model)
         source = next(f.text for f in files if f.name == source_name)
-        defaults = np.array(list(values.values()), dtype=float)
+        defaults = bound.array.copy()
         if cache is not None:
             if workdir is not None:
                 raise BatchError("give workdir or cache, not both")
-            library = _cached_library(Path(cache), files, source_name, flags, fast)
+            library = cached_library(Path(cache), files, source_name, flags, fast)
             return cls(model, library, fast=fast, flags=tuple(flags), source=source,
                        defaults=defaults)  # fmt: skip
         keep = None
@@ -230,7 +203,7 @@ class BatchKernel:
         else:
             folder = Path(workdir)
             folder.mkdir(parents=True, exist_ok=True)
-        library = _compile(folder, files, source_name, flags, fast)
+        library = compile_library(folder, files, source_name, flags, fast)
         return cls(model, library, fast=fast, flags=tuple(flags), source=source,
                    defaults=defaults, keep=keep)  # fmt: skip
 
@@ -251,112 +224,6 @@ class BatchKernel:
                     f"{self.library.name} was generated for other {kind}s ({found}) than "
                     f"model {model.name!r} has ({list(names)}); regenerate it"
                 )
-
-    # ------------------------------------------------------------------ arguments
-    def _params(self, params: Any, N: int) -> np.ndarray:
-        """The parameters as the kernel's (np, N) array, checked like the model's."""
-        model, n_p = self.model, len(self.model.params)
-        P = np.empty((n_p, N))
-        P[...] = self.defaults[:, None]
-        if isinstance(params, Mapping):
-            unknown = [k for k in params if k not in model.param_names]
-            if unknown:
-                raise ParameterError(
-                    f"model {model.name!r} has no parameter {', '.join(map(repr, unknown))}; "
-                    f"parameters are {', '.join(model.param_names) or 'none'}"
-                )
-            for name, value in params.items():
-                column = np.asarray(value, dtype=float)
-                if column.shape not in ((), (N,)):
-                    raise ShapeError(
-                        f"parameter {name!r} must be a number or have shape ({N},), "
-                        f"got {column.shape}"
-                    )
-                P[model.param_names.index(name)] = column
-        elif params is not None:
-            try:
-                arr = np.asarray(params, dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise ShapeError(f"params must be numeric: {exc}") from None
-            if arr.shape not in ((N, n_p), (n_p,)):
-                raise ShapeError(
-                    f"params must have shape ({N}, {n_p}) (one row per trajectory, columns "
-                    f"{list(model.param_names)}) or ({n_p},), got {arr.shape}"
-                )
-            P = np.array(arr.T) if arr.ndim == 2 else np.repeat(arr[:, None], N, axis=1)
-        bad = ~np.isfinite(P)
-        if bad.any():
-            j, i = np.argwhere(bad)[0]
-            raise ParameterError(
-                f"parameter {model.param_names[j]!r} of trajectory {i} must be finite, "
-                f"got {P[j, i]!r}"
-            )
-        check_param_rows(model, P)
-        return np.ascontiguousarray(P)
-
-    def _inputs(
-        self, N: int, n_steps: int, u_table: Any, feedback: Any
-    ) -> tuple[int, dict[str, np.ndarray | None]]:
-        n, m = self.model.n_states, self.model.n_inputs
-        arrays: dict[str, np.ndarray | None] = dict.fromkeys(("u_table", "u0", "K", "x_ref"))
-        if u_table is not None and feedback is not None:
-            raise InputSpecError("give u_table or feedback, not both")
-        if u_table is not None:
-            table = _finite_array(u_table, "u_table", [(n_steps, m), (N, n_steps, m)])
-            if table.ndim == 2:
-                arrays["u_table"] = np.ascontiguousarray(table.T)
-                return _TABLE | _SHARED, arrays
-            arrays["u_table"] = np.ascontiguousarray(table.transpose(2, 1, 0))
-            return _TABLE, arrays
-        if feedback is None:
-            return _ZERO, arrays
-        if isinstance(feedback, LinearFeedback):
-            feedback = (feedback.u0, feedback.K, feedback.x0)
-        if not isinstance(feedback, Sequence) or len(feedback) != 3:
-            raise InputSpecError(
-                f"feedback must be a LinearFeedback or a tuple (u0, K, x0ref), not {feedback!r}"
-            )
-        u0 = _finite_array(feedback[0], "feedback u0", [(m,), (N, m)])
-        K = _finite_array(feedback[1], "feedback K", [(m, n), (N, m, n)])
-        x_ref = _finite_array(feedback[2], "feedback x0ref", [(n,), (N, n)])
-        if u0.ndim == 1 and K.ndim == 2 and x_ref.ndim == 1:
-            arrays.update(u0=u0, K=np.ascontiguousarray(K), x_ref=x_ref)
-            return _FEEDBACK | _SHARED, arrays
-        u0 = np.broadcast_to(u0, (N, m))
-        K = np.broadcast_to(K, (N, m, n)).reshape(N, m * n)
-        x_ref = np.broadcast_to(x_ref, (N, n))
-        arrays.update(u0=np.ascontiguousarray(u0.T), K=np.ascontiguousarray(K.T),
-                      x_ref=np.ascontiguousarray(x_ref.T))  # fmt: skip
-        return _FEEDBACK, arrays
-
-    def _bounds(self, bounds: Any, P: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
-        model, m = self.model, self.model.n_inputs
-        if bounds is False or bounds is None or m == 0:
-            return None, None
-        if bounds is True:
-            depends = sorted({str(s) for i in model.inputs for b in (i.lower, i.upper)
-                              if b is not None for s in sp.sympify(b).free_symbols})  # fmt: skip
-            rows = [model.param_names.index(name) for name in depends]
-            varying = [model.param_names[j] for j in rows if np.ptp(P[j]) != 0.0]
-            if varying:
-                raise ModelError(
-                    f"the input bounds of model {model.name!r} depend on {', '.join(varying)}, "
-                    "which vary across the batch; give bounds=(lower, upper) or bounds=False"
-                )
-            first = {model.param_names[j]: float(P[j, 0]) for j in rows}
-            lower, upper = model.input_bounds({**dict(zip(model.param_names, self.defaults)),
-                                               **first})  # fmt: skip
-            return np.ascontiguousarray(lower), np.ascontiguousarray(upper)
-        if not isinstance(bounds, Sequence) or len(bounds) != 2:
-            raise InputSpecError(f"bounds must be True, False or (lower, upper), not {bounds!r}")
-        lower, upper = (np.asarray(b, dtype=float).reshape(-1) for b in bounds)
-        if lower.shape != (m,) or upper.shape != (m,):
-            raise ShapeError(
-                f"bounds must have shape ({m},) each, got {lower.shape}, {upper.shape}"
-            )
-        if np.isnan(lower).any() or np.isnan(upper).any() or (lower > upper).any():
-            raise ModelError(f"bounds must satisfy lower <= upper, got {lower} and {upper}")
-        return np.ascontiguousarray(lower), np.ascontiguousarray(upper)
 
     # ------------------------------------------------------------------ run
     def run(
@@ -380,9 +247,9 @@ class BatchKernel:
         ----------
         x0 : array_like, shape (N, n)
             The initial states, one row per trajectory.
-        params : None, array_like (N, np) or (np,), or mapping of name to number or (N,)
+        params : None, array (N, np) or (np,), mapping of name to number or (N,), or BoundParams
             The parameters of every trajectory (columns in the model's order); None: the
-            kernel's defaults; a mapping overrides some of them.
+            kernel's defaults; a mapping overrides some of them; BoundParams: one set for all.
         dt : float
             The step, > 0.
         n_steps : int
@@ -428,20 +295,11 @@ class BatchKernel:
         n_steps = count(n_steps, "n_steps", error=TimeStepError)
         stride = None if every is None else count(every, "every", error=TimeStepError)
         n_threads = count(n_threads, "n_threads", error=BatchError)
-        try:
-            x = np.asarray(x0, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ShapeError(f"x0 must be numeric: {exc}") from None
-        if x.ndim != 2 or x.shape[1] != n or x.shape[0] < 1:
-            raise ShapeError(
-                f"x0 must have shape (N, {n}) (one row per trajectory, columns "
-                f"{list(model.state_names)}), got {x.shape}"
-            )
+        x = kernel_states(model, x0)
         N = x.shape[0]
-        x = _finite_array(x, "x0", [(N, n)])
-        P = self._params(params, N)
-        mode, inputs = self._inputs(N, n_steps, u_table, feedback)
-        lower, upper = self._bounds(bounds, P)
+        P = kernel_params(model, self.defaults, params, N)
+        mode, inputs = kernel_inputs(model, N, n_steps, u_table, feedback)
+        lower, upper = kernel_bounds(model, self.defaults, bounds, P)
 
         # always a copy: the kernel writes the final states into X, and x.T of a single row is
         # already contiguous (ascontiguousarray would hand the caller's x0 to the kernel)
@@ -474,47 +332,3 @@ class BatchKernel:
             x_max=None if x_max is None else x_max.T.copy(),
             wall_time=wall,
         )
-
-
-def _compile(
-    folder: Path, files: Sequence[Any], source_name: str, flags: Sequence[str], fast: bool
-) -> Path:
-    """Write the rendered files into ``folder`` and compile the library there."""
-    for f in files:
-        (folder / f.name).write_text(f.text, encoding="utf-8")
-    library = folder / f"{Path(source_name).stem}_{'fast' if fast else 'strict'}.so"
-    compile_shared([folder / source_name], library, flags=list(flags), libraries=("m",),
-                   include=(folder,))  # fmt: skip
-    return library
-
-
-def _cached_library(
-    cache: Path, files: Sequence[Any], source_name: str, flags: Sequence[str], fast: bool
-) -> Path:
-    """The library of these files and flags in ``cache``, compiled first if it is not there.
-
-    Compiled in a private folder and renamed into place, so that processes building the same
-    kernel at once never load a half-written library (the first rename wins).
-    """
-    compiler = find_compiler()
-    stamp = os.stat(compiler).st_mtime_ns if os.path.exists(compiler) else 0
-    digest = hashlib.sha256()
-    for part in (*(f.name + "\0" + f.text for f in files), *flags, compiler, str(stamp)):
-        digest.update(part.encode() + b"\0")
-    folder = cache / digest.hexdigest()[:24]
-    library = folder / f"{Path(source_name).stem}_{'fast' if fast else 'strict'}.so"
-    if library.is_file():
-        return library
-    cache.mkdir(parents=True, exist_ok=True)
-    private = Path(tempfile.mkdtemp(prefix=".build-", dir=cache))
-    try:
-        _compile(private, files, source_name, flags, fast)
-        try:
-            os.replace(private, folder)
-        except OSError:  # another process got there first: use its library
-            if not library.is_file():
-                raise
-    finally:
-        if private.exists():
-            shutil.rmtree(private, ignore_errors=True)
-    return library

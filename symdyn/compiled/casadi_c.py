@@ -30,6 +30,7 @@ from ..codegen.header import model_hash
 from ..errors import MissingFunctionError, ModelError, ShapeError
 from ..linear.discretize import Discretization
 from ..model.model import Model
+from ..model.params import BoundParams
 from .compile import STRICT_FLAGS, compile_shared, find_compiler
 
 __all__ = ["CompiledModel", "MissingFunctionError"]
@@ -37,7 +38,7 @@ __all__ = ["CompiledModel", "MissingFunctionError"]
 #: The functions of the ``c`` target, as ``<model>_<name>``; ``zoh`` may be absent.
 FUNCTIONS: tuple[str, ...] = ("f", "jac", "rk4_step", "trajectory", "zoh")
 
-ParamsLike = Mapping[str, float] | Sequence[float] | np.ndarray | None
+ParamsLike = Mapping[str, float] | BoundParams | Sequence[float] | np.ndarray | None
 
 
 class _Buffered:
@@ -74,7 +75,8 @@ class CompiledModel:
 
     Made by :meth:`build` (render, compile, load) or :meth:`load` (a library built before).
     Every method takes and returns NumPy arrays; ``p`` is ``None`` (the default parameter
-    values), a mapping of overrides (checked like :meth:`symdyn.Model.param_values`) or a
+    values), a mapping of overrides (checked like :meth:`symdyn.Model.bind`), a
+    :class:`~symdyn.model.params.BoundParams` of the model (checked already) or a
     vector in declaration order (not checked: the fast path of a Monte-Carlo loop).
 
     Attributes
@@ -120,7 +122,7 @@ class CompiledModel:
         cls,
         model: Model,
         workdir: str | Path | None = None,
-        params: Mapping[str, Any] | None = None,
+        params: Mapping[str, Any] | BoundParams | None = None,
     ) -> CompiledModel:
         """Render the ``c`` target for ``model``, compile it and load it.
 
@@ -130,9 +132,9 @@ class CompiledModel:
         workdir : path, optional
             Where the sources and the library are written (created if missing); by default
             a temporary folder, removed when the CompiledModel is garbage-collected.
-        params : mapping of str to float, optional
+        params : mapping of str to float, or BoundParams, optional
             Overrides of the default parameter values; they become the generated default
-            ``p`` (checked).
+            ``p`` (checked once, :meth:`symdyn.Model.bind`).
 
         Raises
         ------
@@ -142,8 +144,9 @@ class CompiledModel:
             The compiler rejected the code (warnings are errors).
         """
         find_compiler()
-        values = model.param_values(params)
-        files = render_files(model, "c", values)
+        bound = model.bind(params)
+        values = dict(bound.values)
+        files = render_files(model, "c", bound)
         folder = None
         if workdir is None:
             folder = tempfile.TemporaryDirectory(prefix=f"symdyn-c-{model.name}-")
@@ -158,13 +161,17 @@ class CompiledModel:
         library = out / f"{model.name}-{model_hash(model, 'c', values)}{suffix}"
         sources = [out / file.name for file in files if file.name.endswith(".c")]
         compile_shared(sources, library, flags=STRICT_FLAGS)
-        compiled = cls.load(library, model, params=values)
+        compiled = cls.load(library, model, params=bound)
         compiled._folder = folder
         return compiled
 
     @classmethod
     def load(
-        cls, so_path: str | Path, model: Model, *, params: Mapping[str, Any] | None = None
+        cls,
+        so_path: str | Path,
+        model: Model,
+        *,
+        params: Mapping[str, Any] | BoundParams | None = None,
     ) -> CompiledModel:
         """Load a library built from ``model`` (by :meth:`build` or by hand from the files).
 
@@ -188,7 +195,7 @@ class CompiledModel:
             except RuntimeError as exc:
                 if short != "zoh" or "Could not find any function" not in str(exc):
                     raise
-        default_p = np.array(list(model.param_values(params).values()), dtype=float)
+        default_p = model.bind(params).array.copy()
         cls._check_sizes(model, library, functions)
         return cls(model, library, functions, default_p)
 
@@ -218,8 +225,8 @@ class CompiledModel:
     def _p(self, p: ParamsLike) -> np.ndarray:
         if p is None:
             return self.default_p
-        if isinstance(p, Mapping):
-            return np.array(list(self.model.param_values(p).values()), dtype=float)
+        if isinstance(p, Mapping | BoundParams):
+            return self.model.bind(p).array
         return self._vector(p, len(self.model.params), "p")
 
     def _txu(self, t: float, x: Any, u: Any) -> tuple[float, np.ndarray, np.ndarray]:

@@ -18,13 +18,16 @@ driving straight this is where the small-angle approximations ``cos(theta) ~ 1``
 along ``d`` (zero offset and zero first-order change, e.g. the quadrotor's vertical
 acceleration under a roll perturbation) cannot be judged relatively; they are listed as
 *uncaptured* instead of making the envelope zero.
+
+The report and its renderers live in :mod:`symdyn.linear.accuracy_report`, the comparison with
+the committed golden files and its tolerances in :mod:`symdyn.linear.golden`; both are
+re-exported here.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -34,6 +37,12 @@ from scipy.linalg import expm
 
 from ..errors import SingularityError
 from ..model.model import TIME, Model
+from ..model.params import BoundParams
+from .accuracy_report import REFERENCE_EPS as REFERENCE_EPS
+from .accuracy_report import AccuracyReport, DirectionAccuracy
+from .golden import ENVELOPE_RTOL as ENVELOPE_RTOL
+from .golden import HEADROOM as HEADROOM
+from .golden import REMAINDER_NOISE_ULPS, RESPONSE_NOISE, TOLERANCES, compare_to_golden
 from .linearize import Linearization, linearize
 
 __all__ = [
@@ -46,167 +55,10 @@ __all__ = [
 
 #: Perturbations at which the error scaling is fitted.
 SLOPE_EPS: tuple[float, ...] = tuple(float(e) for e in np.logspace(-4, -2, 5))
-#: Perturbation at which the error is recorded in the golden files.
-REFERENCE_EPS = 1e-3
 #: Largest order of the Taylor remainder looked for (beyond it: exact along d).
 MAX_ORDER = 5
 #: Horizon (s) of the response comparison.
 HORIZON = 1.0
-#: Rounding noise of one evaluation of the remainder, in units of the unit roundoff times the
-#: size of what it is computed from (``|f(x0 + eps d)| + |f0| + eps |A d|``): f is a short
-#: expression (tens of operations), so 64 ulps bounds a different libm's or compiler's result.
-REMAINDER_NOISE_ULPS = 64.0
-#: Relative size below which a response gap is integration noise: DOP853 runs at rtol = 1e-12,
-#: and the gap is the difference of two such solutions over the horizon, so 1e-9 of the size of
-#: the state and of the deviation leaves three orders of magnitude for error growth.
-RESPONSE_NOISE = 1e-9
-#: A result is no worse than golden while ``value <= HEADROOM * golden + noise floor``: a real
-#: regression (a wrong sign, a dropped term) changes these errors by orders of magnitude; a
-#: different CPU, libm or BLAS changes them by a few ulps, or by their noise floor where the
-#: error *is* noise (the remainder of a direction along which the model is linear).
-HEADROOM = 2.0
-#: The envelope is a bisection, to 60 halvings, of a smooth relative error against the
-#: threshold; rounding moves it by ~1e-13 relative, so 1e-6 leaves ample room for other libms.
-ENVELOPE_RTOL = 1e-6
-
-
-@dataclass(frozen=True)
-class DirectionAccuracy:
-    """Accuracy of a linearisation along one state or input direction.
-
-    Attributes
-    ----------
-    name : str
-        The state or input perturbed.
-    kind : {"state", "input"}
-    expected_order : int or None
-        Order of the first non-vanishing Taylor term of the remainder along the direction, from
-        the exact model; ``None`` if the model is linear along it (no remainder).
-    slope : float or None
-        Fitted log-log slope of the remainder over ``SLOPE_EPS``; ``None`` when exact.
-    error_at_reference : float
-        Max-norm of the remainder at ``eps = REFERENCE_EPS``.
-    envelope : float
-        Validity envelope (``inf`` when the linear model is exact along the direction or stays
-        within the threshold up to the largest perturbation tried).
-    limiting : str or None
-        Component whose relative error ends the envelope.
-    uncaptured : tuple of str
-        Components the linear model does not move along the direction but the model does.
-    response_slope : float or None
-        Fitted log-log slope of the response error (below); ``None`` when the linear response
-        is exact to the integration tolerance.
-    response_error : float
-        Max over the horizon of ``|x_nonlinear(t) - x_linear(t)|`` after a perturbation of
-        ``REFERENCE_EPS`` (initial state, or a constant input step), where coupling between
-        directions shows (a thrust step tilts the body, which then bends the thrust).
-    error_noise : float
-        Rounding noise floor of ``error_at_reference`` (:data:`REMAINDER_NOISE_ULPS`).
-    response_noise : float
-        Integration noise floor of ``response_error`` (:data:`RESPONSE_NOISE`); a response
-        whose gap stays below it is exact (``response_slope`` is None).
-    """
-
-    name: str
-    kind: str
-    expected_order: int | None
-    slope: float | None
-    error_at_reference: float
-    envelope: float
-    limiting: str | None
-    uncaptured: tuple[str, ...]
-    response_slope: float | None
-    response_error: float
-    error_noise: float = 0.0
-    response_noise: float = 0.0
-
-
-@dataclass(frozen=True)
-class AccuracyReport:
-    """Linearisation accuracy of a model at one operating point, per direction.
-
-    ``equilibrium`` says whether ``f = 0`` there. At an equilibrium the response error is
-    second order in the perturbation (checked by :func:`compare_to_golden`); at a point the
-    model moves away from (the entry interface of ``mars_entry``), the linearisation is only
-    the first term of a time-varying one and its response error need not be: there only the
-    remainder's Taylor order is demanded.
-    """
-
-    model: str
-    operating_point: str
-    threshold: float
-    params: Mapping[str, float]
-    directions: tuple[DirectionAccuracy, ...]
-    equilibrium: bool = True
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (``inf`` as ``None``)."""
-
-        def clean(value: Any) -> Any:
-            if isinstance(value, float) and not math.isfinite(value):
-                return None
-            if isinstance(value, tuple):
-                return list(value)
-            return value
-
-        return {
-            "model": self.model,
-            "operating_point": self.operating_point,
-            "threshold": self.threshold,
-            "params": dict(self.params),
-            "reference_eps": REFERENCE_EPS,
-            "equilibrium": self.equilibrium,
-            "tolerances": TOLERANCES,
-            "directions": [{k: clean(v) for k, v in asdict(d).items()} for d in self.directions],
-        }
-
-    def table(self) -> str:
-        """A plain-text table: one line per direction."""
-        header = ("direction", "order", "slope", f"error@{REFERENCE_EPS:g}", "response slope",
-                  "response error", "envelope", "limited by", "uncaptured")  # fmt: skip
-        rows = [header]
-        for d in self.directions:
-            rows.append((
-                f"{d.kind} {d.name}",
-                "exact" if d.expected_order is None else str(d.expected_order),
-                "-" if d.slope is None else f"{d.slope:.3f}",
-                f"{d.error_at_reference:.3e}",
-                "exact" if d.response_slope is None else f"{d.response_slope:.3f}",
-                f"{d.response_error:.3e}",
-                "inf" if math.isinf(d.envelope) else f"{d.envelope:.6g}",
-                d.limiting or "-",
-                ", ".join(d.uncaptured) or "-",
-            ))  # fmt: skip
-        widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
-        lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
-        lines.insert(1, "  ".join("-" * w for w in widths))
-        title = (
-            f"{self.model} at {self.operating_point}: linearisation accuracy "
-            f"(envelope: relative error <= {self.threshold:g} per component)"
-        )
-        return "\n".join([title, *lines]) + "\n"
-
-
-#: How :func:`compare_to_golden` compares each field, and why (written into the golden files).
-TOLERANCES: Mapping[str, str] = {
-    "expected_order": "equal (exact: from the symbolic model's Taylor series)",
-    "slope": "within 0.2 of expected_order (a fitted log-log exponent)",
-    "error_at_reference": (
-        f"at most {HEADROOM:g} x golden + error_noise, the larger of the report's and the golden "
-        f"file's (error_noise: {REMAINDER_NOISE_ULPS:g} ulps of |f(x0 + eps d)| + |f0| + "
-        "eps |A d|, the rounding of one evaluation of f)"
-    ),
-    "response_error": (
-        f"at most {HEADROOM:g} x golden + response_noise, the larger of the two (response_noise: "
-        f"{RESPONSE_NOISE:g} x (1 + |x0| + |deviation|), the integration noise of DOP853 at "
-        "rtol 1e-12); a response below it is exact (response_slope null) in both"
-    ),
-    "response_slope": "within 0.2 of 2 at an equilibrium (second order in the perturbation)",
-    "envelope": (
-        f"at least golden x (1 - {ENVELOPE_RTOL:g}) (a bisection of a smooth relative error; "
-        "rounding moves it by ~1e-13 relative)"
-    ),
-}
 
 
 def _taylor_order(
@@ -349,10 +201,12 @@ def _response_error(model, lin, index, kind, eps, params, horizon) -> tuple[floa
 
 def linearization_accuracy(
     model: Model,
-    at: str,
+    at: str | None,
     *,
+    x: Mapping[str, float] | None = None,
+    u: Mapping[str, float] | None = None,
     threshold: float = 0.01,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
     directions: Sequence[str] | None = None,
     horizon: float = HORIZON,
 ) -> AccuracyReport:
@@ -361,12 +215,16 @@ def linearization_accuracy(
     Parameters
     ----------
     model : Model
-    at : str
+    at : str or None
         Name of the operating point.
+    x, u : mapping of name to value, optional
+        State and input values setting or overriding ``at``'s (without ``at``, every state
+        and input), as :func:`~symdyn.linear.linearize.linearize` takes them; the report's
+        ``operating_point`` names them after ``at``.
     threshold : float
         Relative error per component that ends the envelope (0.01 is 1 %).
-    params : mapping of str to float, optional
-        Parameter overrides.
+    params : mapping of str to float, or BoundParams, optional
+        Parameter overrides, checked once (:meth:`symdyn.Model.bind`).
     directions : sequence of str, optional
         State and input names to examine; all by default.
     horizon : float
@@ -385,9 +243,10 @@ def linearization_accuracy(
     """
     if not 0 < threshold < 1:
         raise ValueError(f"threshold must be between 0 and 1 (a relative error), got {threshold}")
-    lin = linearize(model, at, params=params, warn=False)
-    values = dict(lin.params or {})
-    lower, upper = model.input_bounds(values)
+    bound = model.bind(params)  # checked once: every evaluation below takes the bound values
+    lin = linearize(model, at, x=x, u=u, params=bound, warn=False)
+    values = dict(bound.values)
+    lower, upper = model.input_bounds(bound)
     wanted = list(model.state_names + model.input_names) if directions is None else directions
     unknown = [n for n in wanted if n not in model.state_names + model.input_names]
     if unknown:
@@ -400,14 +259,14 @@ def linearization_accuracy(
         order = _taylor_order(model, lin, index, kind, values)
         remainders = []
         for eps in (*SLOPE_EPS, REFERENCE_EPS):
-            nonlinear, linear = _remainder(model, lin, index, kind, eps, values)
+            nonlinear, linear = _remainder(model, lin, index, kind, eps, bound)
             remainders.append(float(np.max(np.abs(nonlinear - linear))))
         error_noise = _remainder_noise(nonlinear, lin, index, kind, REFERENCE_EPS)
         slope = None
         if order is not None:
             slope = float(np.polyfit(np.log(SLOPE_EPS), np.log(remainders[:-1]), 1)[0])
         gaps = [
-            _response_error(model, lin, index, kind, eps, values, horizon)
+            _response_error(model, lin, index, kind, eps, bound, horizon)
             for eps in (*SLOPE_EPS, REFERENCE_EPS)
         ]
         response_slope = None
@@ -426,7 +285,7 @@ def linearization_accuracy(
         envelope, where, uncaptured = (math.inf, None, set())
         if order is not None and sides:
             envelope, where, uncaptured = _envelope(
-                model, lin, index, kind, values, threshold, sides, eps_max
+                model, lin, index, kind, bound, threshold, sides, eps_max
             )
         results.append(
             DirectionAccuracy(
@@ -448,57 +307,6 @@ def linearization_accuracy(
     equilibrium = bool(
         np.max(np.abs(lin.f0), initial=0.0) <= 1e-12 * (1.0 + np.max(np.abs(lin.x0), initial=0.0))
     )
-    return AccuracyReport(model.name, at, threshold, values, tuple(results), equilibrium)
-
-
-def compare_to_golden(report: AccuracyReport, golden: Mapping[str, Any]) -> list[str]:
-    """Ways in which ``report`` is worse than a committed golden report (empty: none).
-
-    Checks per direction, as :data:`TOLERANCES` says (the golden files repeat it): the same
-    expected order; the fitted slope within 0.2 of it; the error at the reference perturbation
-    and the response error no larger than :data:`HEADROOM` times the golden one plus their
-    noise floor; the envelope no smaller (by :data:`ENVELOPE_RTOL`). The noise floors are the
-    larger of the report's and the golden file's (older files without them count as 0).
-    Directions present in only one of them are reported too.
-    """
-    problems: list[str] = []
-    if golden.get("threshold") != report.threshold:
-        problems.append(f"threshold {report.threshold} differs from golden {golden['threshold']}")
-    gold = {d["name"]: d for d in golden["directions"]}
-    seen = set()
-    for d in report.directions:
-        seen.add(d.name)
-        g = gold.get(d.name)
-        where = f"{report.model} at {report.operating_point}, direction {d.name}"
-        if g is None:
-            problems.append(f"{where}: not in the golden file")
-            continue
-        if d.expected_order != g["expected_order"]:
-            problems.append(f"{where}: order {d.expected_order} != golden {g['expected_order']}")
-        if d.expected_order is not None and (
-            d.slope is None or abs(d.slope - d.expected_order) > 0.2
-        ):
-            problems.append(f"{where}: slope {d.slope} is not {d.expected_order} +- 0.2")
-        noise = max(d.error_noise, g.get("error_noise") or 0.0)
-        if d.error_at_reference > HEADROOM * g["error_at_reference"] + noise:
-            problems.append(
-                f"{where}: error {d.error_at_reference:.6e} exceeds golden "
-                f"{g['error_at_reference']:.6e} (x {HEADROOM:g}, + noise floor {noise:.3e})"
-            )
-        if (report.equilibrium and d.response_slope is not None
-                and abs(d.response_slope - 2.0) > 0.2):  # fmt: skip
-            problems.append(f"{where}: response slope {d.response_slope:.3f} is not 2 +- 0.2")
-        if (d.response_slope is None) != (g["response_slope"] is None):
-            problems.append(f"{where}: response exactness changed from the golden file")
-        noise = max(d.response_noise, g.get("response_noise") or 0.0)
-        if d.response_error > HEADROOM * g["response_error"] + noise:
-            problems.append(
-                f"{where}: response error {d.response_error:.6e} exceeds golden "
-                f"{g['response_error']:.6e} (x {HEADROOM:g}, + noise floor {noise:.3e})"
-            )
-        golden_env = math.inf if g["envelope"] is None else g["envelope"]
-        if d.envelope < golden_env * (1 - ENVELOPE_RTOL):
-            problems.append(f"{where}: envelope {d.envelope:.6g} below golden {golden_env:.6g}")
-    for name in gold.keys() - seen:
-        problems.append(f"{report.model} at {report.operating_point}: direction {name} missing")
-    return problems
+    given = [f"{k}={float(v):.12g}" for k, v in {**(x or {}), **(u or {})}.items()]
+    point = ", ".join(([at] if at else []) + given)  # e.g. "straight, theta=0.1"
+    return AccuracyReport(model.name, point, threshold, values, tuple(results), equilibrium)

@@ -21,8 +21,8 @@ To add a method, write its numeric (and, if it has one, exact) function returnin
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -41,6 +41,7 @@ from ..errors import (
     TimeStepError,
     UnknownMethodError,
 )
+from .discretization import Discretization, read_only
 from .expm import exact_expm, numeric_array, numeric_square, symbolic_square
 from .linearize import Linearization
 
@@ -60,101 +61,6 @@ _SYMBOLIC_HINT = "use discretize; or pass sympy.Matrix(...) for an exact result"
 #: ``(Ad, Bd, Bd1)``; ``Bd1`` is None except for first-order hold.
 _Numeric = tuple[np.ndarray, np.ndarray, np.ndarray | None]
 _Symbolic = tuple[sp.Matrix, sp.Matrix, sp.Matrix | None]
-
-
-@dataclass(frozen=True, eq=False)
-class Discretization:
-    """A discretised LTI state equation ``x_{k+1} = Ad x_k + Bd u_k``.
-
-    Attributes
-    ----------
-    Ad : numpy.ndarray or sympy.ImmutableMatrix, shape (n, n)
-    Bd : numpy.ndarray or sympy.ImmutableMatrix, shape (n, m)
-    dt : float or sympy expression
-        The time step.
-    method : str
-        The registry name of the method (``"tustin"`` also when asked for ``"bilinear"``).
-    Bd1 : numpy.ndarray or sympy.ImmutableMatrix, shape (n, m), or None
-        First-order hold only: ``Gamma2 = (1/dt) int_0^dt e^{A s} (dt - s) ds B``. The state
-        of the "foh" recursion is then ``xi_k = x_k - Bd1 u_k``; outputs ``y = C x + D u``
-        read ``y_k = C xi_k + (D + C Bd1) u_k`` (scipy's ``Cd = C``, ``Dd = D + C Gamma2``).
-        None for the other methods.
-    offset : numpy.ndarray or sympy.ImmutableMatrix, shape (n,), or None
-        Only from :func:`discretize_linearization` at a point that is not an equilibrium:
-        the discrete image of the continuous offset ``f0`` (the offset treated as an input
-        held at 1), so ``dx_{k+1} = Ad dx_k + Bd du_k + offset``. None otherwise.
-    linearization : Linearization or None
-        The linearisation :func:`discretize_linearization` discretised (its names, point and
-        ``f0``, for :func:`symdyn.to_ss`); None from :func:`discretize` and
-        :func:`discretize_symbolic`.
-
-    Notes
-    -----
-    With the input held over each step, ``"tustin"`` and ``"backward-euler"`` are the
-    trapezoidal and backward-Euler rules for ``x`` itself, e.g. Tustin's
-    ``x_{k+1} = x_k + (dt/2) A (x_k + x_{k+1}) + dt B u_k``. scipy and python-control return
-    the same ``Ad, Bd`` (``Bd = (I - alpha A dt)^-1 B dt``, alpha = 1/2 or 1) but pair them with
-    ``Cd = C (I - alpha A dt)^-1`` and ``Dd = D + alpha C Bd``: that output equation belongs
-    to the state ``xi_k = (I - alpha A dt) x_k - alpha dt B u_k`` of the rule with ``u`` taken
-    at the ends of a step (``(u_k + u_{k+1}) / 2`` for Tustin, ``u_{k+1}`` for backward
-    Euler); for Tustin it gives the bilinear transform's transfer function.
-    Numeric arrays are read-only.
-    """
-
-    Ad: Any
-    Bd: Any
-    dt: Any
-    method: str
-    Bd1: Any = None
-    offset: Any = None
-    linearization: Linearization | None = field(default=None, repr=False)
-
-    def evaluate(self, values: Mapping[Any, float]) -> Discretization:
-        """A symbolic discretisation at numbers: the same method with float matrices.
-
-        Parameters
-        ----------
-        values : mapping of symbol or name to float
-            A value for every free symbol (parameters and ``dt`` if symbolic).
-
-        Raises
-        ------
-        NonFiniteError
-            If the exact expressions, valid for generic values, are singular at ``values``
-            (e.g. ``m / D`` terms of the quadrotor's ZOH at ``D = 0``): substitute such values
-            before :func:`discretize_symbolic`, or use the numeric :func:`discretize`.
-        ShapeError
-            If a free symbol has no value.
-        """
-        by_name = {str(k): v for k, v in values.items()}
-        parts = {"Ad": self.Ad, "Bd": self.Bd, "Bd1": self.Bd1, "offset": self.offset}
-        out: dict[str, Any] = {}
-        for key, matrix in parts.items():
-            if matrix is None:
-                out[key] = None
-                continue
-            m = sp.Matrix(matrix)
-            table = {s: sp.Rational(repr(float(by_name[str(s)]))) for s in m.free_symbols
-                     if str(s) in by_name}  # fmt: skip
-            missing = sorted(str(s) for s in m.free_symbols if str(s) not in by_name)
-            if missing:
-                raise ShapeError(f"no value for {', '.join(missing)}")
-            exact = m.xreplace(table)
-            if exact.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
-                raise NonFiniteError(
-                    f"{key} is singular at these values (the exact expressions hold for generic "
-                    "parameters, e.g. m/D at D = 0): substitute them before discretize_symbolic, "
-                    "or use discretize() with numbers"
-                )
-            out[key] = _read_only(np.array(exact.evalf(30), dtype=float))
-        dt = sp.sympify(self.dt)
-        step = float(
-            dt.xreplace({s: by_name[str(s)] for s in dt.free_symbols if str(s) in by_name})
-        )
-        offset = out["offset"].reshape(-1) if out["offset"] is not None else None
-        return Discretization(
-            out["Ad"], out["Bd"], step, self.method, out["Bd1"], offset, self.linearization
-        )
 
 
 @dataclass(frozen=True)
@@ -338,12 +244,6 @@ def _input_columns(B: np.ndarray, n: int) -> np.ndarray:
     return B
 
 
-def _read_only(array: np.ndarray) -> np.ndarray:
-    array = np.array(array)  # own copy: views into the exponential stay writable elsewhere
-    array.setflags(write=False)
-    return array
-
-
 # ------------------------------------------------------------------------------------ public
 
 
@@ -401,7 +301,7 @@ def discretize(A: ArrayLike, B: ArrayLike, dt: float, method: str = "zoh") -> Di
     step = _numeric_dt(dt)
     Ad, Bd, Bd1 = entry.numeric(a, b, step)
     return Discretization(
-        _read_only(Ad), _read_only(Bd), step, entry.name, None if Bd1 is None else _read_only(Bd1)
+        read_only(Ad), read_only(Bd), step, entry.name, None if Bd1 is None else read_only(Bd1)
     )
 
 
@@ -543,6 +443,6 @@ def discretize_linearization(
         return replace(d, linearization=lin)
     m = lin.B.shape[1]
     return Discretization(
-        d.Ad, _read_only(d.Bd[:, :m]), d.dt, d.method,
-        None if d.Bd1 is None else _read_only(d.Bd1[:, :m]), _read_only(d.Bd[:, m].copy()), lin,
+        d.Ad, read_only(d.Bd[:, :m]), d.dt, d.method,
+        None if d.Bd1 is None else read_only(d.Bd1[:, :m]), read_only(d.Bd[:, m].copy()), lin,
     )  # fmt: skip

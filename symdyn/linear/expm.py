@@ -17,9 +17,9 @@ after partial fractions), ``"sympy"`` (``Matrix.exp``: the diagonalisable and Jo
 wall-clock budget, see :func:`expm_symbolic`: a guard that raises, naming the limit and how
 to lift it; it never changes a result.
 
-The undocumented helpers without a leading underscore (``numeric_square``, ``exact_expm``,
-...) are shared with :mod:`symdyn.discretize`; they are not in
-``__all__`` and not public API.
+:func:`exact_expm` (no checks, no budget) is shared with :mod:`symdyn.linear.discretize`; it is
+not in ``__all__`` and not public API. The checks of matrix arguments are in
+:mod:`symdyn.linear.matrix_checks`.
 """
 
 from __future__ import annotations
@@ -48,6 +48,16 @@ from ..errors import (
     UnknownMethodError,
 )
 
+# symdyn.linear.discretize imports numeric_array, numeric_square and symbolic_square from here
+# (until it imports them from .matrix_checks itself).
+from .matrix_checks import (
+    NON_FINITE,
+    free_symbols,
+    numeric_array,  # noqa: F401
+    numeric_square,
+    symbolic_square,
+)
+
 __all__ = [
     "EXPM_METHODS",
     "BudgetError",
@@ -65,7 +75,6 @@ __all__ = [
 EXPM_METHODS: tuple[str, ...] = ("auto", "nilpotent", "triangular", "sympy")
 
 _T = TypeVar("_T")
-_NON_FINITE = (sp.nan, sp.zoo, sp.oo, -sp.oo)
 
 
 @dataclass(frozen=True)
@@ -81,59 +90,6 @@ class ExpmBlock:
 
 
 # --------------------------------------------------------------------------------- numeric
-
-
-def _free_symbols(value: Any) -> set[sp.Symbol]:
-    """The free symbols of a sympy object or of sympy objects inside an array-like."""
-    if isinstance(value, (sp.Basic, sp.MatrixBase)):
-        return set(value.free_symbols)
-    if isinstance(value, (list, tuple)):
-        try:
-            value = np.asarray(value)
-        except ValueError:  # ragged: reported as a shape error later
-            return set()
-    if isinstance(value, np.ndarray) and value.dtype == object:
-        return set().union(*(_free_symbols(v) for v in value.flat))
-    return set()
-
-
-def _symbol_names(symbols: set[sp.Symbol]) -> str:
-    return ", ".join(sorted(str(s) for s in symbols))
-
-
-def numeric_array(value: ArrayLike, name: str, hint: str) -> np.ndarray:
-    """``value`` as a finite float (or complex) array; symbolic input raises with ``hint``."""
-    symbols = _free_symbols(value)
-    if symbols:
-        raise SymbolicMatrixError(
-            f"{name} is symbolic (holds symbols {_symbol_names(symbols)}): {hint}"
-        )
-    if isinstance(value, sp.MatrixBase):
-        value = value.tolist()
-    try:
-        array = np.asarray(value)
-        kind = complex if np.iscomplexobj(array) or _holds_complex(array) else float
-        array = array.astype(kind)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(f"{name} is not a numeric array: {exc}") from None
-    if not np.all(np.isfinite(array)):
-        raise NonFiniteError(f"{name} holds NaN or infinity: {array.tolist()}")
-    return array
-
-
-def _holds_complex(array: np.ndarray) -> bool:
-    # sympy's I survives np.asarray as an object; float() of it would fail with a poor message
-    return array.dtype == object and any(
-        isinstance(v, sp.Basic) and v.is_real is False for v in array.flat
-    )
-
-
-def numeric_square(value: ArrayLike, name: str, hint: str) -> np.ndarray:
-    """``value`` as a finite numeric square matrix, shape (n, n) with n >= 1."""
-    array = numeric_array(value, name, hint)
-    if array.ndim != 2 or array.shape[0] != array.shape[1] or array.shape[0] == 0:
-        raise ShapeError(f"{name} must be a square matrix, shape (n, n); got shape {array.shape}")
-    return array
 
 
 def expm_numeric(A: ArrayLike, t: float = 1.0) -> np.ndarray:
@@ -171,7 +127,7 @@ def expm_numeric(A: ArrayLike, t: float = 1.0) -> np.ndarray:
 
 
 def _numeric_time(t: Any) -> float:
-    if _free_symbols(t):
+    if free_symbols(t):
         raise SymbolicMatrixError(
             f"t is symbolic ({t}): use expm_symbolic, or substitute a number first"
         )
@@ -181,20 +137,6 @@ def _numeric_time(t: Any) -> float:
 # -------------------------------------------------------------------------------- symbolic
 
 
-def symbolic_square(value: Any, name: str, hint: str) -> sp.Matrix:
-    """``value`` as a sympy square matrix with finite entries; a numpy array raises."""
-    if isinstance(value, np.ndarray):
-        raise SymbolicMatrixError(f"{name} is a numeric array: {hint}")
-    if not isinstance(value, (sp.MatrixBase, list, tuple)):
-        raise ShapeError(f"{name} must be a sympy Matrix, got {type(value).__name__}")
-    matrix = sp.Matrix(value)
-    if matrix.rows != matrix.cols or matrix.rows == 0:
-        raise ShapeError(f"{name} must be a square matrix, shape (n, n); got {matrix.shape}")
-    if matrix.has(*_NON_FINITE):
-        raise NonFiniteError(f"{name} holds NaN or infinity: {matrix.tolist()}")
-    return matrix
-
-
 def _symbolic_time(t: Any) -> sp.Expr:
     try:
         value = sp.sympify(t, strict=True)
@@ -202,7 +144,7 @@ def _symbolic_time(t: Any) -> sp.Expr:
         raise ShapeError(f"t must be a sympy expression or a number, got {t!r}") from None
     if not isinstance(value, sp.Expr):
         raise ShapeError(f"t must be a scalar expression, got {t!r}")
-    if value.has(*_NON_FINITE):
+    if value.has(*NON_FINITE):
         raise NonFiniteError(f"t must be finite, got {value}")
     return value
 

@@ -17,7 +17,6 @@ it at numbers.
 from __future__ import annotations
 
 import warnings
-import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -26,9 +25,19 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ModelError
+from ..model.lowering import lower
 from ..model.model import TIME, Model
 from ..model.operating_point import PointValues, resolve_point
-from ..tables import matrix_json, vector_json
+from ..model.params import BoundParams
+from ..tables import (
+    columns,
+    csv_blocks,
+    matrix_csv,
+    matrix_json,
+    matrix_latex,
+    matrix_text,
+    vector_json,
+)
 
 __all__ = ["Linearization", "NonEquilibriumWarning", "linearize", "linearize_symbolic"]
 
@@ -99,6 +108,75 @@ class Linearization:
             "B": matrix_json(self.B),
         }
 
+    def _tables(self) -> dict[str, tuple[Any, tuple[str, ...], tuple[str, ...]]]:
+        # what the text and CSV forms show: the point and f0, then A and B, with their names
+        x, u = self.state_names, self.input_names
+        return {
+            "states": (columns(self.x0, self.f0), x, ("x0", "f0")),
+            "inputs": (columns(self.u0), u, ("u0",)),
+            "A": (self.A, x, x),
+            "B": (self.B, x, u),
+        }
+
+    def to_text(self) -> str:
+        """What ``symdyn linearize`` prints: a title, the parameters (when numeric), then
+        ``states`` (x0, f0), ``inputs`` (u0), ``A`` and ``B`` as labelled tables
+        (:func:`symdyn.tables.matrix_text`, numbers to 6 significant digits).
+
+        Examples
+        --------
+        >>> from symdyn import linearize, load_model
+        >>> print(linearize(load_model("double_integrator"), "rest").to_text())
+        double_integrator: linearised at x0, u0 (x' = f0 + A dx + B du)
+        params: m=1
+        states:
+             x0  f0
+          x   0   0
+          v   0   0
+        inputs:
+             u0
+          u   0
+        A:
+             x  v
+          x  0  1
+          v  0  0
+        B:
+             u
+          x  0
+          v  1
+        """
+        lines = [f"{self.model}: linearised at x0, u0 (x' = f0 + A dx + B du)\n"]
+        if self.params is not None:
+            lines.append("params: " + ", ".join(f"{k}={v:g}" for k, v in self.params.items()))
+            lines[-1] += "\n"
+        lines += [matrix_text(name, *table) for name, table in self._tables().items()]
+        return "".join(lines).removesuffix("\n")
+
+    def to_latex(self, symbol_names: Mapping[Any, str] | None = None) -> str:
+        """``x_0, u_0, f_0, A, B`` as LaTeX ``bmatrix`` equations joined by ``,\\quad``.
+
+        Parameters
+        ----------
+        symbol_names : mapping of sympy.Symbol to str, optional
+            LaTeX names of the symbols in symbolic entries (``Model.latex_names``).
+        """
+        what = {"x_0": self.x0, "u_0": self.u0, "f_0": self.f0, "A": self.A, "B": self.B}
+        names = dict(symbol_names or {})
+        return ",\\quad\n".join(matrix_latex(k, m, names) for k, m in what.items())
+
+    def to_csv(self) -> str:
+        """CSV blocks ``states`` (columns x0, f0), ``inputs`` (u0), ``A`` and ``B``.
+
+        Each block's header row is its name and column names, each further row a row name
+        and its entries; an empty line separates blocks (:func:`symdyn.tables.csv_blocks`).
+        Numbers are written with ``repr``, so they read back as the same floats; symbolic
+        entries as sympy strings.
+        """
+        return csv_blocks(matrix_csv(name, *table) for name, table in self._tables().items())
+
+    def __str__(self) -> str:
+        return self.to_text()
+
     def reduce(self, states: Sequence[str]) -> Linearization:
         """The sub-model of some states, valid when they do not depend on the others.
 
@@ -163,22 +241,19 @@ def _jacobians(model: Model) -> tuple[sp.Matrix, sp.Matrix]:
     return A, B
 
 
-_NUMERIC_CACHE: weakref.WeakKeyDictionary[Model, Callable[..., Any]] = weakref.WeakKeyDictionary()
-
-
 def _numeric_jacobians(model: Model) -> Callable[..., Any]:
-    # Differentiating and lambdifying is the slow part; a model is immutable, so do it once.
-    fn = _NUMERIC_CACHE.get(model)
-    if fn is None:
-        A, B = _jacobians(model)
-        fn = sp.lambdify(
-            [TIME, list(model.x), list(model.u), list(model.p)],
-            [A, B, sp.Matrix(model.f)],
-            modules="numpy",
-            cse=True,
-            dummify=True,
-        )
-        _NUMERIC_CACHE[model] = fn
+    """``fn(t, x, u, p) -> (A, B, f)`` at one point, from the model's one lowering.
+
+    The lowering differentiates and prepares once per model (models are immutable).
+    """
+    lowered = lower(model)
+    n, m = model.n_states, model.n_inputs
+
+    def fn(t: float, x: Sequence[float], u: Sequence[float], p: Sequence[float]) -> Any:
+        values = [float(t), *x, *u, *p]
+        AB = lowered.point(lowered.jacobians, "txup", values)
+        return AB[: n * n], AB[n * n : n * n + n * m], lowered.point(lowered.f, "txup", values)
+
     return fn
 
 
@@ -257,7 +332,7 @@ def linearize(
     *,
     x: PointValues | None = None,
     u: PointValues | None = None,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
     t: float = 0.0,
     warn: bool = True,
 ) -> Linearization:
@@ -271,8 +346,8 @@ def linearize(
     x, u : mapping of name to value, or sequence in declaration order, optional
         Values setting or overriding the point; without ``at`` they must give every state and
         input.
-    params : mapping of str to float, optional
-        Overrides of the default parameter values (checked).
+    params : mapping of str to float, or BoundParams, optional
+        Overrides of the default parameter values, checked once (:meth:`symdyn.Model.bind`).
     t : float
         Time of the point.
     warn : bool
@@ -297,7 +372,7 @@ def linearize(
     >>> float(lin.A[3, 7]), float(lin.A[4, 6])   # vx' = -g theta, vy' = g phi
     (-9.81, 9.81)
     """
-    values = model.param_values(params)
+    values = dict(model.bind(params).values)
     xs, us = resolve_point(model, at, x, u)
     subs = {sp.Symbol(k): sp.Float(v) for k, v in values.items()}
     x0 = model.vector([float(xs[n].xreplace(subs)) for n in model.state_names], "x")

@@ -36,8 +36,9 @@ from ..errors import (
     ShapeError,
     SymbolicMatrixError,
 )
-from .expm import expm_symbolic, symbolic_square
+from .expm import expm_symbolic
 from .linearize import Linearization
+from .matrix_checks import symbolic_square
 
 __all__ = ["lti_response", "lti_response_of", "superposition_gap"]
 

@@ -28,8 +28,10 @@ from scipy.optimize import least_squares
 from .. import _budget
 from .._budget import check_budget
 from ..errors import ModelError, TrimError, UnknownMethodError
+from ..model.lowering import numeric_function
 from ..model.model import TIME, Model, OperatingPoint
 from ..model.operating_point import PointValues, resolve_point
+from ..model.params import BoundParams
 
 __all__ = ["Trim", "trim"]
 
@@ -102,7 +104,7 @@ def _unknowns(
     return unknowns
 
 
-def _bounds(model: Model, unknowns: list[sp.Symbol], params: Mapping[str, float]):
+def _bounds(model: Model, unknowns: list[sp.Symbol], params: BoundParams):
     lower, upper = model.input_bounds(params)
     lo = {s: -np.inf for s in unknowns}
     hi = {s: np.inf for s in unknowns}
@@ -152,7 +154,7 @@ def trim(
     free_states: Sequence[str] = (),
     free_inputs: Sequence[str] | None = None,
     rows: Sequence[str] | None = None,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
     method: Literal["auto", "symbolic", "numeric"] = "auto",
     budget: float | None = 10.0,
 ) -> Trim:
@@ -173,8 +175,9 @@ def trim(
     rows : sequence of str, optional
         States whose derivative must vanish; all by default. The bicycle can only trim its
         heading: ``rows=["theta"]``.
-    params : mapping of str to float, optional
-        Parameter values (checked) for the bounds check and the numeric search.
+    params : mapping of str to float, or BoundParams, optional
+        Parameter values for the bounds check and the numeric search, checked once
+        (:meth:`symdyn.Model.bind`).
     method : {"auto", "symbolic", "numeric"}
         ``"auto"``: sympy where the equations are linear in the unknowns, scipy otherwise.
         ``"symbolic"``: sympy in every case (``solve`` for nonlinear equations).
@@ -201,7 +204,8 @@ def trim(
     >>> trim(load_model("quadrotor")).expressions["T1"]
     g*m/4
     """
-    values = model.param_values(params)
+    bound = model.bind(params)  # checked once: the stages below take the bound values
+    values = dict(bound.values)
     psubs = {sp.Symbol(k): sp.Float(v) for k, v in values.items()}
     x_fixed, u_fixed = resolve_point(model, at, x, u, default=0, exact=True)
     unknowns = _unknowns(model, free_states, free_inputs)
@@ -209,28 +213,12 @@ def trim(
     bad_rows = [r for r in row_names if r not in model.state_names]
     if bad_rows:
         raise ModelError(f"rows {bad_rows} are not states of {model.name!r}")
-    fixed = {model.symbol(n): v for n, v in {**x_fixed, **u_fixed}.items()}
-    for s in unknowns:
-        fixed.pop(s)
-    eqs = [model.f[model.state_names.index(r)].xreplace({**fixed, TIME: 0}) for r in row_names]
-    stuck = [
-        f"d({r})/dt = {e}"
-        for r, e in zip(row_names, eqs)
-        if not (e.free_symbols & set(unknowns)) and sp.simplify(e.xreplace(psubs)) != 0
-    ]
-    if stuck:
-        raise TrimError(
-            f"no trim of {model.name!r}: {', '.join(stuck)} does not depend on the unknowns "
-            f"({', '.join(map(str, unknowns))}) and is not zero; leave such states out with "
-            "rows=[...] (e.g. positions in steady flight) or free more states"
-        )
-    eqs = [e for e in eqs if e.free_symbols & set(unknowns)]
-    lo, hi = _bounds(model, unknowns, values)
+    eqs = _equations(model, row_names, {**x_fixed, **u_fixed}, unknowns, psubs)
+    lo, hi = _bounds(model, unknowns, bound)
     guess = {s: float(sp.sympify({**x_fixed, **u_fixed}[str(s)]).xreplace(psubs)) for s in unknowns}
 
     solved: dict[sp.Symbol, sp.Expr] | None = None
     free: list[sp.Symbol] = []
-    used: Literal["symbolic", "numeric"] = "numeric"
     if method not in ("auto", "symbolic", "numeric"):
         raise UnknownMethodError(
             f"unknown trim method {method!r}; valid methods are: auto, symbolic, numeric"
@@ -250,25 +238,14 @@ def trim(
                 f"{', '.join(map(str, unknowns))} (the equations are inconsistent, e.g. a net "
                 "force no combination of the inputs can cancel)"
             )
-        candidates = []
-        for sol in solutions:
-            filled, free_here = _fill_free(sol, unknowns, lo)
-            num = {s: complex(v.xreplace(psubs).evalf()) for s, v in filled.items()}
-            if any(abs(c.imag) > 1e-12 for c in num.values()):
-                continue
-            candidates.append((filled, free_here, {s: c.real for s, c in num.items()}))
-        feasible = [c for c in candidates if _within(c[2], lo, hi)]
-        if candidates and not feasible:
-            raise TrimError(_bounds_message(model, candidates[0][2], lo, hi))
-        if feasible:
-            filled, free, numbers = min(
-                feasible, key=lambda c: sum((c[2][s] - guess[s]) ** 2 for s in unknowns)
-            )
-            solved, used = filled, "symbolic"
+        closest = _closest_feasible(model, solutions, unknowns, psubs, guess, (lo, hi))
+        if closest is not None:
+            solved, free = closest
         elif method == "symbolic":
             raise TrimError(
                 f"sympy found no closed-form trim of {model.name!r}; use method='numeric'"
             )
+    used: Literal["symbolic", "numeric"] = "numeric" if solved is None else "symbolic"
     if solved is None:
         numbers = _solve_numeric(model, eqs, unknowns, psubs, guess, lo, hi)
     else:
@@ -278,7 +255,7 @@ def trim(
     point.update({str(s): float(numbers[s]) for s in unknowns})
     xt = {n: point[n] for n in model.state_names}
     ut = {n: point[n] for n in model.input_names}
-    f = model.evaluate(xt, ut, params=values)
+    f = model.evaluate(xt, ut, params=bound)
     residual = float(max((abs(f[model.state_names.index(r)]) for r in row_names), default=0.0))
     scale = 1.0 + max(map(abs, point.values()), default=0.0)
     if residual > RESIDUAL_TOLERANCE * scale:
@@ -288,6 +265,65 @@ def trim(
         {str(s): v for s, v in solved.items()} if solved is not None else None,
         tuple(str(s) for s in free),
     )  # fmt: skip
+
+
+def _equations(
+    model: Model,
+    row_names: Sequence[str],
+    point: Mapping[str, Any],
+    unknowns: list[sp.Symbol],
+    psubs: Mapping[sp.Symbol, sp.Expr],
+) -> list[sp.Expr]:
+    """The rows of ``f`` that hold an unknown, the other values of ``point`` substituted.
+
+    A row without an unknown cannot be trimmed: it is refused unless it is zero already.
+    """
+    fixed = {model.symbol(n): v for n, v in point.items()}
+    for s in unknowns:
+        fixed.pop(s)
+    eqs = [model.f[model.state_names.index(r)].xreplace({**fixed, TIME: 0}) for r in row_names]
+    stuck = [
+        f"d({r})/dt = {e}"
+        for r, e in zip(row_names, eqs)
+        if not (e.free_symbols & set(unknowns)) and sp.simplify(e.xreplace(psubs)) != 0
+    ]
+    if stuck:
+        raise TrimError(
+            f"no trim of {model.name!r}: {', '.join(stuck)} does not depend on the unknowns "
+            f"({', '.join(map(str, unknowns))}) and is not zero; leave such states out with "
+            "rows=[...] (e.g. positions in steady flight) or free more states"
+        )
+    return [e for e in eqs if e.free_symbols & set(unknowns)]
+
+
+def _closest_feasible(
+    model: Model,
+    solutions: list[dict[sp.Symbol, sp.Expr]],
+    unknowns: list[sp.Symbol],
+    psubs: Mapping[sp.Symbol, sp.Expr],
+    guess: Mapping[sp.Symbol, float],
+    bounds: tuple[Mapping[sp.Symbol, float], Mapping[sp.Symbol, float]],
+) -> tuple[dict[sp.Symbol, sp.Expr], list[sp.Symbol]] | None:
+    """The real solution within the bounds closest to ``guess``, and its free unknowns.
+
+    None when sympy's solutions hold no real one; a :class:`~symdyn.errors.TrimError` when
+    every real one leaves the input bounds.
+    """
+    lo, hi = bounds
+    candidates = []
+    for sol in solutions:
+        filled, free_here = _fill_free(sol, unknowns, lo)
+        num = {s: complex(v.xreplace(psubs).evalf()) for s, v in filled.items()}
+        if any(abs(c.imag) > 1e-12 for c in num.values()):
+            continue
+        candidates.append((filled, free_here, {s: c.real for s, c in num.items()}))
+    feasible = [c for c in candidates if _within(c[2], lo, hi)]
+    if candidates and not feasible:
+        raise TrimError(_bounds_message(model, candidates[0][2], lo, hi))
+    if not feasible:
+        return None
+    filled, free, _ = min(feasible, key=lambda c: sum((c[2][s] - guess[s]) ** 2 for s in unknowns))
+    return filled, free
 
 
 def _within(numbers: Mapping[sp.Symbol, float], lo, hi) -> bool:
@@ -309,7 +345,7 @@ def _bounds_message(model: Model, numbers, lo, hi) -> str:
 
 
 def _solve_numeric(model, eqs, unknowns, psubs, guess, lo, hi) -> dict[sp.Symbol, float]:
-    residual = sp.lambdify([unknowns], [e.xreplace(psubs) for e in eqs], "numpy", cse=True)
+    residual = numeric_function(unknowns, [e.xreplace(psubs) for e in eqs])
     x0 = np.array([guess[s] for s in unknowns])
     lower = np.array([lo[s] for s in unknowns])
     upper = np.array([hi[s] for s in unknowns])
@@ -318,7 +354,7 @@ def _solve_numeric(model, eqs, unknowns, psubs, guess, lo, hi) -> dict[sp.Symbol
         return dict(zip(unknowns, x0))
 
     def fun(z: np.ndarray) -> np.ndarray:
-        return np.asarray(residual(z), dtype=float)
+        return np.asarray(residual(*z), dtype=float)
 
     def solve(lb: np.ndarray, ub: np.ndarray, start: np.ndarray):
         return least_squares(fun, start, bounds=(lb, ub), xtol=1e-15, ftol=1e-15, gtol=1e-15)

@@ -9,15 +9,15 @@ is positive definite), checked whenever numeric parameter values are formed. A
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import sympy as sp
 
 from ..errors import ParameterError, SingularityError
+from .lowering import lower
 
 if TYPE_CHECKING:
     from .model import Model
@@ -142,22 +142,19 @@ class Singularity:
             )
 
 
-@lru_cache(maxsize=16)
-def _row_checks(model: Model) -> tuple[tuple[Constraint, Any, Any], ...]:
-    """Each constraint with its values and (for "nonnegative") its scale as NumPy functions.
+def _row_values(model: Model, P: np.ndarray) -> Iterator[tuple[Constraint, Any, Any]]:
+    """Each constraint with its values (k, N) and (for "nonnegative") its scale (N,) at ``P``.
 
-    Cached per model (models are immutable): the batch kernel checks every call's rows.
+    Evaluated by the model's lowering (its code is made once per model and kept).
     """
-    out = []
+    lowered = lower(model)
     for c in model.constraints:
-        entries = list(sp.Matrix(c.expr)) if isinstance(c.expr, sp.MatrixBase) else [c.expr]
-        fn = sp.lambdify(model.p, entries, modules="numpy")
         scale = None
         if c.kind == "nonnegative":
             terms = sp.Add.make_args(c.expr) if c.scale is None else (c.scale,)
-            scale = sp.lambdify(model.p, sp.Add(*[abs(t) for t in terms]), modules="numpy")
-        out.append((c, fn, scale))
-    return tuple(out)
+            scale = sp.Add(*[abs(t) for t in terms])
+        values, scales = lowered.constraint_values(c.expr, scale, P)
+        yield c, values, scales
 
 
 def check_param_rows(model: Model, P: np.ndarray, collect: bool = False) -> dict[int, str]:
@@ -190,12 +187,11 @@ def check_param_rows(model: Model, P: np.ndarray, collect: bool = False) -> dict
     for j, p in enumerate(model.params):
         if p.positive:
             suspect |= ~(P[j] > 0.0)
-    for c, fn, scale in _row_checks(model):
-        values = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (N,)) for v in fn(*P)])
+    for c, values, scale in _row_values(model, P):
         if c.kind == "positive":
             suspect |= ~(values[0] > 0.0)
         elif c.kind == "nonnegative":
-            slack = 0.5 * _NONNEGATIVE_RTOL * np.abs(np.broadcast_to(scale(*P), (N,)))
+            slack = 0.5 * _NONNEGATIVE_RTOL * np.abs(scale)
             suspect |= ~(values[0] >= -slack)
         else:
             k = int(round(math.sqrt(values.shape[0])))

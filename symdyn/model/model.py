@@ -2,19 +2,12 @@
 
 A :class:`Model` is the one canonical intermediate of symdyn: every later stage
 (linearisation, discretisation, simulation, code generation) reads it and nothing else. It is
-immutable and checks itself when built:
-
-- names are identifiers, unique across states, inputs and parameters, and not ``t``;
-- ``f`` has one entry per state, holds no undefined functions, infinities or NaN, and every
-  free symbol is a state, an input, a parameter or ``t``;
-- a symbol is a declared quantity by its name, whatever its sympy assumptions:
-  ``sympy.Symbol("m", positive=True)`` in an equation is the parameter ``m`` (every
-  expression is rewritten with the declarations' own symbols), and two symbols of one name
-  with contradictory assumptions (``positive=True``, ``negative=True``) are refused;
-- input bounds, operating points, constraints, singularities and events mention only declared
-  names, and event names are unique;
-- the default parameter values satisfy the declared constraints (``m > 0``, a physical
-  inertia tensor, ...).
+immutable and checks itself when built (:mod:`symdyn.model.declaration_checks` says how):
+declared names are identifiers, unique and not ``t``; ``f`` has one entry per state and
+mentions declared quantities and ``t`` only; a symbol is a declared quantity by its name,
+whatever its sympy assumptions; input bounds, operating points, constraints, singularities and
+events mention only declared names; and the default parameter values satisfy the declared
+constraints (``m > 0``, a physical inertia tensor, ...).
 
 Symbols are created from names with ``sympy.Symbol``, never by parsing, and :meth:`Model.parse`
 reads strings with the model's own namespace, so parameter names that collide with sympy's
@@ -23,9 +16,7 @@ built-ins (``I``, ``E``, ``S``, ``N``, ``O``, ``Q``, ``gamma``, ...) stay ordina
 
 from __future__ import annotations
 
-import math
-import numbers
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from types import MappingProxyType
@@ -33,20 +24,22 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import sympy as sp
-from sympy.core.function import AppliedUndef
 
-from ..errors import (
-    EventError,
-    ModelError,
-    NonFiniteError,
-    ParameterError,
-    ShapeError,
-    UndeclaredSymbolError,
-)
+from ..errors import EventError, ModelError, ShapeError
 from .constraints import Constraint, Singularity
+from .declaration_checks import (
+    adopted_declarations,
+    check_declarations,
+    check_expression,
+    check_expressions,
+)
 from .events import Event
 from .expressions import parse_expression
+from .lowering import lower
+from .operating_point import OperatingPoint
+from .params import BoundParams, _real_number, bind
 from .variables import Input, Parameter, State
+from .vectors import VectorLike, as_vector
 
 if TYPE_CHECKING:  # the physics stage builds on this one; from_eom only reads its fields
     from ..physics.eom import EquationsOfMotion
@@ -55,65 +48,6 @@ __all__ = ["Model", "OperatingPoint", "TIME"]
 
 #: The time symbol ``t`` of every model.
 TIME: sp.Symbol = sp.Symbol("t")
-
-_PARAM_CACHE_SIZE = 1024
-
-VectorLike = Sequence[float] | np.ndarray | Mapping[str, float]
-
-
-@dataclass(frozen=True)
-class OperatingPoint:
-    """A named point (x0, u0), e.g. ``"hover"``; values may depend on parameters.
-
-    Parameters
-    ----------
-    name : str
-        Identifier of the point.
-    x, u : mapping of str to float or sympy expression
-        A value for every state and every input, as numbers or expressions of parameters
-        (``{"T1": m * g / 4, ...}``).
-    description : str
-        One line.
-    """
-
-    name: str
-    x: Mapping[str, sp.Expr | float]
-    u: Mapping[str, sp.Expr | float]
-    description: str = ""
-
-    def __post_init__(self) -> None:
-        for part in ("x", "u"):
-            values = dict(getattr(self, part))
-            for key, value in values.items():
-                # strings are refused rather than sympified: sympify would run them as code
-                if (
-                    isinstance(value, str | bytes)
-                    or not isinstance(value, numbers.Number | sp.Basic)
-                    or isinstance(value, bool)
-                ):
-                    raise ModelError(
-                        f"operating point {self.name!r}: {part}[{key!r}] must be a number or a "
-                        f"sympy expression of parameters, not {value!r}"
-                    )
-            frozen = MappingProxyType({k: sp.sympify(v) for k, v in values.items()})
-            object.__setattr__(self, part, frozen)
-
-
-def _real_number(value: Any, what: str, error: type[Exception]) -> float:
-    if isinstance(value, (bool, np.bool_)):
-        raise error(f"{what} must be a real number, not {value!r}")
-    if isinstance(value, sp.Basic):
-        if not value.is_number or not value.is_real:
-            raise error(f"{what} must be a real number, not the expression {value}")
-        value = float(value)
-    if not isinstance(value, numbers.Real):
-        raise error(f"{what} must be a real number, not {value!r} ({type(value).__name__})")
-    out = float(value)
-    if not math.isfinite(out):
-        raise (NonFiniteError if error is not ParameterError else error)(
-            f"{what} must be finite, got {out!r}"
-        )
-    return out
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -177,7 +111,7 @@ class Model:
                      "singularities", "events"):  # fmt: skip
             object.__setattr__(self, attr, tuple(getattr(self, attr)))
         object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
-        self._check_declarations()
+        check_declarations(self)
         f = self.f if isinstance(self.f, sp.MatrixBase) else sp.Matrix(list(self.f))
         if f.shape == (1, len(self.states)) and len(self.states) != 1:
             f = f.T
@@ -187,203 +121,18 @@ class Model:
                 f"({len(self.states)}x1), got shape {f.shape}"
             )
         object.__setattr__(self, "f", sp.ImmutableMatrix(f))
-        self._adopt_declared_symbols()
-        self._check_expression(self.f, "f", allowed=self._all_symbols)
-        allowed_p = frozenset(self.p)
-        for inp in self.inputs:
-            for bound in (inp.lower, inp.upper):
-                if bound is not None:
-                    self._check_expression(sp.sympify(bound), f"bound of {inp.name}", allowed_p)
-        for c in self.constraints:
-            self._check_expression(sp.sympify(c.expr), f"constraint {c.description!r}", allowed_p)
-        xup = frozenset(self.x) | frozenset(self.u) | allowed_p
-        for s in self.singularities:
-            self._check_expression(s.expr, f"singularity {s.description!r}", xup)
-        self._check_events(xup)
-        self._check_operating_points()
-        self._check_name_clashes()
-        self.param_values()  # the defaults must satisfy the constraints
-        lower, upper = self.input_bounds()
+        # a symbol is a declared quantity by its name, whatever its sympy assumptions
+        for attr, value in adopted_declarations(self).items():
+            object.__setattr__(self, attr, value)
+        check_expressions(self)
+        defaults = self.bind()  # the defaults must satisfy the constraints
+        lower, upper = self.input_bounds(defaults)
         for inp, lo, hi in zip(self.inputs, lower, upper):
             if not lo < hi:
                 raise ModelError(
                     f"model {self.name!r}: input {inp.name!r} has lower bound {lo} >= upper "
                     f"bound {hi} at the default parameters"
                 )
-
-    def _check_declarations(self) -> None:
-        seen: dict[str, str] = {}
-        for kind, decls, cls in (
-            ("state", self.states, State),
-            ("input", self.inputs, Input),
-            ("parameter", self.params, Parameter),
-        ):
-            for d in decls:
-                if not isinstance(d, cls):
-                    raise ModelError(
-                        f"model {self.name!r}: {kind}s must be {cls.__name__} objects, got {d!r}"
-                    )
-                if d.name in seen:
-                    raise ModelError(
-                        f"model {self.name!r}: name {d.name!r} is declared twice "
-                        f"(as {seen[d.name]} and as {kind})"
-                    )
-                seen[d.name] = kind
-        if not self.states:
-            raise ModelError(f"model {self.name!r} has no states")
-
-    def _adopt_declared_symbols(self) -> None:
-        """Rewrite every expression with the declared symbols, matched by name.
-
-        sympy tells ``Symbol("m", positive=True)`` from the declaration's plain ``Symbol("m")``;
-        left alone, an equation written with assumptions would hold a second ``m`` that no
-        parameter value, Jacobian or printer reaches. Contradictory assumptions on one name
-        are an error that says what differs.
-        """
-        namespace = self.namespace
-        exprs: list[sp.Basic] = [self.f]
-        exprs += [b for i in self.inputs for b in (i.lower, i.upper) if isinstance(b, sp.Basic)]
-        exprs += [e for c in self.constraints
-                  for e in (getattr(c, "expr", None), getattr(c, "scale", None))
-                  if isinstance(e, (sp.Basic, sp.MatrixBase))]  # fmt: skip
-        # whatever is not what it should be is left to the checks that follow, which say so
-        exprs += [s.expr for s in self.singularities
-                  if isinstance(getattr(s, "expr", None), sp.Basic)]  # fmt: skip
-        exprs += [e.expr for e in self.events if isinstance(getattr(e, "expr", None), sp.Basic)]
-        exprs += [v for op in self.operating_points if isinstance(op, OperatingPoint)
-                  for v in (*op.x.values(), *op.u.values())]  # fmt: skip
-        found: dict[str, set[sp.Symbol]] = {}
-        for expr in exprs:
-            for symbol in expr.free_symbols:
-                # Dummy and Wild symbols are never a declared name, whatever they are called
-                if type(symbol) is sp.Symbol and symbol.name in namespace:
-                    found.setdefault(symbol.name, set()).add(symbol)
-        table: dict[sp.Basic, sp.Basic] = {}
-        for name, symbols in found.items():
-            self._check_assumptions(name, symbols)
-            table.update({s: namespace[name] for s in symbols if s != namespace[name]})
-        if not table:
-            return
-
-        def adopt(value: Any) -> Any:
-            if isinstance(value, (sp.Basic, sp.MatrixBase)):
-                return value.xreplace(table)
-            return value
-
-        object.__setattr__(self, "f", sp.ImmutableMatrix(self.f.xreplace(table)))
-        replaced = {
-            "inputs": [replace(i, lower=adopt(i.lower), upper=adopt(i.upper))
-                       for i in self.inputs],
-            "constraints": [replace(c, expr=adopt(c.expr), scale=adopt(c.scale))
-                            for c in self.constraints],
-            "singularities": [replace(s, expr=adopt(s.expr)) for s in self.singularities],
-            "events": [replace(e, expr=adopt(e.expr)) for e in self.events],
-            "operating_points": [
-                OperatingPoint(op.name, {k: adopt(v) for k, v in op.x.items()},
-                               {k: adopt(v) for k, v in op.u.items()}, op.description)
-                for op in self.operating_points
-            ],
-        }  # fmt: skip
-        for attr, values in replaced.items():
-            object.__setattr__(self, attr, tuple(values))
-
-    def _check_assumptions(self, name: str, symbols: set[sp.Symbol]) -> None:
-        ordered = sorted(symbols, key=sp.srepr)
-        for i, first in enumerate(ordered):
-            for second in ordered[i + 1 :]:
-                a, b = first.assumptions0, second.assumptions0
-                differ = sorted(k for k in a.keys() & b.keys() if a[k] != b[k])
-                if differ:
-                    raise ModelError(
-                        f"model {self.name!r}: the name {name!r} is written as two symbols with "
-                        f"contradictory assumptions, {sp.srepr(first)} and {sp.srepr(second)} "
-                        f"(they disagree on {', '.join(differ)}); a declared quantity is one "
-                        "symbol: give every use of it the same assumptions, or none"
-                    )
-
-    def _check_expression(self, expr: sp.Basic, what: str, allowed: frozenset[sp.Symbol]) -> None:
-        if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
-            raise ModelError(f"model {self.name!r}: {what} contains an infinity or NaN")
-        undefined = expr.atoms(AppliedUndef)
-        if undefined:
-            shown = ", ".join(sorted(map(str, undefined)))
-            raise UndeclaredSymbolError(
-                f"model {self.name!r}: {what} contains undefined functions {shown}; "
-                "replace them by states, inputs or parameters"
-            )
-        extra = expr.free_symbols - allowed
-        if extra:
-            kinds = {TIME.name: "the time"}
-            for kind, decls in (("a state", self.states), ("an input", self.inputs),
-                                ("a parameter", self.params)):  # fmt: skip
-                kinds.update((d.name, kind) for d in decls)
-            # declared, but not allowed in this expression (a state in an input bound)
-            misplaced = sorted({s.name for s in extra if type(s) is sp.Symbol and s.name in kinds})
-            undeclared = sorted({str(s) for s in extra} - set(misplaced))
-            parts, hints = [], []
-            if undeclared:
-                parts.append(f"symbols that are not declared: {', '.join(undeclared)}")
-                hints.append("Declare them (e.g. as parameters with default values) or "
-                             "substitute them.")  # fmt: skip
-            if misplaced:
-                shown = ", ".join(f"{n} ({kinds[n]})" for n in misplaced)
-                parts.append(f"declared quantities that are not allowed there: {shown}")
-            allowed_names = ", ".join(sorted({str(s) for s in allowed})) or "none"
-            raise UndeclaredSymbolError(
-                f"model {self.name!r}: {what} contains {' and '.join(parts)}. "
-                f"Allowed here: {allowed_names}." + "".join(f" {h}" for h in hints)
-            )
-
-    def _check_events(self, allowed: frozenset[sp.Symbol]) -> None:
-        names: set[str] = set()
-        for event in self.events:
-            if not isinstance(event, Event):
-                raise EventError(
-                    f"model {self.name!r}: events must be Event objects, got {event!r}"
-                )
-            if event.name in names:
-                raise EventError(f"model {self.name!r}: event {event.name!r} is declared twice")
-            names.add(event.name)
-            self._check_expression(event.expr, f"event {event.name!r}", allowed)
-
-    def _check_name_clashes(self) -> None:
-        # A declared name that sympy also uses for a constant or function appearing in the
-        # model's expressions (a parameter "pi" next to a bound -pi/2) would print ambiguously.
-        exprs: list[sp.Basic] = [self.f, *(sp.sympify(c.expr) for c in self.constraints)]
-        exprs += [s.expr for s in self.singularities]
-        exprs += [e.expr for e in self.events]
-        exprs += [sp.sympify(b) for i in self.inputs for b in (i.lower, i.upper) if b is not None]
-        exprs += [v for op in self.operating_points if isinstance(op, OperatingPoint)
-                  for v in (*op.x.values(), *op.u.values())]  # fmt: skip
-        used: set[str] = set()
-        for expr in exprs:
-            used |= {str(a) for a in expr.atoms(sp.NumberSymbol, type(sp.I))}
-            used |= {type(fn).__name__ for fn in expr.atoms(sp.Function)}
-        clashes = sorted(used & set(self.namespace))
-        if clashes:
-            raise ModelError(
-                f"model {self.name!r}: {', '.join(clashes)} names both a declared quantity and "
-                "a sympy constant or function used in the model; rename the quantity"
-            )
-
-    def _check_operating_points(self) -> None:
-        names: set[str] = set()
-        allowed_p = frozenset(self.p)
-        for op in self.operating_points:
-            if op.name in names:
-                raise ModelError(f"model {self.name!r}: operating point {op.name!r} twice")
-            names.add(op.name)
-            for part, decl in (("x", self.state_names), ("u", self.input_names)):
-                given = getattr(op, part)
-                unknown = set(given) - set(decl)
-                missing = [n for n in decl if n not in given]
-                if unknown or missing:
-                    raise ModelError(
-                        f"model {self.name!r}, operating point {op.name!r}: {part} must give "
-                        f"exactly {list(decl)}; unknown {sorted(unknown)}, missing {missing}"
-                    )
-                for key, value in given.items():
-                    self._check_expression(value, f"operating point {op.name}.{key}", allowed_p)
 
     @classmethod
     def from_eom(
@@ -469,15 +218,11 @@ class Model:
         """Parameter symbols, in order."""
         return tuple(p.symbol for p in self.params)
 
-    @property
-    def _all_symbols(self) -> frozenset[sp.Symbol]:
-        return frozenset(self.x) | frozenset(self.u) | frozenset(self.p) | {TIME}
-
     @cached_property
     def namespace(self) -> Mapping[str, sp.Symbol]:
         """Name -> symbol for every state, input and parameter, and ``t``."""
-        table = {s.name: s for s in self._all_symbols}
-        return MappingProxyType(table)
+        symbols = (*self.x, *self.u, *self.p, TIME)
+        return MappingProxyType({s.name: s for s in symbols})
 
     def symbol(self, name: str) -> sp.Symbol:
         """The symbol of a state, input or parameter (or ``t``) by name."""
@@ -517,16 +262,52 @@ class Model:
             For syntax or functions that are not allowed.
         """
         expr = parse_expression(text, self.namespace)
-        self._check_expression(expr, f"expression {text!r}", self._all_symbols)
+        check_expression(self, expr, f"expression {text!r}", frozenset(self.namespace.values()))
         return expr
 
     # ------------------------------------------------------------------ parameters
-    def param_values(self, overrides: Mapping[str, Any] | None = None) -> dict[str, float]:
-        """Numeric parameter values: the defaults, with ``overrides`` applied and checked.
+    def bind(self, params: Mapping[str, Any] | BoundParams | None = None) -> BoundParams:
+        """The parameter values, checked once: the defaults with ``params`` applied.
 
         Parameters
         ----------
-        overrides : mapping of str to float, optional
+        params : mapping of str to float, BoundParams, or None
+            New values for some parameters, by name; or values this model bound already,
+            returned as they are (not checked again).
+
+        Returns
+        -------
+        BoundParams
+            ``values`` by name and ``array`` in ``p`` order, read-only; every stage that takes
+            ``params`` accepts it without checking it again.
+
+        Raises
+        ------
+        ParameterError
+            For an unknown name, a non-numeric or non-finite value, a non-positive value of a
+            positive parameter, a violated model constraint (e.g. an inertia tensor that is not
+            positive definite), or a :class:`BoundParams` of another model.
+
+        Examples
+        --------
+        >>> from symdyn import load_model
+        >>> model = load_model("double_integrator")
+        >>> bound = model.bind({"m": 2.0})
+        >>> bound.array.tolist(), model.bind(bound) is bound
+        ([2.0], True)
+        """
+        return bind(self, params)
+
+    def param_values(
+        self, overrides: Mapping[str, Any] | BoundParams | None = None
+    ) -> dict[str, float]:
+        """Numeric parameter values: the defaults, with ``overrides`` applied and checked.
+
+        ``dict(self.bind(overrides).values)``: see :meth:`bind`.
+
+        Parameters
+        ----------
+        overrides : mapping of str to float, or BoundParams, optional
             New values for some parameters, by name.
 
         Returns
@@ -541,37 +322,7 @@ class Model:
             positive parameter, or a violated model constraint (e.g. an inertia tensor that
             is not positive definite).
         """
-        values = self.defaults
-        overrides = dict(overrides or {})
-        unknown = [k for k in overrides if k not in values]
-        if unknown:
-            raise ParameterError(
-                f"model {self.name!r} has no parameter {', '.join(map(repr, unknown))}; "
-                f"parameters are {', '.join(self.param_names) or 'none'}"
-            )
-        for key, value in overrides.items():
-            values[key] = _real_number(value, f"parameter {key!r}", ParameterError)
-        for p in self.params:
-            if p.positive and values[p.name] <= 0.0:
-                raise ParameterError(
-                    f"parameter {p.name!r} ({p.description or p.unit}) must be positive, "
-                    f"got {values[p.name]!r}"
-                )
-        key = tuple(values.values())
-        if key not in self._checked_params:
-            by_symbol = {sp.Symbol(k): v for k, v in values.items()}
-            for c in self.constraints:
-                c.check(by_symbol)
-            if len(self._checked_params) >= _PARAM_CACHE_SIZE:
-                self._checked_params.clear()
-            self._checked_params.add(key)
-        return values
-
-    @cached_property
-    def _checked_params(self) -> set[tuple[float, ...]]:
-        # Parameter vectors that already passed the constraints: a simulation loop calls
-        # evaluate() with the same values thousands of times.
-        return set()
+        return dict(self.bind(overrides).values)
 
     def with_defaults(self, **values: float) -> Model:
         """A copy of the model with new default parameter values (checked).
@@ -589,20 +340,20 @@ class Model:
         )
         return replace(self, params=params)
 
-    def f_with_params(self, params: Mapping[str, Any] | None = None) -> sp.Matrix:
+    def f_with_params(self, params: Mapping[str, Any] | BoundParams | None = None) -> sp.Matrix:
         """``f`` with every parameter replaced by its (checked) numeric value.
 
         Parameters
         ----------
-        params : mapping of str to float, optional
-            Overrides of the default values.
+        params : mapping of str to float, or BoundParams, optional
+            Overrides of the default values (see :meth:`bind`).
 
         Returns
         -------
         sympy.Matrix, shape (n, 1)
             In the states, inputs and ``t`` only.
         """
-        values = self.param_values(params)
+        values = self.bind(params).values
         return sp.Matrix(self.f.xreplace({sp.Symbol(k): sp.Float(v) for k, v in values.items()}))
 
     # ------------------------------------------------------------------ operating points
@@ -637,20 +388,20 @@ class Model:
         raise EventError(f"model {self.name!r} has no event {name!r}; {has}")
 
     def operating_point_values(
-        self, name: str, params: Mapping[str, Any] | None = None
+        self, name: str, params: Mapping[str, Any] | BoundParams | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Numeric ``(x0, u0)`` of an operating point at the given parameter values."""
         op = self.operating_point(name)
-        subs = {sp.Symbol(k): v for k, v in self.param_values(params).items()}
+        subs = {sp.Symbol(k): v for k, v in self.bind(params).values.items()}
         x0 = np.array([float(op.x[n].xreplace(subs)) for n in self.state_names])
         u0 = np.array([float(op.u[n].xreplace(subs)) for n in self.input_names])
         return x0, u0
 
     def input_bounds(
-        self, params: Mapping[str, Any] | None = None
+        self, params: Mapping[str, Any] | BoundParams | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Numeric lower and upper input bounds (``-inf``/``inf`` where unbounded)."""
-        subs = {sp.Symbol(k): v for k, v in self.param_values(params).items()}
+        subs = {sp.Symbol(k): v for k, v in self.bind(params).values.items()}
 
         def num(bound: float | sp.Expr | None, default: float) -> float:
             return default if bound is None else float(sp.sympify(bound).xreplace(subs))
@@ -663,60 +414,18 @@ class Model:
     def vector(self, value: VectorLike, kind: str) -> np.ndarray:
         """A state (``kind="x"``) or input (``kind="u"``) vector as a float array, checked.
 
-        Accepts a sequence in declaration order or a mapping with every name.
+        Accepts a sequence in declaration order or a mapping with every name
+        (:func:`symdyn.model.vectors.as_vector`).
         """
-        names = {"x": self.state_names, "u": self.input_names}[kind]
-        what = {"x": "state", "u": "input"}[kind]
-        if isinstance(value, Mapping):
-            unknown = [k for k in value if k not in names]
-            missing = [n for n in names if n not in value]
-            if unknown or missing:
-                raise ShapeError(
-                    f"model {self.name!r}: {what} mapping must name exactly {list(names)}; "
-                    f"unknown {unknown}, missing {missing}"
-                )
-            value = [value[n] for n in names]
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ShapeError(f"model {self.name!r}: {what} vector is not numeric: {exc}") from None
-        if arr.ndim == 0 and len(names) == 1:
-            arr = arr.reshape(1)
-        if arr.shape != (len(names),):
-            raise ShapeError(
-                f"model {self.name!r} has {len(names)} {what}s {list(names)}, "
-                f"got an array of shape {arr.shape}"
-            )
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            shown = ", ".join(f"{n}={v}" for n, v, b in zip(names, arr, bad) if b)
-            raise NonFiniteError(f"model {self.name!r}: non-finite {what} values: {shown}")
-        return arr
-
-    @cached_property
-    def _f_numeric(self) -> Callable[..., list[float]]:
-        return sp.lambdify(
-            [TIME, list(self.x), list(self.u), list(self.p)],
-            list(self.f),
-            modules="numpy",
-            cse=True,
-            dummify=True,
-        )
-
-    @cached_property
-    def _singularity_numeric(self) -> Callable[..., list[float]]:
-        return sp.lambdify(
-            [list(self.x), list(self.u), list(self.p)],
-            [s.expr for s in self.singularities],
-            modules="numpy",
-            dummify=True,
-        )
+        return as_vector(self, value, kind)
 
     def check_singularities(self, x: np.ndarray, u: np.ndarray, p: Sequence[float]) -> None:
         """Raise the declared error if ``(x, u, p)`` lies at a declared singularity."""
         if not self.singularities:
             return
-        values = self._singularity_numeric(list(x), list(u), list(p))
+        lowered = lower(self)
+        values = lowered.point(lowered.guards, "xup", [*map(float, x), *map(float, u),
+                                                        *map(float, p)])  # fmt: skip
         for sing, value in zip(self.singularities, values):
             if abs(value) < sing.tolerance:
                 sing.check(
@@ -768,8 +477,8 @@ class Model:
         tv = _real_number(t, "t", ShapeError)
         pv = list(self.param_values(params).values())
         self.check_singularities(xv, uv, pv)
-        out = np.array(self._f_numeric(tv, list(xv), list(uv), pv), dtype=float)
-        return out
+        lowered = lower(self)
+        return np.array(lowered.point(lowered.f, "txup", [tv, *xv.tolist(), *uv.tolist(), *pv]))
 
     # ------------------------------------------------------------------ printing
     def __repr__(self) -> str:

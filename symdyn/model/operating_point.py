@@ -1,24 +1,70 @@
-"""Resolving an operating point from a name and/or values for named states and inputs.
+"""Operating points: a model's named points, and resolving a point from names and values.
 
-Shared by linearisation and trim: ``at="hover"`` takes a model's named point, ``x`` and ``u``
-give values by name (on top of the named point, or on their own, when they must name every
-state and input), and sequences in declaration order are accepted too.
+An :class:`OperatingPoint` is a named ``(x0, u0)`` that a model declares (``"hover"``), with
+values that may depend on parameters. :func:`resolve_point`, shared by linearisation and trim,
+turns a name and/or values into a value for every state and input: ``at="hover"`` takes a
+model's named point, ``x`` and ``u`` give values by name (on top of the named point, or on
+their own, when they must name every state and input), and sequences in declaration order are
+accepted too.
 """
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping, Sequence
-from typing import Any
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import sympy as sp
 
 from ..errors import ModelError, NonFiniteError, ShapeError
-from .model import Model
 
-__all__ = ["PointValues", "resolve_point"]
+if TYPE_CHECKING:  # the model holds operating points: here it is an annotation only
+    from .model import Model
+
+__all__ = ["OperatingPoint", "PointValues", "resolve_point"]
 
 PointValues = Mapping[str, Any] | Sequence[Any] | np.ndarray
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """A named point (x0, u0), e.g. ``"hover"``; values may depend on parameters.
+
+    Parameters
+    ----------
+    name : str
+        Identifier of the point.
+    x, u : mapping of str to float or sympy expression
+        A value for every state and every input, as numbers or expressions of parameters
+        (``{"T1": m * g / 4, ...}``).
+    description : str
+        One line.
+    """
+
+    name: str
+    x: Mapping[str, sp.Expr | float]
+    u: Mapping[str, sp.Expr | float]
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        for part in ("x", "u"):
+            values = dict(getattr(self, part))
+            for key, value in values.items():
+                # strings are refused rather than sympified: sympify would run them as code
+                if (
+                    isinstance(value, str | bytes)
+                    or not isinstance(value, numbers.Number | sp.Basic)
+                    or isinstance(value, bool)
+                ):
+                    raise ModelError(
+                        f"operating point {self.name!r}: {part}[{key!r}] must be a number or a "
+                        f"sympy expression of parameters, not {value!r}"
+                    )
+            frozen = MappingProxyType({k: sp.sympify(v) for k, v in values.items()})
+            object.__setattr__(self, part, frozen)
 
 
 def _as_mapping(

@@ -6,14 +6,17 @@ process, local processes or Dask (:func:`dask_executor`), resumably; :func:`load
 reads the folder back as one table; :func:`campaign_summary` and :func:`campaign_figure`
 give its statistics and its footprint.
 
-- :mod:`~symdyn.montecarlo.spec`, :mod:`~symdyn.montecarlo.seeds`: distributions, the spec,
-  per-sample reproducible draws;
+- :mod:`~symdyn.montecarlo.spec`, :mod:`~symdyn.montecarlo.dispersion`,
+  :mod:`~symdyn.montecarlo.distributions`, :mod:`~symdyn.montecarlo.seeds`: the spec, what
+  varies, the distributions, per-sample reproducible draws;
 - :mod:`~symdyn.montecarlo.engines`, :mod:`~symdyn.montecarlo.propagate`: the batch kernel
   or NumPy, segments, terminal events, per-sample status;
 - :mod:`~symdyn.montecarlo.runner`, :mod:`~symdyn.montecarlo.storage`,
   :mod:`~symdyn.montecarlo.scaleout`: chunks, executors, the folder format;
-- :mod:`~symdyn.montecarlo.stats`, :mod:`~symdyn.montecarlo.plots`,
-  :mod:`~symdyn.montecarlo.report`: statistics, ellipses, figures.
+- :mod:`~symdyn.montecarlo.stats`, :mod:`~symdyn.montecarlo.footprint`,
+  :mod:`~symdyn.montecarlo.constant`, :mod:`~symdyn.montecarlo.plots`,
+  :mod:`~symdyn.montecarlo.report`: statistics, ellipses, columns constant to rounding,
+  figures.
 """
 
 from __future__ import annotations

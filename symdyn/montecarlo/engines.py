@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import CampaignError
 from ..model.model import TIME, Model
+from ..model.params import BoundParams
 from ..numeric.numpy import ParametricRHS, parametric_rhs
 from ..simulation.integrators import get_stepper
 
@@ -124,7 +125,7 @@ class KernelEngine(AbstractEngine):
 
     name = "batch-c"
 
-    def __init__(self, model: Model, n_threads: int = 1) -> None:
+    def __init__(self, model: Model, n_threads: int = 1, params: BoundParams | None = None) -> None:
         from ..compiled.batch import BatchKernel
 
         if TIME in model.f.free_symbols:
@@ -134,7 +135,8 @@ class KernelEngine(AbstractEngine):
             )
         self.model = model
         self.rhs = parametric_rhs(model)
-        self.kernel = BatchKernel.build(model, cache=kernel_cache())
+        # params (the caller's bound defaults) are the kernel's recorded defaults
+        self.kernel = BatchKernel.build(model, params, cache=kernel_cache())
         self.n_threads = n_threads
         self.description = f"C batch kernel, RK4 ({' '.join(self.kernel.flags)})"
 
@@ -166,12 +168,18 @@ def kernel_cache() -> Path:
     return Path(tempfile.gettempdir()) / f"symdyn-kernels-{user}"
 
 
-def select_engine(model: Model, backend: Backend = "auto", n_threads: int = 1) -> AbstractEngine:
+def select_engine(
+    model: Model,
+    backend: Backend = "auto",
+    n_threads: int = 1,
+    params: BoundParams | None = None,
+) -> AbstractEngine:
     """The engine a campaign runs on: ``"c"``, ``"numpy"``, or ``"auto"``, the fastest available.
 
     ``"auto"`` takes the batch kernel where a C compiler is found and the model does not
     depend on ``t``, and NumPy otherwise; the engine's ``description`` (and, for a fallback,
-    ``fallback_reason``) say which and why.
+    ``fallback_reason``) say which and why. ``params`` (from :meth:`symdyn.Model.bind`, the
+    defaults when None) are the defaults the batch kernel records; every run passes its own.
 
     Raises
     ------
@@ -185,7 +193,7 @@ def select_engine(model: Model, backend: Backend = "auto", n_threads: int = 1) -
     from ..compiled.compile import CompileError, CompilerNotFoundError
 
     try:
-        return KernelEngine(model, n_threads=n_threads)
+        return KernelEngine(model, n_threads=n_threads, params=params)
     except (CompilerNotFoundError, CompileError, CampaignError) as exc:
         if backend == "c":
             raise CampaignError(f"the batch kernel is not available: {exc}") from None

@@ -1,11 +1,14 @@
 """Propagating a batch of samples to their end: a terminal event, the final time, or divergence.
 
-The batch advances in segments of :data:`SEGMENT` steps on the fixed grid ``t_k = k dt``
+The batch runs on the fixed-grid driver :func:`symdyn.simulation.driver.run_fixed_grid`, the
+same as :func:`symdyn.simulate`, with the campaign's engine (the C batch kernel or NumPy RK4)
+plugged in to advance it in segments of :data:`SEGMENT` steps on the grid ``t_k = k dt``
 (segment boundaries are multiples of :data:`SEGMENT` steps from ``t = 0``, whatever the
-batch). After each segment the event function is evaluated on every grid point of every
+batch). After each segment the event function is evaluated on every new grid point of every
 trajectory still running; a trajectory whose event function crosses zero between ``t_k`` and
 ``t_k+1`` stops there, its crossing located on the cubic Hermite interpolant of that step
-(:func:`symdyn.model.events.locate_crossings`, errors of the order of RK4's), and leaves the batch.
+(:func:`symdyn.simulation.event_location.locate_crossings`, errors of the order of RK4's), and
+leaves the batch.
 
 Each sample ends with one status (:data:`STATUS`):
 
@@ -27,20 +30,35 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..model.events import Event, crossing_steps, event_function, locate_crossings
+from ..model.events import Event, event_function
 from ..model.model import TIME
-from .engines import AbstractEngine, Segment
+from ..simulation.driver import (
+    DIVERGED,
+    EVENT,
+    NO_EVENT,
+    STARTED_PAST_EVENT,
+    Advance,
+    TerminalEvent,
+    run_fixed_grid,
+)
+from ..simulation.driver import SKIPPED as REJECTED
+from .engines import AbstractEngine
 
 __all__ = ["SEGMENT", "STATUS", "Outcome", "propagate"]
 
 #: Steps per segment: the event check's granularity (memory 8 (SEGMENT + 1) N n bytes).
 SEGMENT = 32
 
-#: The status codes of a sample's end.
+#: The status codes of a sample's end (those of :mod:`symdyn.simulation.driver`).
 STATUS = MappingProxyType(
-    {0: "event", 1: "diverged", 2: "no_event", 3: "started_past_event", 4: "rejected"}
+    {
+        EVENT: "event",
+        DIVERGED: "diverged",
+        NO_EVENT: "no_event",
+        STARTED_PAST_EVENT: "started_past_event",
+        REJECTED: "rejected",
+    }
 )
-EVENT, DIVERGED, NO_EVENT, STARTED_PAST_EVENT, REJECTED = range(5)
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,15 +76,6 @@ class Outcome:
     t_end: np.ndarray
     x_end: np.ndarray
     status: np.ndarray
-
-
-def _past(g: np.ndarray, direction: int) -> np.ndarray:
-    """Where an event of ``direction`` can no longer happen from its value ``g``."""
-    if direction < 0:
-        return ~(g > 0.0)
-    if direction > 0:
-        return ~(g < 0.0)
-    return g == 0.0
 
 
 def propagate(
@@ -101,69 +110,31 @@ def propagate(
     -------
     Outcome
     """
-    N, n = x0.shape
-    status = np.full(N, NO_EVENT, dtype=np.int8)
-    t_end = np.full(N, n_steps * dt)
-    x_end = np.full((N, n), np.nan)
-    active = np.ones(N, dtype=bool) if rejected is None else ~rejected
-    if rejected is not None:
-        status[rejected] = REJECTED
-        t_end[rejected] = np.nan
-    g = None
+    terminal = None
     if event is not None:
         g = event_function(engine.model, event)
-        with np.errstate(all="ignore"):
-            past = _past(g(x0, u, p), event.direction) & active
-        status[past], t_end[past], x_end[past] = STARTED_PAST_EVENT, 0.0, x0[past]
-        active &= ~past
-    rows = np.flatnonzero(active)
-    x = x0[rows]
-    k = 0
-    while rows.size and k < n_steps:
-        steps = min(SEGMENT - k % SEGMENT, n_steps - k)
-        seg = engine.advance(x, u[rows], p[rows], k * dt, dt, steps, path=g is not None)
-        done = np.zeros(rows.size, dtype=bool)
-        if g is not None:
-            S = seg.states  # (steps + 1, Na, n)
-            with np.errstate(all="ignore"):
-                G = g(S, u[rows], p[rows])  # (steps + 1, Na)
-            first = crossing_steps(G, event.direction)
-            hit = np.flatnonzero(first >= 0)
-            if hit.size:
-                kk = first[hit]
-                xa, xb = S[kk, hit], S[kk + 1, hit]
-                ua, pa = u[rows[hit]], p[rows[hit]]
-                ta = (k + kk) * dt
-                fa = _rhs_at(engine, ta, xa, ua, pa)
-                fb = _rhs_at(engine, ta + dt, xb, ua, pa)
-                ts, xs = locate_crossings(
-                    lambda X, ua=ua, pa=pa: g(X, ua, pa), ta, dt, xa, fa, xb, fb,
-                    event.direction,
-                )  # fmt: skip
-                status[rows[hit]], t_end[rows[hit]], x_end[rows[hit]] = EVENT, ts, xs
-                done[hit] = True
-            last = S[-1]
-        else:
-            last = seg.states[0]
-        gone = seg.diverged & ~done
-        if gone.any():
-            status[rows[gone]] = DIVERGED
-            t_end[rows[gone]] = _first_bad_time(seg, gone, k, dt)
-            done |= gone
-        keep = ~done
-        rows, x = rows[keep], last[keep]
-        k += steps
-    x_end[rows] = x
-    return Outcome(t_end=t_end, x_end=x_end, status=status)
+        terminal = TerminalEvent(
+            g=lambda rows, t, X: g(X, u[rows], p[rows]),
+            rhs=lambda rows, t, X: _rhs_at(engine, t, X, u[rows], p[rows]),
+            direction=event.direction,
+        )
+    run = run_fixed_grid(
+        _engine_advance(engine, u, p, dt), x0, dt=dt, n_steps=n_steps, event=terminal,
+        segment=SEGMENT, skip=rejected,
+    )  # fmt: skip
+    return Outcome(t_end=run.t_end, x_end=run.x_end, status=run.status)
 
 
-def _first_bad_time(seg: Segment, gone: np.ndarray, k: int, dt: float) -> np.ndarray:
-    """The first grid time at which each diverged trajectory was non-finite."""
-    S = seg.states
-    if S.shape[0] == 1:  # no path: only known to lie within the segment
-        return np.full(int(gone.sum()), np.nan)
-    bad = ~np.isfinite(S[:, gone]).all(axis=2)  # (steps + 1, G)
-    return (k + np.argmax(bad, axis=0)) * dt
+def _engine_advance(engine: AbstractEngine, u: np.ndarray, p: np.ndarray, dt: float) -> Advance:
+    """The driver's ``advance``: the engine on a segment, with the rows' inputs and parameters."""
+
+    def advance(
+        rows: np.ndarray, x: np.ndarray, k: int, steps: int, path: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        seg = engine.advance(x, u[rows], p[rows], k * dt, dt, steps, path=path)
+        return seg.states, seg.diverged
+
+    return advance
 
 
 def _rhs_at(

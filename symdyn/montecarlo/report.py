@@ -8,7 +8,10 @@ status (diverged, started past the event, rejected) is counted and listed, never
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -18,7 +21,14 @@ from .propagate import EVENT, NO_EVENT
 from .stats import Summary, summarize
 from .storage import CampaignData
 
-__all__ = ["MAX_GROUPS", "campaign_figure", "campaign_summaries", "campaign_summary"]
+__all__ = [
+    "MAX_GROUPS",
+    "CampaignReport",
+    "campaign_figure",
+    "campaign_report",
+    "campaign_summaries",
+    "campaign_summary",
+]
 
 #: At most this many distinct values in a column to group by (a discrete choice, not a range).
 MAX_GROUPS = 32
@@ -117,6 +127,64 @@ def campaign_summaries(
         out[float(value)] = summarize(columns, status[rows], names, units=data.units,
                                       footprint=pair)  # fmt: skip
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class CampaignReport:
+    """The statistics of a campaign, and per value of a column if asked: what ``symdyn
+    montecarlo report`` prints.
+
+    Attributes
+    ----------
+    summary : Summary
+        Over the whole campaign (:func:`campaign_summary`).
+    by : str or None
+        The column grouped by, if any.
+    groups : mapping of float to Summary
+        One summary per value of ``by``, in increasing order (:func:`campaign_summaries`);
+        empty without ``by``.
+    """
+
+    summary: Summary
+    by: str | None = None
+    groups: Mapping[float, Summary] = field(default_factory=dict)
+
+    def to_text(self) -> str:
+        """The summary's text, then each group's under a ``== by = value (n samples) ==``
+        heading."""
+        parts = [self.summary.to_text()]
+        parts += [f"\n== {self.by} = {value:.6g} ({part.n_samples} samples) ==\n{part.to_text()}"
+                  for value, part in self.groups.items()]  # fmt: skip
+        return "\n".join(parts)
+
+    def __str__(self) -> str:
+        return self.to_text()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the summary's :meth:`Summary.to_dict`, and with ``by`` a ``groups``
+        entry ``{"by": column, "values": [{"value": v, "summary": {...}}, ...]}``."""
+        report = self.summary.to_dict()
+        if self.by is not None:
+            report["groups"] = {"by": self.by, "values": [
+                {"value": value, "summary": part.to_dict()} for value, part in self.groups.items()
+            ]}  # fmt: skip
+        return report
+
+
+def campaign_report(
+    data: CampaignData, footprint: tuple[str, str] | None = None, by: str | None = None
+) -> CampaignReport:
+    """The report of a campaign: its :func:`campaign_summary`, and with ``by`` its
+    :func:`campaign_summaries` per value of that column.
+
+    Raises
+    ------
+    CampaignError
+        As :func:`campaign_summary` and :func:`campaign_summaries`.
+    """
+    summary = campaign_summary(data, footprint=footprint)
+    groups = {} if by is None else campaign_summaries(data, by, footprint=footprint)
+    return CampaignReport(summary, by, groups)
 
 
 def campaign_figure(

@@ -5,7 +5,9 @@ samples, computes each chunk (:func:`run_chunk`: draw the chunk's samples from t
 propagate them, collect the columns) in this process, on local worker processes or on any
 ``concurrent.futures``-style executor (Dask distributed's included, see
 :mod:`symdyn.montecarlo.scaleout`), and writes each finished chunk atomically into the output
-folder (:mod:`symdyn.montecarlo.storage`) as soon as it arrives, whatever the order.
+folder (:mod:`symdyn.montecarlo.storage`) as soon as it arrives, whatever the order. The folder
+is checked before any work (:mod:`symdyn.montecarlo.folder`: ``force`` deletes only a symdyn
+campaign, never a folder of other files).
 
 Reproducibility: a sample's dispersed values are a pure function of the spec's seed, its index
 and the quantity's name (:mod:`symdyn.montecarlo.seeds`), and its trajectory depends only on
@@ -31,28 +33,26 @@ import time
 from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import sympy as sp
 
-from .._version import __version__
 from ..checks import count
 from ..codegen.header import model_hash
-from ..errors import CampaignError, CampaignInterrupted, OutputError
-from ..files import writable_folder
+from ..errors import CampaignError, CampaignInterrupted
 from ..model.constraints import check_param_rows
 from ..model.model import Model
+from ..model.params import BoundParams
 from ..model.registry import load_model
 from ..simulation.simulate import time_grid
 from .engines import AbstractEngine, Backend, select_engine
-from .propagate import STATUS, propagate
+from .folder import new_manifest, prepare_folder, resumed_settings
+from .propagate import propagate
 from .spec import Spec, load_spec
 from .storage import (
     finished_chunks,
-    read_manifest,
     remove_campaign,
     remove_temporaries,
     write_chunk,
@@ -126,10 +126,10 @@ def _context(task: ChunkTask, model: Model | None = None) -> _Context:
             model = load_model(task.model_source, **task.model_options)
         spec = load_spec(task.spec)
         backend: Backend = "c" if task.backend == "batch-c" else "numpy"
-        engine = select_engine(model, backend, n_threads=task.n_threads)
-        x0, u0 = spec.nominal(model)
-        p0 = np.array(list(model.param_values().values()), dtype=float)
-        ctx = _Context(model, spec, engine, x0, u0, p0)
+        params = model.bind()  # the defaults, checked once per process
+        engine = select_engine(model, backend, n_threads=task.n_threads, params=params)
+        x0, u0 = spec.nominal(model, params)
+        ctx = _Context(model, spec, engine, x0, u0, params.array.copy())
         _CONTEXTS.clear()  # one campaign at a time: compiled kernels are not kept forever
         _CONTEXTS[task.key] = ctx
     return ctx
@@ -179,15 +179,17 @@ def _compute(ctx: _Context, task: ChunkTask) -> dict[str, np.ndarray]:
     return columns
 
 
-def model_fingerprint(model: Model) -> str:
+def model_fingerprint(model: Model, params: BoundParams | None = None) -> str:
     """A hash of what determines a model's numbers: names, f, defaults, options, bounds, events.
 
     :func:`symdyn.codegen.header.model_hash` (the hash of generated files' headers) for the
-    target ``"montecarlo"`` at the default parameters, with the input bounds and the events.
+    target ``"montecarlo"`` at the default parameters (``params``: the model's ``bind()`` of
+    them, when the caller has it), with the input bounds and the events.
     """
     bounds = repr([(i.name, str(i.lower), str(i.upper)) for i in model.inputs])
     events = repr([(e.name, sp.srepr(e.expr), e.direction) for e in model.events])
-    return model_hash(model, "montecarlo", model.param_values(), extra=(bounds, events))
+    values = dict(model.bind(params).values)
+    return model_hash(model, "montecarlo", values, extra=(bounds, events))
 
 
 @dataclass(frozen=True)
@@ -222,69 +224,119 @@ class CampaignRun:
         return self.samples_computed / self.wall_time if self.wall_time > 0 else float("nan")
 
 
-def _columns(model: Model, spec: Spec) -> list[dict[str, str]]:
-    units = {s.name: s.unit for s in model.states} | {i.name: i.unit for i in model.inputs}
-    units |= {p.name: p.unit for p in model.params}
-    desc = {s.name: s.description for s in model.states}
-    desc |= {i.name: i.description for i in model.inputs}
-    desc |= {p.name: p.description for p in model.params}
-    cols = [
-        {"name": "index", "unit": "", "description": "sample number"},
-        {"name": "status", "unit": "",
-         "description": "end of the sample: " + ", ".join(f"{k} {v}" for k, v in STATUS.items())},
-        {"name": "t_end", "unit": "s", "description": "time of the event (or of the end)"},
-    ]  # fmt: skip
-    cols += [{"name": s, "unit": units[s] or "", "description": f"at the end: {desc[s]}"}
-             for s in model.state_names]  # fmt: skip
-    for target in spec.dispersion.targets:
-        name = target.partition(".")[2]
-        cols.append({"name": target, "unit": units.get(name) or "",
-                     "description": f"dispersed: {desc.get(name, name)}"})  # fmt: skip
-    return cols
-
-
-def _prepare_folder(out: Path, resume: bool, force: bool) -> bool:
-    """Check and create the output folder before any work; True if a run is to be resumed."""
-    if resume and force:
-        raise CampaignError("--resume and --force exclude each other")
-    has_manifest = (out / "manifest.json").is_file()
-    if out.exists():  # a file in the way: before the campaign's checks
-        _writable(out, create=False, check_access=False)
-    if has_manifest and not (resume or force):
-        raise CampaignError(
-            f"{out} already holds a campaign: pass --resume to finish it or --force to start "
-            "it again (which deletes its chunks)"
-        )
-    if resume and not has_manifest:
-        raise CampaignError(f"there is no campaign to resume in {out} (no manifest.json)")
-    # an empty chunks/ folder is what a run that failed before its first chunk leaves
-    leftovers = [
-        p for p in (out.iterdir() if out.is_dir() else ())
-        if not (p.name == "chunks" and p.is_dir() and not any(p.iterdir()))
-    ]  # fmt: skip
-    if not has_manifest and leftovers and not force:
-        raise CampaignError(
-            f"{out} exists and is not empty: choose a new folder, or pass --force to write "
-            "the campaign into it (other files are kept)"
-        )
-    _writable(out / "chunks", create=True)
-    return resume
-
-
-def _writable(folder: Path, *, create: bool, check_access: bool = True) -> None:
-    try:
-        writable_folder(folder, create=create, check_access=check_access)
-    except OutputError as exc:
-        raise CampaignError(str(exc)) from None
-
-
-def _same(a: Any, b: Any) -> bool:
-    return json.loads(json.dumps(a, default=str)) == json.loads(json.dumps(b, default=str))
-
-
 def _ignore_sigint() -> None:
     # Workers leave Ctrl-C to the parent, which cancels and stops them.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _checked_arguments(
+    model: Model, spec: Spec, n: int, chunk: int | None, workers: int, max_pending: int,
+    executor: Executor | None, params: BoundParams,
+) -> tuple[int, int | None, int, int]:  # fmt: skip
+    """``n``, ``chunk``, ``workers`` and ``max_pending`` checked; the spec and the executor
+    checked against the model (all before any work)."""
+    n = count(n, "n", error=CampaignError)
+    workers = count(workers, "workers", error=CampaignError)
+    max_pending = count(max_pending, "max_pending", error=CampaignError)
+    if chunk is not None:
+        chunk = count(chunk, "chunk", error=CampaignError)
+    if not isinstance(spec, Spec):
+        raise CampaignError(f"spec must be a Spec (see load_spec), not {type(spec).__name__}")
+    spec.validate(model, params)
+    time_grid(spec.t_final, spec.dt)
+    if executor is not None and model.source is None:
+        raise CampaignError(
+            f"model {model.name!r} was built in Python: workers cannot rebuild it; load it "
+            "from a model file (symdyn.load_model(path)) or run without an executor"
+        )
+    return n, chunk, workers, max_pending
+
+
+@dataclass(eq=False)
+class _Writer:
+    """Writes each chunk as it arrives (:func:`write_chunk`), counts it, moves the bar."""
+
+    out: Path
+    bar: Any
+    on_chunk: Callable[[int], None] | None
+    computed: int = 0
+    samples_computed: int = 0
+
+    def __call__(self, i: int, columns: Mapping[str, np.ndarray]) -> None:
+        write_chunk(self.out, i, columns)
+        self.computed += 1
+        self.samples_computed += len(columns["index"])
+        self.bar.update(len(columns["index"]))
+        if self.on_chunk is not None:
+            self.on_chunk(i)
+
+
+def _submit_all(
+    pool: Executor,
+    todo: list[int],
+    task: Callable[[int], ChunkTask],
+    window: int,
+    finish: _Writer,
+    futures: dict[Future[dict[str, np.ndarray]], int],
+) -> None:
+    """Run the chunks ``todo`` on ``pool``, at most ``window`` in flight, each written as it
+    finishes; ``futures`` holds those in flight (for the caller to cancel on Ctrl-C)."""
+    # A bounded window of chunks in flight: memory stays independent of n (a finished
+    # future holds its chunk until it is written and dropped), and Ctrl-C has little
+    # to cancel.
+    queue = iter(todo)
+    for i in itertools.islice(queue, window):
+        futures[pool.submit(run_chunk, task(i))] = i
+    while futures:
+        done_now, _ = wait(futures, return_when=FIRST_COMPLETED)
+        for fut in done_now:
+            finish(futures.pop(fut), fut.result())
+            for j in itertools.islice(queue, 1):
+                futures[pool.submit(run_chunk, task(j))] = j
+        del done_now, fut
+
+
+def _compute_chunks(
+    model: Model, spec: Spec, engine: AbstractEngine, params: BoundParams, out: Path,
+    todo: list[int], task: Callable[[int], ChunkTask], n_chunks: int, finish: _Writer, *,
+    workers: int, executor: Executor | None, max_pending: int,
+) -> None:  # fmt: skip
+    """Compute and write the chunks ``todo``: here, on ``workers`` local processes, or on
+    ``executor``; on Ctrl-C cancel the rest and raise :class:`CampaignInterrupted`."""
+    owned: ProcessPoolExecutor | None = None
+    futures: dict[Future[dict[str, np.ndarray]], int] = {}
+    try:
+        if executor is None and workers == 1:
+            ctx = _Context(model, spec, engine, *spec.nominal(model, params),
+                           params.array.copy())  # fmt: skip
+            for i in todo:
+                finish(i, _compute(ctx, task(i)))
+        else:
+            if executor is None:
+                owned = ProcessPoolExecutor(max_workers=workers,
+                                            mp_context=multiprocessing.get_context("spawn"),
+                                            initializer=_ignore_sigint)  # fmt: skip
+            pool = executor or owned
+            assert pool is not None
+            window = 2 * workers if executor is None else max_pending
+            _submit_all(pool, todo, task, window, finish, futures)
+    except KeyboardInterrupt:
+        for fut in futures:
+            fut.cancel()
+        if owned is not None:
+            _stop_pool(owned)
+        finish.bar.close()
+        remove_temporaries(out)
+        have = len(finished_chunks(out, n_chunks))
+        raise CampaignInterrupted(
+            f"interrupted: {have} of {n_chunks} chunks are in {out}; finish with --resume",
+            done=have,
+            total=n_chunks,
+        ) from None
+    finally:
+        finish.bar.close()
+        if owned is not None:
+            owned.shutdown(wait=True, cancel_futures=True)
 
 
 def run_campaign(
@@ -313,8 +365,9 @@ def run_campaign(
     n : int
         Number of samples, >= 1.
     out : path
-        The output folder (created). It must not hold a campaign, unless ``resume`` (finish
-        it) or ``force`` (delete its manifest and chunks and start again).
+        The output folder (created). It must be empty or not exist, unless it holds a
+        campaign and ``resume`` (finish it) or ``force`` (delete its manifest and chunks and
+        start again) is given.
     chunk : int, optional
         Samples per chunk (default 4096, or the manifest's when resuming).
     workers : int
@@ -326,6 +379,9 @@ def run_campaign(
         The engine; ``"auto"`` takes the batch kernel where it can be built. A resumed run
         keeps the backend of its manifest.
     resume, force : bool
+        ``force`` replaces only symdyn's own outputs: a folder that is not empty and holds
+        no symdyn manifest is refused (nothing in it is deleted); in a campaign's folder
+        only the manifest and the chunk files are deleted, other files are kept.
     progress : bool, optional
         Show a progress bar; default: only on a terminal.
     on_chunk : callable, optional
@@ -349,49 +405,15 @@ def run_campaign(
         On Ctrl-C, after the finished chunks are safely written.
     """
     started = time.perf_counter()
-    n = count(n, "n", error=CampaignError)
-    workers = count(workers, "workers", error=CampaignError)
-    max_pending = count(max_pending, "max_pending", error=CampaignError)
-    if chunk is not None:
-        chunk = count(chunk, "chunk", error=CampaignError)
-    if not isinstance(spec, Spec):
-        raise CampaignError(f"spec must be a Spec (see load_spec), not {type(spec).__name__}")
-    spec.validate(model)
-    time_grid(spec.t_final, spec.dt)
-    if executor is not None and model.source is None:
-        raise CampaignError(
-            f"model {model.name!r} was built in Python: workers cannot rebuild it; load it "
-            "from a model file (symdyn.load_model(path)) or run without an executor"
-        )
+    params = model.bind()  # the defaults, checked once per call (the samples: by rows)
+    n, chunk, workers, max_pending = _checked_arguments(
+        model, spec, n, chunk, workers, max_pending, executor, params
+    )
     out = Path(out)
-    resuming = _prepare_folder(out, resume, force)
-    fingerprint = model_fingerprint(model)
+    resuming = prepare_folder(out, resume, force)
+    fingerprint = model_fingerprint(model, params)
     if resuming:
-        manifest = read_manifest(out)
-        for what, mine, theirs in (
-            ("model", fingerprint, manifest["model"]["fingerprint"]),
-            ("spec", spec.to_dict(), manifest["spec"]),
-            ("n", n, manifest["n"]),
-        ):
-            if not _same(mine, theirs):
-                raise CampaignError(
-                    f"{out} holds a campaign of another {what} ({theirs!r} there, {mine!r} "
-                    "here): resume it with the same model, spec and n, or pass --force to "
-                    "start again"
-                )
-        if chunk is not None and chunk != manifest["chunk"]:
-            raise CampaignError(
-                f"{out} was started with chunk {manifest['chunk']}; resume it with that chunk "
-                "size or without one"
-            )
-        recorded = manifest["backend"]["name"]
-        if backend != "auto" and {"c": "batch-c"}.get(backend, backend) != recorded:
-            raise CampaignError(
-                f"{out} was run on the {recorded} backend; a resumed run keeps it (results "
-                "differ in the last bits between backends)"
-            )
-        chunk = int(manifest["chunk"])
-        engine_backend: Backend = "c" if recorded == "batch-c" else "numpy"
+        chunk, engine_backend = resumed_settings(out, fingerprint, spec, n, chunk, backend)
     else:
         if force:
             remove_campaign(out)
@@ -402,20 +424,9 @@ def run_campaign(
     # One kernel thread per process: OpenMP's barriers cost more than they give on the short
     # segments of event detection (and on busy cores); parallelism comes from processes.
     n_threads = 1
-    engine = select_engine(model, engine_backend, n_threads=n_threads)
+    engine = select_engine(model, engine_backend, n_threads=n_threads, params=params)
     if not resuming:
-        write_manifest(out, {
-            "symdyn": __version__,
-            "created": datetime.now(UTC).isoformat(timespec="seconds"),
-            "model": {"name": model.name, "source": model.source,
-                      "options": dict(model.options), "fingerprint": fingerprint},
-            "spec": spec.to_dict(),
-            "n": n, "chunk": chunk, "n_chunks": n_chunks,
-            "backend": {"name": engine.name, "description": engine.description},
-            "status": {str(k): v for k, v in STATUS.items()},
-            "columns": _columns(model, spec),
-            "chunk_files": "chunks/chunk-{index:06d}.npz",
-        })  # fmt: skip
+        write_manifest(out, new_manifest(model, spec, n, chunk, engine, fingerprint))
     remove_temporaries(out)
     done = set(finished_chunks(out, n_chunks))
     todo = [i for i in range(n_chunks) if i not in done]
@@ -430,73 +441,19 @@ def run_campaign(
     bar = tqdm(total=n, initial=sum(min(chunk, n - i * chunk) for i in done), unit="sample",
                disable=None if progress is None else not progress, file=sys.stderr,
                desc=f"{model.name} [{engine.name}]", dynamic_ncols=True)  # fmt: skip
-    computed = 0
-    samples_computed = 0
-
-    def finish(i: int, columns: Mapping[str, np.ndarray]) -> None:
-        nonlocal computed, samples_computed
-        write_chunk(out, i, columns)
-        computed += 1
-        samples_computed += len(columns["index"])
-        bar.update(len(columns["index"]))
-        if on_chunk is not None:
-            on_chunk(i)
-
-    owned: ProcessPoolExecutor | None = None
-    futures: dict[Future[dict[str, np.ndarray]], int] = {}
-    try:
-        if executor is None and workers == 1:
-            ctx = _Context(model, spec, engine, *spec.nominal(model),
-                           np.array(list(model.param_values().values()), dtype=float))  # fmt: skip
-            for i in todo:
-                finish(i, _compute(ctx, task(i)))
-        else:
-            if executor is None:
-                owned = ProcessPoolExecutor(max_workers=workers,
-                                            mp_context=multiprocessing.get_context("spawn"),
-                                            initializer=_ignore_sigint)  # fmt: skip
-            pool = executor or owned
-            # A bounded window of chunks in flight: memory stays independent of n (a finished
-            # future holds its chunk until it is written and dropped), and Ctrl-C has little
-            # to cancel.
-            window = 2 * workers if executor is None else max_pending
-            queue = iter(todo)
-            for i in itertools.islice(queue, window):
-                futures[pool.submit(run_chunk, task(i))] = i
-            while futures:
-                done_now, _ = wait(futures, return_when=FIRST_COMPLETED)
-                for fut in done_now:
-                    finish(futures.pop(fut), fut.result())
-                    for j in itertools.islice(queue, 1):
-                        futures[pool.submit(run_chunk, task(j))] = j
-                del done_now, fut
-    except KeyboardInterrupt:
-        for fut in futures:
-            fut.cancel()
-        if owned is not None:
-            _stop_pool(owned)
-        bar.close()
-        remove_temporaries(out)
-        have = len(finished_chunks(out, n_chunks))
-        raise CampaignInterrupted(
-            f"interrupted: {have} of {n_chunks} chunks are in {out}; finish with --resume",
-            done=have,
-            total=n_chunks,
-        ) from None
-    finally:
-        bar.close()
-        if owned is not None:
-            owned.shutdown(wait=True, cancel_futures=True)
+    finish = _Writer(out, bar, on_chunk)
+    _compute_chunks(model, spec, engine, params, out, todo, task, n_chunks, finish,
+                    workers=workers, executor=executor, max_pending=max_pending)  # fmt: skip
     return CampaignRun(
         out=out,
         n=n,
         chunk=chunk,
         n_chunks=n_chunks,
-        computed=computed,
+        computed=finish.computed,
         backend=engine.name,
         backend_description=engine.description,
         wall_time=time.perf_counter() - started,
-        samples_computed=samples_computed,
+        samples_computed=finish.samples_computed,
     )
 
 

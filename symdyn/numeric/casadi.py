@@ -28,6 +28,7 @@ import sympy as sp
 
 from ..errors import ParameterError, UndeclaredSymbolError, UntranslatableError
 from ..model.model import TIME, Model
+from ..model.params import BoundParams
 
 if TYPE_CHECKING:  # annotations only: the import itself is deferred to the functions
     import casadi
@@ -327,7 +328,9 @@ def casadi_symbols(model: Model) -> CasadiSymbols:
 
 
 def _translated(
-    model: Model, params: Literal["numeric", "symbolic"], values: Mapping[str, Any] | None
+    model: Model,
+    params: Literal["numeric", "symbolic"],
+    values: Mapping[str, Any] | BoundParams | None,
 ) -> tuple[CasadiSymbols, Any, list[Any], list[str]]:
     if params not in ("numeric", "symbolic"):
         raise ParameterError(f"params must be 'numeric' or 'symbolic', not {params!r}")
@@ -341,7 +344,7 @@ def _translated(
         names.append("p")
     else:
         # The checked values enter as constants: CasADi folds them as model.evaluate would.
-        numbers = model.param_values(values)
+        numbers = model.bind(values).values
         table.update({s: float(numbers[s.name]) for s in model.p})
     return syms, to_casadi(sp.Matrix(model.f), table), inputs, names
 
@@ -350,7 +353,7 @@ def casadi_rhs(
     model: Model,
     *,
     params: Literal["numeric", "symbolic"] = "numeric",
-    values: Mapping[str, Any] | None = None,
+    values: Mapping[str, Any] | BoundParams | None = None,
 ) -> casadi.Function:
     """A model's right-hand side as the CasADi Function ``f``: ``xdot = f(t, x, u[, p])``.
 
@@ -361,8 +364,9 @@ def casadi_rhs(
         ``"numeric"``: parameters are fixed to their checked values (the defaults with
         ``values`` applied). ``"symbolic"``: they are a fourth input ``p``, in declaration
         order, and nothing checks them.
-    values : mapping of str to float, optional
-        Parameter overrides, with ``params="numeric"`` only.
+    values : mapping of str to float, or BoundParams, optional
+        Parameter overrides, with ``params="numeric"`` only; checked once
+        (:meth:`symdyn.Model.bind`).
 
     Returns
     -------
@@ -395,7 +399,7 @@ def casadi_jacobians(
     model: Model,
     *,
     params: Literal["numeric", "symbolic"] = "numeric",
-    values: Mapping[str, Any] | None = None,
+    values: Mapping[str, Any] | BoundParams | None = None,
 ) -> casadi.Function:
     """The Jacobians of a model's ``f`` as the CasADi Function ``jac_f``: ``(A, B)``.
 

@@ -1,24 +1,21 @@
-"""The symbolic -> NumPy bridge: a model's f and its Jacobians as batched NumPy functions.
+"""The NumPy backend: a model's f and its Jacobians as batched NumPy functions.
 
 :func:`numpy_rhs` turns a :class:`~symdyn.model.model.Model` into a :class:`NumpyRHS`, the hot path
-of simulation. The parameters are checked once and substituted as numbers before the code is
-generated, so calls take only ``(t, x, u)``. The code comes from ``sympy.lambdify`` with common
-subexpression elimination: every ``sin(phi)``, ``cos(theta)``, ... is computed once per call.
-``tan(a)`` is rewritten as ``sin(a)/cos(a)`` where ``sin(a)`` or ``cos(a)`` is needed anyway
-(the quadrotor's Euler-rate kinematics), so it costs a division instead of another
-transcendental call; ``1/cos(theta)`` reuses the same ``cos(theta)``.
+of simulation. The parameters are checked once and printed into the code as numbers, so calls
+take only ``(t, x, u)``. The code is printed from the model's one lowering
+(:func:`symdyn.model.lowering.lower`: constants folded, ``tan`` as ``sin/cos``, the terms of
+the parameters alone computed once, common subexpressions eliminated), the same expressions the
+generated python module and the batch kernel print: every ``sin(phi)``, ``cos(theta)``, ... is
+computed once per call, and ``tan(theta)`` of the quadrotor's Euler rates reuses them.
 
 Every function accepts one point (``x`` of shape (n,)) or a batch (shape (N, n)) and computes
 a batch with NumPy's array arithmetic, never a Python loop over its rows. A single point takes
 a second, ``math``-module variant of the same code, about three times faster on Python floats
-than NumPy's scalar ufuncs.
+than NumPy's scalar ufuncs; it calls libm as the generated C does, operation for operation.
 """
 
 from __future__ import annotations
 
-import builtins
-import inspect
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -26,89 +23,26 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-import sympy as sp
-from sympy.printing.numpy import NumPyPrinter
-from sympy.printing.pycode import PythonCodePrinter
 
 from ..errors import ShapeError
 from ..model.constraints import Singularity
-from ..model.model import TIME, Model
+from ..model.lowering import Block, Lowered, lower
+from ..model.model import Model
+from ..model.params import BoundParams
 
 __all__ = ["NumpyRHS", "ParametricRHS", "numpy_rhs", "parametric_rhs"]
 
-# The settings lambdify gives its own printers; ours differ only in how they print floats.
-_PRINTER_SETTINGS = {
-    "fully_qualified_modules": False,
-    "inline": True,
-    "allow_unknown_functions": True,
-    "user_functions": {},
-}
-
-# Names the generated code may look up in its namespace. A state called "e" would shadow
-# numpy's e in the generated source, so such arguments are renamed (the maths is unchanged).
-_NAMESPACE_NAMES = frozenset(dir(np)) | frozenset(dir(math)) | frozenset(dir(builtins))
-_NAMESPACE_NAMES |= {"numpy", "math", "builtins", "range"}
-
 # At most this many offending batch rows are listed in a singularity error.
 _ROWS_SHOWN = 10
-
-
-class _FullPrecisionFloats:
-    # sympy prints a 53-bit Float with 15 significant digits, which does not round-trip
-    # (1/3 -> 0.333333333333333); repr() of the double is the shortest string that does.
-    def _print_Float(self, expr: sp.Float) -> str:
-        value = float(expr)
-        return repr(value) if math.isfinite(value) else super()._print_Float(expr)  # type: ignore[misc]
-
-
-class _NumPyFloatPrinter(_FullPrecisionFloats, NumPyPrinter):
-    pass
-
-
-class _MathFloatPrinter(_FullPrecisionFloats, PythonCodePrinter):
-    pass
-
-
-def _number(value: float) -> sp.Number:
-    # An integral value is substituted exactly (m = 1.0 -> 1), so "1.0*T1" and "x/1.0" vanish.
-    return sp.Integer(int(value)) if float(value).is_integer() else sp.Float(value)
-
-
-def _fold_constants(exprs: sp.Matrix) -> sp.Matrix:
-    """Numeric subexpressions (``sin(1/10)`` of a rotor tilt, ``sqrt(2)/2``) as doubles.
-
-    sympy keeps them exact, and generated code would compute them again on every call. Each
-    becomes the double nearest to its value, evaluated with 30 digits.
-    """
-
-    def is_constant(e: sp.Basic) -> bool:
-        return isinstance(e, sp.Expr) and not e.is_Atom and e.is_number and e.is_real is True
-
-    return exprs.replace(is_constant, lambda e: sp.Float(float(e.evalf(30))))
-
-
-def _integral_floats_exact(exprs: sp.Matrix) -> sp.Matrix:
-    # Folding numbers leaves integral Floats ((Iy - Iz)/Ix = -1.0, cos(theta)**-1.0): as exact
-    # integers they print as "-r" instead of "-1.0*r".
-    floats = exprs.atoms(sp.Float)
-    return exprs.xreplace({a: sp.Integer(int(a)) for a in floats if float(a).is_integer()})
-
-
-def _tan_as_sin_cos(exprs: sp.Matrix) -> sp.Matrix:
-    """``tan(a)`` -> ``sin(a)/cos(a)`` wherever ``sin(a)`` or ``cos(a)`` is computed anyway."""
-    shared = {fn.args[0] for fn in exprs.atoms(sp.sin, sp.cos)}
-    return exprs.replace(
-        lambda e: isinstance(e, sp.tan) and e.args[0] in shared,
-        lambda e: sp.sin(e.args[0]) / sp.cos(e.args[0]),
-    )
 
 
 @dataclass(frozen=True, eq=False)
 class _Entries:
     """The entries of a matrix of expressions as generated code, constants kept aside.
 
-    lambdify returns plain numbers for constant entries (``0``, ``g``), which do not broadcast
-    to a batch by themselves; they live in ``constant`` and are copied into every output.
+    Entries that do not depend on ``(t, x, u)`` (``0``, ``g``) are computed once, here, and
+    would not broadcast to a batch by themselves; they live in ``constant`` and are copied into
+    every output.
     """
 
     shape: tuple[int, ...]
@@ -118,28 +52,29 @@ class _Entries:
     scalar: Callable[..., Sequence[Any]]  # math-module code, for Python floats
 
     @classmethod
-    def build(
-        cls, args: Sequence[sp.Symbol], matrix: sp.Matrix, shape: tuple[int, ...]
-    ) -> _Entries:
-        flat = list(matrix)
-        constant = np.zeros(len(flat))
-        varying: list[int] = []
-        for k, entry in enumerate(flat):
-            if entry.free_symbols:
-                varying.append(k)
-            else:
-                constant[k] = float(entry)
-        exprs = [flat[k] for k in varying]
+    def build(cls, lowered: Lowered, block: Block, params: Sequence[float] | None) -> _Entries:
+        """The block's code; with ``params`` (model order) the parameters are numbers in it."""
+        size = len(block.outputs)
+        moving = {lowered.t, *lowered.x, *lowered.u}
+        if params is None:
+            moving |= set(lowered.p)
+        varying = [k for k in range(size) if block.reads(k) & moving]
+        fixed = [k for k in range(size) if k not in set(varying)]
+        args = "txu" if params is not None else "txup"
+        constant = np.zeros(size)
+        if fixed:
+            values = lowered.point(block, "", (), params=params, outputs=fixed)
+            constant[fixed] = values
 
-        def generate(modules: str, printer: Any) -> Callable[..., Sequence[Any]]:
-            return sp.lambdify(args, exprs, modules=modules, printer=printer, cse=True)
+        def generate(module: str) -> Callable[..., Sequence[Any]]:
+            return lowered.function(block, module, args, params=params, outputs=varying)
 
         return cls(
-            shape=shape,
+            shape=block.shape,
             constant=constant,
             varying=tuple(varying),
-            batched=generate("numpy", _NumPyFloatPrinter(_PRINTER_SETTINGS)),
-            scalar=generate("math", _MathFloatPrinter(_PRINTER_SETTINGS)),
+            batched=generate("numpy"),
+            scalar=generate("math"),
         )
 
     def point(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -175,7 +110,7 @@ class _Entries:
 
     @property
     def source(self) -> str:
-        return inspect.getsource(self.batched)
+        return self.batched.source  # type: ignore[attr-defined]
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,10 +158,9 @@ class NumpyRHS:
     input_names: tuple[str, ...]
     params: Mapping[str, float]
     check_singularities: bool
-    _args: tuple[sp.Symbol, ...] = field(repr=False)
-    _f: sp.Matrix = field(repr=False)  # parameters substituted, tan rewritten
+    _lowered: Lowered = field(repr=False)
+    _values: tuple[float, ...] = field(repr=False)  # the parameters, in the model's order
     _singularities: tuple[Singularity, ...] = field(repr=False)
-    _singular_exprs: sp.Matrix = field(repr=False)
 
     @property
     def n_states(self) -> int:
@@ -240,23 +174,20 @@ class NumpyRHS:
 
     @cached_property
     def _rhs(self) -> _Entries:
-        return _Entries.build(self._args, self._f, (self.n_states,))
+        return _Entries.build(self._lowered, self._lowered.f, self._values)
 
     @cached_property
     def _jac_x(self) -> _Entries:
         # Generated on first use: differentiating and CSE cost more than f itself.
-        n = self.n_states
-        return _Entries.build(self._args, self._f.jacobian(self._args[1 : 1 + n]), (n, n))
+        return _Entries.build(self._lowered, self._lowered.jacobian_x, self._values)
 
     @cached_property
     def _jac_u(self) -> _Entries:
-        n, m = self.n_states, self.n_inputs
-        B = self._f.jacobian(self._args[1 + n :]) if m else sp.zeros(n, 0)
-        return _Entries.build(self._args, B, (n, m))
+        return _Entries.build(self._lowered, self._lowered.jacobian_u, self._values)
 
     @cached_property
     def _guard(self) -> _Entries:
-        return _Entries.build(self._args, self._singular_exprs, (len(self._singularities),))
+        return _Entries.build(self._lowered, self._lowered.guards, self._values)
 
     @cached_property
     def _tolerances(self) -> np.ndarray:
@@ -376,30 +307,20 @@ class NumpyRHS:
         raise error
 
 
-def _safe_symbols(model: Model, params: bool = False) -> dict[sp.Symbol, sp.Symbol]:
-    """Symbols for the generated code's arguments that no namespace name shadows."""
-    taken = set(_NAMESPACE_NAMES) | set(model.namespace)
-    out: dict[sp.Symbol, sp.Symbol] = {}
-    for s in (TIME, *model.x, *model.u, *(model.p if params else ())):
-        name = s.name
-        if name in _NAMESPACE_NAMES:
-            while name in taken:
-                name += "_"
-            taken.add(name)
-        out[s] = sp.Symbol(name)
-    return out
-
-
 def numpy_rhs(
-    model: Model, params: Mapping[str, Any] | None = None, *, check_singularities: bool = True
+    model: Model,
+    params: Mapping[str, Any] | BoundParams | None = None,
+    *,
+    check_singularities: bool = True,
 ) -> NumpyRHS:
     """A model's ``f(t, x, u)`` and Jacobians as fast, batched NumPy functions.
 
     Parameters
     ----------
     model : Model
-    params : mapping of str to float, optional
-        Overrides of the default parameter values; checked once, here.
+    params : mapping of str to float, or BoundParams, optional
+        Overrides of the default parameter values, checked here (:meth:`symdyn.Model.bind`),
+        or values the model bound already.
     check_singularities : bool
         Check the model's declared singularities on every call (a few microseconds for one
         point); with False, call :meth:`NumpyRHS.check` yourself where it matters.
@@ -425,24 +346,15 @@ def numpy_rhs(
     (12, 12)
     """
     values = model.param_values(params)
-    numbers = {s: _number(values[s.name]) for s in model.p}
-    rename = _safe_symbols(model)
-
-    def prepared(exprs: sp.Matrix) -> sp.Matrix:
-        exprs = exprs.xreplace(numbers).xreplace(rename)
-        return _tan_as_sin_cos(_integral_floats_exact(_fold_constants(exprs)))
-
-    singular = [s.expr for s in model.singularities]
     return NumpyRHS(
         model_name=model.name,
         state_names=model.state_names,
         input_names=model.input_names,
         params=MappingProxyType(values),
         check_singularities=check_singularities,
-        _args=tuple(rename.values()),
-        _f=prepared(sp.Matrix(model.f)),
+        _lowered=lower(model),
+        _values=tuple(values[name] for name in model.param_names),
         _singularities=model.singularities,
-        _singular_exprs=prepared(sp.Matrix(len(singular), 1, singular)),
     )
 
 
@@ -525,12 +437,10 @@ def parametric_rhs(model: Model) -> ParametricRHS:
     -------
     ParametricRHS
     """
-    rename = _safe_symbols(model, params=True)
-    f = _tan_as_sin_cos(_integral_floats_exact(sp.Matrix(model.f).xreplace(rename)))
     return ParametricRHS(
         model_name=model.name,
         state_names=model.state_names,
         input_names=model.input_names,
         param_names=model.param_names,
-        _entries=_Entries.build(tuple(rename.values()), f, (model.n_states,)),
+        _entries=_Entries.build(lower(model), lower(model).f, None),
     )

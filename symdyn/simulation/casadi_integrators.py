@@ -25,6 +25,7 @@ import sympy as sp
 
 from ..errors import ModelError
 from ..model.model import TIME, Model
+from ..model.params import BoundParams
 from ..numeric.casadi import to_casadi
 from .inputs import AbstractInput, Saturated, symbolic_law
 from .trajectory import Trajectory
@@ -49,7 +50,7 @@ def _options(method: str, tolerance: float) -> dict[str, Any]:
     return {"abstol": tolerance, "reltol": tolerance}
 
 
-def _closed_loop_f(model: Model, law: AbstractInput, params: Mapping[str, Any] | None):
+def _closed_loop_f(model: Model, law: AbstractInput, params: BoundParams):
     u_exprs = symbolic_law(model, law, params)
     f = model.f_with_params(params)
     return f.xreplace(dict(zip(model.u, u_exprs)))
@@ -61,7 +62,7 @@ def simulate_casadi(
     law: AbstractInput,
     grid: np.ndarray,
     method: str,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
     tolerance: float = 1e-10,
 ) -> Trajectory:
     """Integrate with a CasADi plugin on ``grid``; see the module docstring.
@@ -75,7 +76,8 @@ def simulate_casadi(
     grid : ndarray, shape (K + 1,)
         Output times, starting at 0.
     method : {"casadi-rk", "cvodes", "idas", "collocation"}
-    params : mapping of str to float, optional
+    params : mapping of str to float, or BoundParams, optional
+        Checked once (:meth:`symdyn.Model.bind`).
     tolerance : float
         ``abstol`` and ``reltol`` of cvodes and idas.
 
@@ -86,7 +88,7 @@ def simulate_casadi(
     if method not in PLUGINS:
         raise ModelError(f"unknown CasADi method {method!r}; choose from {sorted(PLUGINS)}")
     n = model.n_states
-    f = _closed_loop_f(model, law, params)
+    f = _closed_loop_f(model, law, model.bind(params))
     xs = ca.SX.sym("x", n)
     tau = ca.SX.sym("t")
     symbols = {TIME: tau, **{s: xs[i] for i, s in enumerate(model.x)}}

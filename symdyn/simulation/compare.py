@@ -13,11 +13,13 @@ bounds.
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 import time
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -27,8 +29,11 @@ from scipy.integrate import solve_ivp
 from ..errors import SymdynError
 from ..linear.linearize import linearize_symbolic
 from ..linear.lti import lti_response_of
+from ..model.lowering import numeric_function
 from ..model.model import TIME, Model
+from ..model.params import BoundParams
 from ..numeric.numpy import numpy_rhs
+from ..tables import aligned_rows
 from .inputs import Saturated, as_input, symbolic_law
 from .simulate import (
     CASADI_METHODS,
@@ -69,22 +74,50 @@ class Comparison:
     state_names: tuple[str, ...] = ()
     state_units: tuple[str, ...] = ()
 
-    def table(self) -> str:
-        """A plain-text table, one row per method and step size."""
+    def to_text(self) -> str:
+        """What ``symdyn compare`` prints: a title, then one row per method and step size
+        (max error to 4 significant digits, wall time in ms; the rows' ``note``)."""
         header = ("method", "dt", "max error", "f evals", "wall [ms]", "note")
         rows = [header] + [
             (r.method, f"{r.dt:g}", f"{r.max_error:.3e}", str(r.n_evals),
              f"{1e3 * r.wall_time:.2f}", r.note)
             for r in self.rows
         ]  # fmt: skip
-        widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
-        lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in rows]
-        lines.insert(1, "  ".join("-" * w for w in widths))
+        lines = aligned_rows(header, rows[1:])
         title = f"{self.model}: max error against {self.reference}"
-        return "\n".join([title, *lines]) + "\n"
+        return "\n".join([title, *lines])
+
+    def table(self) -> str:
+        """:meth:`to_text` and a final newline (its older name)."""
+        return self.to_text() + "\n"
+
+    def __str__(self) -> str:
+        return self.to_text()
+
+    def to_csv(self) -> str:
+        """The rows as CSV: ``method, dt, max_error, n_evals, wall_time, note``.
+
+        Numbers are written with ``repr`` (they read back as the same floats; a failed run's
+        ``max_error`` is ``inf``), ``wall_time`` in seconds.
+        """
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow([f.name for f in fields(ComparisonRow)])
+        writer.writerows(
+            (
+                r.method,
+                *(repr(float(v)) for v in (r.dt, r.max_error)),
+                r.n_evals,
+                repr(float(r.wall_time)),
+                r.note,
+            )
+            for r in self.rows
+        )
+        return buffer.getvalue()
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready rows."""
+        """JSON-ready form: ``model``, ``reference`` and the ``rows`` (the fields of
+        :class:`ComparisonRow`; a failed run's ``max_error`` as ``None``)."""
         return {
             "model": self.model,
             "reference": self.reference,
@@ -199,11 +232,11 @@ def _analytic(model, lin_point, x_start, law, grid, params) -> tuple[str, np.nda
             return None  # nonlinear: only a linearisation at a named point is offered
         lin = linearize_symbolic(model, x=dict.fromkeys(model.state_names, 0),
                                  u=dict.fromkeys(model.input_names, 0), warn=False)  # fmt: skip
-    values = {sp.Symbol(k): sp.Float(v) for k, v in model.param_values(params).items()}
+    values = {sp.Symbol(k): sp.Float(v) for k, v in model.bind(params).values.items()}
     t = sp.Symbol("t_analytic", positive=True)
     u_t = [e.xreplace({TIME: t}) for e in u_exprs]
     response = lti_response_of(lin, sp.Matrix(x_start.tolist()), u_t, t)
-    fn = sp.lambdify(t, response.xreplace(values), "numpy")
+    fn = numeric_function([t], list(response.xreplace(values)))
     X = np.array([np.asarray(fn(float(tk)), dtype=float).reshape(-1) for tk in grid])
     return ("analytic" if linear else f"linearised at {lin_point}"), X
 
@@ -216,7 +249,7 @@ def compare(
     t_final: float,
     dt: float | Sequence[float],
     methods: Sequence[str] = DEFAULT_METHODS,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
     at: str | None = None,
     linearized_at: str | None = None,
 ) -> Comparison:
@@ -247,6 +280,7 @@ def compare(
     ['euler', 'rk4', 'analytic']
     """
     steps = [float(dt)] if isinstance(dt, (int, float)) else [float(d) for d in dt]
+    params = model.bind(params)  # checked once, for every run below
     x_start = initial_state(model, x0, at, params)
     default_u = model.operating_point_values(at, params)[1] if u is None and at else u
     law = as_input(model, default_u, params=params)

@@ -34,12 +34,15 @@ import sympy as sp
 
 from ..checks import positive_real, time_step
 from ..errors import DivergenceError, EventError, ModelError, ShapeError, TimeStepError
-from ..model.events import crossing_steps, event_function, locate_crossings
+from ..model.events import event_function
 from ..model.model import Model
 from ..model.operating_point import resolve_point
+from ..model.params import BoundParams
 from ..numeric.numpy import numpy_rhs
+from .driver import EVENT, GridRun, StepperAdvance, TerminalEvent, run_fixed_grid
+from .event_location import past_event
 from .inputs import AbstractInput, Saturated, as_input
-from .integrators import get_stepper, integrate_fixed, stiffness_hint
+from .integrators import get_stepper, stiffness_hint
 from .trajectory import Trajectory
 
 __all__ = [
@@ -115,7 +118,7 @@ def initial_state(
     model: Model,
     x0: Mapping[str, float] | np.ndarray | list[float] | None,
     at: str | None = None,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
 ) -> np.ndarray:
     """The initial state as an array (n,) or (N, n): by name (others 0 or from ``at``) or full.
 
@@ -128,8 +131,7 @@ def initial_state(
     """
     if isinstance(x0, Mapping) or x0 is None:
         xs, _ = resolve_point(model, at, dict(x0 or {}), None, default=0)
-        values = model.param_values(params)
-        subs = {sp.Symbol(k): v for k, v in values.items()}
+        subs = {sp.Symbol(k): v for k, v in model.bind(params).values.items()}
         return model.vector([float(xs[n].xreplace(subs)) for n in model.state_names], "x")
     arr = np.asarray(x0, dtype=float)
     if arr.ndim == 2:
@@ -143,7 +145,7 @@ def initial_state(
     return model.vector(arr, "x")
 
 
-def _default_input(model: Model, u: Any, at: str | None, params: Mapping[str, Any] | None) -> Any:
+def _default_input(model: Model, u: Any, at: str | None, params: BoundParams) -> Any:
     if u is not None or at is None:
         return u
     _, u0 = model.operating_point_values(at, params)
@@ -158,7 +160,7 @@ def simulate(
     t_final: float,
     dt: float,
     method: str = "rk4",
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
     at: str | None = None,
     saturate: bool = True,
     post_step: Callable[[float, np.ndarray], np.ndarray] | None = None,
@@ -183,8 +185,8 @@ def simulate(
     method : str
         ``"euler"``, ``"rk2"``, ``"rk4"``, ``"backward-euler"``, or CasADi's ``"casadi-rk"``,
         ``"cvodes"``, ``"idas"``, ``"collocation"``.
-    params : mapping of str to float, optional
-        Parameter overrides (checked).
+    params : mapping of str to float, or BoundParams, optional
+        Parameter overrides, checked once (:meth:`symdyn.Model.bind`).
     at : str, optional
         Operating point supplying unnamed initial states and the default input.
     saturate : bool
@@ -198,8 +200,9 @@ def simulate(
         A terminal event of the model (e.g. ``"deploy"`` of ``mars_entry``): the run stops
         at the first step across which the event function crosses zero in the event's
         direction; the last point of the trajectory is the crossing, located on the step's
-        cubic Hermite interpolant (:func:`symdyn.model.events.locate_crossings`), and a note says
-        so. Without a crossing the run goes to ``t_final`` (and a note says that too).
+        cubic Hermite interpolant (:func:`symdyn.simulation.event_location.locate_crossings`, by
+        the fixed-grid driver :func:`symdyn.simulation.driver.run_fixed_grid`), and a note
+        says so. Without a crossing the run goes to ``t_final`` (and a note says that too).
         Hand-written methods and single trajectories only.
 
     Returns
@@ -234,6 +237,7 @@ def simulate(
     1.0
     """
     grid, steps = time_grid(t_final, dt)
+    params = model.bind(params)  # checked once: every stage below takes the bound values
     x_start = initial_state(model, x0, at, params)
     law = as_input(model, _default_input(model, u, at, params), params=params)
     if saturate:
@@ -255,9 +259,9 @@ def simulate(
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         return f(t, x, law(t, x))
 
-    stop = None
+    terminal = None
     if event is not None:
-        stop, g = _event_stop(model, event, law, params, x_start, float(dt))
+        terminal = _terminal_event(model, event, law, params, x_start, rhs)
 
     jac = None
     if stepper.implicit:
@@ -266,17 +270,20 @@ def simulate(
     # numpy_rhs checks the declared singularities (gimbal lock) on every evaluation
     hint = _stiffness(stepper, f, law, x_start, dt)
     hook = post_step if hint is None else _growth_guard(hint, stepper, x_start, post_step)
+    single = x_start.ndim == 1
+    advance = StepperAdvance(stepper, rhs, float(dt), jac=jac, post_step=hook, single=single)
     start = time.perf_counter()
     try:
-        grid, X, n_evals = integrate_fixed(stepper, rhs, 0.0, x_start, dt, steps, jac=jac,
-                                           post_step=hook, stop=stop)  # fmt: skip
+        # one step per segment with an event: no step is taken past the crossing's step
+        run = run_fixed_grid(advance, x_start[None] if single else x_start, dt=float(dt),
+                             n_steps=steps, event=terminal, segment=1 if terminal else steps,
+                             keep_path=True)  # fmt: skip
     except DivergenceError as exc:
         if hint is None or hint in str(exc):
             raise
         raise DivergenceError(f"{exc} {hint}", stability_limit=exc.stability_limit) from None
-    notes: tuple[str, ...] = ()
-    if event is not None:
-        grid, X, notes = _locate_event(event, stop, g, rhs, grid, X, float(dt))
+    grid, X, notes = _path(run, grid, single, event)
+    n_evals = advance.n_evals
     wall = time.perf_counter() - start
     U, mask = _record_inputs(law, grid, X)
     traj = Trajectory(
@@ -291,15 +298,15 @@ def simulate(
     return traj
 
 
-def _event_stop(
+def _terminal_event(
     model: Model,
     name: str,
     law: AbstractInput,
-    params: Mapping[str, Any] | None,
+    params: BoundParams,
     x_start: np.ndarray,
-    dt: float,
-) -> tuple[Callable[[float, np.ndarray, np.ndarray], bool], Callable[..., Any]]:
-    """The ``stop`` test of a terminal event, and its event function ``g(t, X (N, n))``."""
+    rhs: Callable[[float, np.ndarray], np.ndarray],
+) -> TerminalEvent:
+    """A terminal event of the model as the driver takes it, with the law's input in ``g``."""
     ev = model.event(name)
     if not ev.terminal:
         raise EventError(f"event {name!r} of model {model.name!r} is not terminal: it cannot "
@@ -307,47 +314,40 @@ def _event_stop(
     if x_start.ndim != 1:
         raise EventError("an event ends a single trajectory; for batches use symdyn.montecarlo")
     fn = event_function(model, ev)
-    p = np.array(list(model.param_values(params).values()), dtype=float)
+    p = params.array
 
-    def g(t: float, X: np.ndarray) -> np.ndarray:
-        return fn(X, np.array([law(t, x) for x in X]), p)
+    def g(rows: np.ndarray, t: Any, X: np.ndarray) -> np.ndarray:
+        shape = X.shape[:-1]
+        points = X.reshape(-1, X.shape[-1])
+        times = np.ravel(t) if np.shape(t) == shape else np.broadcast_to(t, shape).ravel()
+        U = np.array([law(float(time), x) for time, x in zip(times, points)])
+        return fn(points, U, p).reshape(shape)
 
-    start = g(0.0, x_start[None])
-    g0 = float(start[0])
-    if (ev.direction < 0 and not g0 > 0) or (ev.direction > 0 and not g0 < 0) or g0 == 0:
+    def f_at(rows: np.ndarray, t: np.ndarray, X: np.ndarray) -> np.ndarray:
+        return np.stack([rhs(float(time), x) for time, x in zip(t, X)])
+
+    g0 = float(g(np.zeros(1, dtype=np.int64), np.float64(0.0), x_start[None])[0])
+    if past_event(np.array(g0), ev.direction):
         raise EventError(
             f"the initial state is already at or past event {name!r} ({ev.expr} = {g0:.6g}), "
             "so it cannot happen"
         )
-
-    # g of the step's start is the previous step's end: kept, not evaluated twice per step
-    last = {"x": x_start.copy(), "g": start}
-
-    def stop(t: float, x_prev: np.ndarray, x_next: np.ndarray) -> bool:
-        g_prev = last["g"] if np.array_equal(x_prev, last["x"]) else g(t - dt, x_prev[None])
-        g_next = g(t, x_next[None])
-        last["x"], last["g"] = x_next.copy(), g_next
-        return bool(crossing_steps(np.concatenate([g_prev, g_next])[:, None], ev.direction)[0] == 0)
-
-    return stop, g
+    return TerminalEvent(g=g, rhs=f_at, direction=ev.direction)
 
 
-def _locate_event(
-    name: str, stop: Callable[[float, np.ndarray, np.ndarray], bool],
-    g: Callable[[float, np.ndarray], Any], rhs: Callable[[float, np.ndarray], np.ndarray],
-    grid: np.ndarray, X: np.ndarray, dt: float,
-) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:  # fmt: skip
-    """Replace the last point of a run a terminal event stopped by the located crossing."""
-    ta, xa, xb = float(grid[-2]), X[-2], X[-1]
-    if not stop(float(grid[-1]), xa, xb):
-        return grid, X, (f"event {name!r} did not happen before t_final",)
-    fa, fb = rhs(ta, xa), rhs(ta + dt, xb)
-    t_star, x_star = locate_crossings(
-        lambda Y: g(ta, Y), np.array([ta]), dt, xa[None], fa[None], xb[None], fb[None], 0
-    )
-    grid, X = grid.copy(), X.copy()
-    grid[-1], X[-1] = t_star[0], x_star[0]
-    return grid, X, (f"event {name!r} at t = {t_star[0]:.9g} (terminal; the last point)",)
+def _path(
+    run: GridRun, grid: np.ndarray, single: bool, event: str | None
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """The grid, the states and the notes of a run; a terminal event's crossing is the last."""
+    assert run.path is not None  # the driver was asked for it
+    X = run.path[:, 0] if single else run.path
+    grid = grid[: X.shape[0]].copy()
+    if event is None:
+        return grid, X, ()
+    if run.status[0] != EVENT:
+        return grid, X, (f"event {event!r} did not happen before t_final",)
+    grid[-1], X[-1] = run.t_end[0], run.x_end[0]
+    return grid, X, (f"event {event!r} at t = {run.t_end[0]:.9g} (terminal; the last point)",)
 
 
 def _closed_loop_jacobian(f: Any, law: AbstractInput) -> Callable[[float, np.ndarray], np.ndarray]:

@@ -11,18 +11,20 @@ target directory, then renamed), so a failed write never leaves a partial file.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, overload
 
 import numpy as np
 
 from ..errors import ModelError, ShapeError, TrajectoryFileError
 from ..files import atomic_write, write_npz
+from ..tables import array_json
 
 __all__ = ["Trajectory", "TrajectoryFileError", "NPZ_FORMAT"]
 
@@ -32,6 +34,10 @@ NPZ_FORMAT: int = 1
 _ARRAYS = ("t", "x", "u", "saturated")
 _NAMES = ("state_names", "input_names", "state_units", "input_units", "notes")
 _SCALARS = {"model": str, "method": str, "dt": float, "n_evals": int}
+
+
+def _json_float(value: float) -> float | None:
+    return value if math.isfinite(value) else None
 
 
 def _readonly(value: Any, dtype: type) -> np.ndarray:
@@ -161,17 +167,89 @@ class Trajectory:
             f"{runs}, states {list(self.state_names)}, inputs {list(self.input_names)})"
         )
 
+    # ------------------------------------------------------------------ rendering
+    def to_text(self) -> str:
+        """A summary, what ``symdyn simulate`` prints: the run, its notes, the final state.
+
+        Final values to 10 significant digits; for a batch, one column per run.
+
+        Examples
+        --------
+        >>> tr = Trajectory(np.array([0.0, 0.1]), np.array([[0.0], [0.1]]), np.ones((2, 1)),
+        ...                 ("x",), ("u",), ("m",), ("m/s",), "toy", "euler", 0.1,
+        ...                 np.zeros((2, 1), bool), n_evals=1)
+        >>> print(tr)
+        toy: euler, dt = 0.1 s, 1 steps to t = 0.1 s, 1 f evaluations
+          x   0.1
+        """
+        runs = f", {self.batch_size} runs" if self.is_batch else ""
+        lines = [f"{self.model}: {self.method}, dt = {self.dt:g} s, {self.n_steps} steps to "
+                 f"t = {float(self.t[-1]):.9g} s, {self.n_evals} f evaluations{runs}"]  # fmt: skip
+        lines += [f"  {note}" for note in self.notes]
+        width = max((len(n) for n in self.state_names), default=0)
+        final = np.atleast_2d(self.x_final)  # (1, n), or (N, n) for a batch
+        for j, name in enumerate(self.state_names):
+            lines.append(f"  {name.ljust(width)}" + "".join(f"  {v: .10g}" for v in final[:, j]))
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.to_text()
+
+    def summary_dict(self, t_final: float | None = None) -> dict[str, Any]:
+        """The run in a few JSON-ready numbers, what ``symdyn simulate --format json`` prints.
+
+        Keys: ``model, method, dt, t_final`` (the horizon asked for, as given; ``None`` when
+        not given: a run stopped by an event ends before it), ``steps, states, x_final``
+        (a list, or a list per run), ``u_saturated`` (grid times with a clipped input),
+        ``t_end`` and ``notes``. See :meth:`to_dict` for the whole trajectory.
+        """
+        return {
+            "model": self.model, "method": self.method, "dt": _json_float(self.dt),
+            "t_final": t_final, "steps": self.n_steps, "states": list(self.state_names),
+            "x_final": array_json(self.x_final),
+            "u_saturated": np.asarray(self.u_saturated).tolist(),
+            "t_end": float(self.t[-1]), "notes": list(self.notes),
+        }  # fmt: skip
+
+    def to_dict(self) -> dict[str, Any]:
+        """The whole trajectory, JSON-ready: names, units (``""`` where none is known), the
+        metadata and the arrays as (nested) lists of floats, ``None`` where not finite.
+
+        Keys: ``model, method, dt`` (``None`` for an adaptive method), ``n_evals, notes,
+        states, inputs, state_units, input_units, t, x, u, saturated`` (lists of bools).
+        ``wall_time`` is left out: it measures the run, it is not part of its result.
+        """
+        return {
+            "model": self.model, "method": self.method, "dt": _json_float(self.dt),
+            "n_evals": self.n_evals, "notes": list(self.notes),
+            "states": list(self.state_names), "inputs": list(self.input_names),
+            "state_units": list(self.state_units), "input_units": list(self.input_units),
+            "t": array_json(self.t), "x": array_json(self.x), "u": array_json(self.u),
+            "saturated": array_json(self.saturated),
+        }  # fmt: skip
+
     # ------------------------------------------------------------------ files
-    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+    @overload
+    def to_csv(self, path: None = None) -> str: ...
+
+    @overload
+    def to_csv(self, path: str | os.PathLike[str]) -> Path: ...
+
+    def to_csv(self, path: str | os.PathLike[str] | None = None) -> Path | str:
         """Write a CSV file: header ``t, states..., inputs...`` (and a first ``run`` for a batch).
 
         A batch is written in long format: the rows of run 0, then run 1, ... Numbers are
         written with 17 significant digits, so they read back exactly.
 
+        Parameters
+        ----------
+        path : path-like, optional
+            The file to write; without it the CSV text is returned (the file's contents).
+
         Returns
         -------
-        pathlib.Path
-            The file written.
+        pathlib.Path or str
+            The file written, or the CSV text when no ``path`` is given.
         """
         header = ["t", *self.state_names, *self.input_names]
         if self.is_batch:
@@ -190,6 +268,10 @@ class Trajectory:
             np.savetxt(fh, table, fmt="%.17g", delimiter=",", header=",".join(header),
                        comments="", encoding="utf-8")  # fmt: skip
 
+        if path is None:
+            buffer = io.BytesIO()
+            write(buffer)
+            return buffer.getvalue().decode("utf-8")
         return atomic_write(path, write)
 
     def to_npz(self, path: str | os.PathLike[str]) -> Path:

@@ -1,12 +1,13 @@
 """The ``batch-c`` target: a Monte-Carlo kernel advancing N trajectories at once with RK4.
 
-Two rendered files, ``<model>_batch.c`` and ``<model>_batch.h``, hold one function
+Two rendered files, ``<model>_batch.c`` and ``<model>_batch.h``, hold the function
 ``<model>_batch_rk4`` (documented in the header) that advances N trajectories of
-``x' = f(t, x, u, p)`` by the classical fixed-step RK4 of :mod:`symdyn.simulation.integrators` (the
-same
-tableau, the same order of operations), every parameter a per-trajectory runtime value. The
-layout is structure of arrays (component ``j`` of trajectory ``i`` at ``[j*N + i]``); blocks of
-:data:`BLOCK` trajectories are the unit of vectorisation and of work per thread.
+``x' = f(t, x, u, p)`` by the classical fixed-step RK4 of :mod:`symdyn.simulation.integrators`
+(the same tableau, the same order of operations), every parameter a per-trajectory runtime
+value, and ``<model>_batch_f``, the right-hand side its stages evaluate (the same code), for N
+trajectories at one time. The layout is structure of arrays (component ``j`` of trajectory
+``i`` at ``[j*N + i]``); blocks of :data:`BLOCK` trajectories are the unit of vectorisation
+and of work per thread.
 :mod:`symdyn.compiled.batch` compiles and runs it from NumPy.
 
 Build flags (both sets are passed after :data:`symdyn.codegen.build_flags.WARNING_FLAGS`):
@@ -47,6 +48,7 @@ from symdyn.codegen.render import render
 from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.errors import TableauError
 from symdyn.model.model import Model
+from symdyn.model.params import BoundParams
 from symdyn.simulation.integrators.explicit import RK4
 from symdyn.simulation.integrators.tableau import ButcherTableau
 
@@ -173,14 +175,14 @@ def _reads(rhs: RhsCode) -> tuple[list[tuple[str, str, int]], list[tuple[str, in
 
 
 def build(
-    model: Model, params: Mapping[str, float] | None, header: list[str]
+    model: Model, params: BoundParams | Mapping[str, float] | None, header: list[str]
 ) -> list[GeneratedFile]:
     """The kernel's source and header for ``model``; ``params`` are recorded as defaults.
 
-    ``params`` are the checked values (:meth:`~symdyn.model.model.Model.param_values`), or None for
+    ``params`` are the checked values (:meth:`~symdyn.model.model.Model.bind`), or None for
     the model's defaults; the kernel takes every parameter at run time either way.
     """
-    values = model.param_values(params)
+    values = model.bind(params).values  # bound by render_files: not checked again
     rhs = rhs_code(model)
     reads, term_reads = _reads(rhs)
     arrays_read = {array for _, array, _ in reads}

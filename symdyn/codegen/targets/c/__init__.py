@@ -29,6 +29,7 @@ from symdyn.codegen.render import render
 from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.errors import ModelError
 from symdyn.model.model import TIME, Model
+from symdyn.model.params import BoundParams
 
 from .functions import build_functions
 from .zoh import CLOSED_FORM_ULPS, MAX_SQUARINGS, SymbolicZoh
@@ -102,7 +103,7 @@ def _wrapped(text: str, subsequent_indent: str = "") -> list[str]:
 
 
 def build(
-    model: Model, params: Mapping[str, float] | None, header: list[str]
+    model: Model, params: BoundParams | Mapping[str, float] | None, header: list[str]
 ) -> list[GeneratedFile]:
     """The ``c`` target's files for ``model``; ``params`` become the default ``p``.
 
@@ -120,7 +121,7 @@ def build(
             f"model name {name!r} is not a C identifier (letters, digits and _, not starting "
             "with a digit); the c target names every C symbol after it"
         )
-    values = model.param_values(params)
+    values = model.bind(params).values  # bound by render_files: not checked again
     functions = build_functions(model)
     casadi_source, casadi_header = casadi_code(f"{name}.c", functions.functions)
     exact = functions.zoh

@@ -6,16 +6,16 @@ parameters stay a runtime argument (``p[..., j]``), every function broadcasts ov
 batch dimensions, and the module imports nothing but NumPy, so it can be copied into a
 project that has no symdyn or sympy.
 
-The printer (:class:`NumPyModulePrinter`, sympy's NumPy printer with round-tripping floats)
-turns each common subexpression into a line of code; the template ``templates/model.py.j2``
-lays out the module. Imports are absolute: ``symdyn.codegen.targets`` is a namespace
-package, and pytest's doctest collection imports this folder as a top-level module.
+The expressions are the model's one lowering (:func:`symdyn.model.lowering.lower`), the same
+the NumPy backend and the batch kernel print; the printer (:class:`NumPyModulePrinter`, the
+printer core's NumPy printer) turns each parameter term and common subexpression into a line
+of code; the template ``templates/model.py.j2`` lays out the module. Imports are absolute:
+``symdyn.codegen.targets`` is a namespace package, and pytest's doctest collection imports this
+folder as a top-level module.
 """
 
 from __future__ import annotations
 
-import keyword
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,13 +23,14 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
-from sympy.printing.numpy import NumPyPrinter
-from sympy.printing.precedence import PRECEDENCE
 
 from symdyn.codegen.render import render
 from symdyn.codegen.target import CodeTarget, GeneratedFile
-from symdyn.errors import UndeclaredSymbolError, UnsupportedExpressionError
-from symdyn.model.model import TIME, Model
+from symdyn.errors import UnsupportedExpressionError
+from symdyn.model.code_printer import NumPyArrayPrinter
+from symdyn.model.lowering import Block, Lowered, lower
+from symdyn.model.model import Model
+from symdyn.model.params import BoundParams
 from symdyn.simulation.integrators import RK4
 from symdyn.simulation.integrators.tableau import ButcherTableau
 
@@ -42,25 +43,13 @@ TEMPLATES = Path(__file__).resolve().parent / "templates"
 #: ``gamma`` or ``erf`` as ``math.gamma``, which takes no arrays.
 ALLOWED_MODULES = frozenset({"numpy", "functools"})
 
-# Names the template itself binds inside the generated functions; a model quantity of the
-# same name is renamed (``x`` -> ``x_``) so the generated code never shadows them.
-_TEMPLATE_NAMES = frozenset(
-    {"t", "x", "u", "p", "dt", "dx", "A", "B", "shape", "numpy", "functools", "math",
-     "DEFAULT_P", "STATES", "INPUTS", "PARAMS", "SingularityError", "f", "jacobians",
-     "rk4_step", "check_singularities"} | {f"k{i + 1}" for i in range(RK4.stages)}
-)  # fmt: skip
 
+class NumPyModulePrinter(NumPyArrayPrinter):
+    """The printer core's NumPy printer (:mod:`symdyn.model.code_printer`), as the target uses it.
 
-class NumPyModulePrinter(NumPyPrinter):
-    """sympy's NumPy printer, with floats printed so that they read back exactly.
-
-    sympy prints a 53-bit Float with 15 significant digits (``1/3 -> 0.333333333333333``);
-    ``repr`` of the double is the shortest string that round-trips.
+    Floats read back exactly, small integer powers are products, and names are the lowering's
+    safe identifiers: the generated module computes what the NumPy backend computes.
     """
-
-    def _print_Float(self, expr: sp.Float) -> str:
-        value = float(expr)
-        return repr(value) if math.isfinite(value) else super()._print_Float(expr)
 
 
 @dataclass(frozen=True)
@@ -73,47 +62,23 @@ class _Block:
     operations: int
 
 
-def _local_names(model: Model) -> dict[sp.Symbol, sp.Symbol]:
-    """Symbol -> symbol of a valid local name that no template name or keyword shadows."""
-    taken = set(_TEMPLATE_NAMES) | {s.name for s in model.namespace.values()}
-    out: dict[sp.Symbol, sp.Symbol] = {}
-    for s in (*model.x, *model.u, *model.p):
-        name = s.name
-        if name in _TEMPLATE_NAMES or keyword.iskeyword(name):
-            while name in taken or keyword.iskeyword(name):
-                name += "_"
-            taken.add(name)
-        out[s] = sp.Symbol(name)
-    return out
-
-
-def _temporary_prefix(names: set[str]) -> str:
-    prefix = "c"
-    while any(n.startswith(prefix) and n[len(prefix) :].isdigit() for n in names):
-        prefix += "_"
-    return prefix
-
-
 class _Printer:
-    """Prints blocks of expressions with one :class:`NumPyModulePrinter`, tracking imports."""
+    """Prints the blocks of one lowering with one :class:`NumPyModulePrinter`, tracking imports."""
 
     def __init__(self, model: Model) -> None:
         self.model = model
-        self.rename = _local_names(model)
+        self.lowered: Lowered = lower(model)
+        low = self.lowered
         self.sources = {
-            **{s: f"x[..., {i}]" for i, s in enumerate(model.x)},
-            **{s: f"u[..., {j}]" for j, s in enumerate(model.u)},
-            **{s: f"p[..., {k}]" for k, s in enumerate(model.p)},
+            **{s: f"x[..., {i}]" for i, s in enumerate(low.x)},
+            **{s: f"u[..., {j}]" for j, s in enumerate(low.u)},
+            **{s: f"p[..., {k}]" for k, s in enumerate(low.p)},
         }
-        self.prefix = _temporary_prefix({s.name for s in self.rename.values()})
-        self.printer = NumPyModulePrinter({"fully_qualified_modules": True, "strict": True})
+        self.printer = NumPyModulePrinter()
 
     def expression(self, expr: sp.Expr) -> str:
         try:
-            # A reciprocal alone on a line reads better as 1/m than as sympy's m**(-1.0).
-            if isinstance(expr, sp.Pow) and expr.exp == -1:
-                return "1/" + self.printer.parenthesize(expr.base, PRECEDENCE["Mul"], strict=True)
-            return self.printer.doprint(expr)
+            return self.printer.expression(expr)
         except PrintMethodNotImplementedError as exc:
             reason = str(exc).splitlines()[0]
             names = sorted({type(fn).__name__ for fn in expr.atoms(sp.Function)})
@@ -123,34 +88,22 @@ class _Printer:
                 "no such function"
             ) from None
 
-    def block(self, entries: Sequence[tuple[str, sp.Expr]]) -> _Block:
-        """CSE over the non-zero ``entries`` (index text, expression) and their code."""
-        allowed = set(self.sources) | {TIME}
-        exprs = [sp.sympify(e) for _, e in entries]
-        for e in exprs:
-            extra = e.free_symbols - allowed
-            if extra:
-                raise UndeclaredSymbolError(
-                    f"model {self.model.name!r}: symbols {', '.join(sorted(map(str, extra)))} "
-                    "are not states, inputs, parameters or t; substitute them before "
-                    "generating code"
-                )
-        kept = [(i, e) for (i, _), e in zip(entries, exprs) if e != 0]
-        renamed = [e.xreplace(self.rename) for _, e in kept]
-        temporaries, reduced = sp.cse(renamed, symbols=sp.numbered_symbols(self.prefix))
+    def block(self, block: Block, index: Sequence[str]) -> _Block:
+        """The code of the non-zero outputs of ``block``, ``index[k]`` the text of output k."""
+        kept = [k for k, e in enumerate(block.outputs) if e != 0]
+        terms, temporaries = block.needed(kept)
+        lines = [*terms, *temporaries]
         used = set().union(
-            *(e.free_symbols for _, e in temporaries), *(e.free_symbols for e in reduced)
+            *(e.free_symbols for _, e in lines), *(block.outputs[k].free_symbols for k in kept)
         )
-        unpack = [(self.rename[s].name, self.sources[s]) for s in self.sources
-                  if self.rename[s] in used]  # fmt: skip
-        block = _Block(
-            unpack=unpack,
-            temporaries=[(str(s), self.expression(e)) for s, e in temporaries],
-            outputs=[(i, self.expression(e)) for (i, _), e in zip(kept, reduced)],
-            operations=int(sp.count_ops([e for _, e in temporaries] + list(reduced))),
+        out = _Block(
+            unpack=[(str(s), src) for s, src in self.sources.items() if s in used],
+            temporaries=[(str(s), self.expression(e)) for s, e in lines],
+            outputs=[(index[k], self.expression(block.outputs[k])) for k in kept],
+            operations=int(sp.count_ops([e for _, e in lines] + [block.outputs[k] for k in kept])),
         )
         self._check_printed()
-        return block
+        return out
 
     def _check_printed(self) -> None:
         unsupported = getattr(self.printer, "_not_supported", set())
@@ -178,8 +131,9 @@ class _Printer:
 
 def _singular_checks(printer: _Printer, model: Model) -> tuple[_Block, dict[str, tuple[str, str]]]:
     """The guard expressions and, by output index, ``(tolerance, message)`` as Python text."""
-    entries = [(str(k), s.expr) for k, s in enumerate(model.singularities)]
-    block = printer.block(entries) if entries else _Block([], [], [], 0)
+    k = len(model.singularities)
+    block = printer.block(printer.lowered.guards, [str(i) for i in range(k)]) if k else (
+        _Block([], [], [], 0))  # fmt: skip
     checks = {
         str(k): (repr(float(s.tolerance)), repr(f"{s.description} (|{s.expr}| < {s.tolerance:g})"))
         for k, s in enumerate(model.singularities)
@@ -225,7 +179,7 @@ def _docstring_text(text: str) -> str:
 
 
 def build(
-    model: Model, params: Mapping[str, float] | None, header: list[str]
+    model: Model, params: BoundParams | Mapping[str, float] | None, header: list[str]
 ) -> list[GeneratedFile]:
     """The NumPy module of ``model``: ``<model>.py``.
 
@@ -238,22 +192,20 @@ def build(
     UnsupportedExpressionError
         If an expression needs a function NumPy does not have.
     """
-    values = dict(params) if params is not None else model.defaults
+    bound = model.bind(params)  # bound by render_files: not checked again
+    values = bound.values
     n, m = model.n_states, model.n_inputs
-    f = sp.Matrix(model.f)
-    A = f.jacobian(list(model.x))
-    B = f.jacobian(list(model.u)) if m else sp.zeros(n, 0)
     printer = _Printer(model)
-    rhs = printer.block([(f"{i}", f[i]) for i in range(n)])
-    jac_A = [(f"A[..., {i}, {j}]", A[i, j]) for i in range(n) for j in range(n)]
-    jac_B = [(f"B[..., {i}, {j}]", B[i, j]) for i in range(n) for j in range(m)]
-    jac = printer.block(jac_A + jac_B)
+    rhs = printer.block(printer.lowered.f, [f"{i}" for i in range(n)])
+    index = [f"A[..., {i}, {j}]" for i in range(n) for j in range(n)]
+    index += [f"B[..., {i}, {j}]" for i in range(n) for j in range(m)]
+    jac = printer.block(printer.lowered.jacobians, index)
     singular, checks = _singular_checks(printer, model)
     # the docstring's example point: the first operating point (x = 0 may be singular, as the
     # V = 0 of mars_entry is), at these parameters
     x_ex, u_ex = np.zeros(n), np.zeros(m)
     if model.operating_points:
-        x_ex, u_ex = model.operating_point_values(model.operating_points[0].name, values)
+        x_ex, u_ex = model.operating_point_values(model.operating_points[0].name, bound)
     text = render(
         TEMPLATES,
         "model.py.j2",

@@ -1,0 +1,64 @@
+"""Compiled shared libraries of rendered files, optionally in a cache shared by processes.
+
+:func:`compile_library` writes the files into a folder and compiles the library there;
+:func:`cached_library` keys a folder on the files, the flags and the compiler, so that the
+workers of a Monte-Carlo campaign compile a kernel once between them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .compile import compile_shared, find_compiler
+
+__all__ = ["cached_library", "compile_library"]
+
+
+def compile_library(
+    folder: Path, files: Sequence[Any], source_name: str, flags: Sequence[str], fast: bool
+) -> Path:
+    """Write the rendered files into ``folder`` and compile the library there."""
+    for f in files:
+        (folder / f.name).write_text(f.text, encoding="utf-8")
+    library = folder / f"{Path(source_name).stem}_{'fast' if fast else 'strict'}.so"
+    compile_shared([folder / source_name], library, flags=list(flags), libraries=("m",),
+                   include=(folder,))  # fmt: skip
+    return library
+
+
+def cached_library(
+    cache: Path, files: Sequence[Any], source_name: str, flags: Sequence[str], fast: bool
+) -> Path:
+    """The library of these files and flags in ``cache``, compiled first if it is not there.
+
+    Compiled in a private folder and renamed into place, so that processes building the same
+    kernel at once never load a half-written library (the first rename wins).
+    """
+    compiler = find_compiler()
+    stamp = os.stat(compiler).st_mtime_ns if os.path.exists(compiler) else 0
+    digest = hashlib.sha256()
+    for part in (*(f.name + "\0" + f.text for f in files), *flags, compiler, str(stamp)):
+        digest.update(part.encode() + b"\0")
+    folder = cache / digest.hexdigest()[:24]
+    library = folder / f"{Path(source_name).stem}_{'fast' if fast else 'strict'}.so"
+    if library.is_file():
+        return library
+    cache.mkdir(parents=True, exist_ok=True)
+    private = Path(tempfile.mkdtemp(prefix=".build-", dir=cache))
+    try:
+        compile_library(private, files, source_name, flags, fast)
+        try:
+            os.replace(private, folder)
+        except OSError:  # another process got there first: use its library
+            if not library.is_file():
+                raise
+    finally:
+        if private.exists():
+            shutil.rmtree(private, ignore_errors=True)
+    return library

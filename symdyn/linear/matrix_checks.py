@@ -1,0 +1,90 @@
+"""Matrix arguments of the linear stage, checked: numeric or symbolic, square, finite.
+
+:func:`expm_numeric <symdyn.linear.expm.expm_numeric>` and the numeric discretisations take
+finite float (or complex) arrays and refuse symbolic ones with a hint naming the exact
+function; :func:`expm_symbolic <symdyn.linear.expm.expm_symbolic>`, the exact discretisations
+and the closed-form responses (:mod:`symdyn.linear.lti`) take sympy matrices and refuse numpy
+arrays the same way. These helpers are shared by those modules; they are not public API.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import sympy as sp
+from numpy.typing import ArrayLike
+
+from ..errors import NonFiniteError, ShapeError, SymbolicMatrixError
+
+__all__ = ["NON_FINITE", "free_symbols", "numeric_array", "numeric_square", "symbolic_square"]
+
+#: The sympy values that are not finite numbers.
+NON_FINITE = (sp.nan, sp.zoo, sp.oo, -sp.oo)
+
+
+def free_symbols(value: Any) -> set[sp.Symbol]:
+    """The free symbols of a sympy object or of sympy objects inside an array-like."""
+    if isinstance(value, (sp.Basic, sp.MatrixBase)):
+        return set(value.free_symbols)
+    if isinstance(value, (list, tuple)):
+        try:
+            value = np.asarray(value)
+        except ValueError:  # ragged: reported as a shape error later
+            return set()
+    if isinstance(value, np.ndarray) and value.dtype == object:
+        return set().union(*(free_symbols(v) for v in value.flat))
+    return set()
+
+
+def _symbol_names(symbols: set[sp.Symbol]) -> str:
+    return ", ".join(sorted(str(s) for s in symbols))
+
+
+def numeric_array(value: ArrayLike, name: str, hint: str) -> np.ndarray:
+    """``value`` as a finite float (or complex) array; symbolic input raises with ``hint``."""
+    symbols = free_symbols(value)
+    if symbols:
+        raise SymbolicMatrixError(
+            f"{name} is symbolic (holds symbols {_symbol_names(symbols)}): {hint}"
+        )
+    if isinstance(value, sp.MatrixBase):
+        value = value.tolist()
+    try:
+        array = np.asarray(value)
+        kind = complex if np.iscomplexobj(array) or _holds_complex(array) else float
+        array = array.astype(kind)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name} is not a numeric array: {exc}") from None
+    if not np.all(np.isfinite(array)):
+        raise NonFiniteError(f"{name} holds NaN or infinity: {array.tolist()}")
+    return array
+
+
+def _holds_complex(array: np.ndarray) -> bool:
+    # sympy's I survives np.asarray as an object; float() of it would fail with a poor message
+    return array.dtype == object and any(
+        isinstance(v, sp.Basic) and v.is_real is False for v in array.flat
+    )
+
+
+def numeric_square(value: ArrayLike, name: str, hint: str) -> np.ndarray:
+    """``value`` as a finite numeric square matrix, shape (n, n) with n >= 1."""
+    array = numeric_array(value, name, hint)
+    if array.ndim != 2 or array.shape[0] != array.shape[1] or array.shape[0] == 0:
+        raise ShapeError(f"{name} must be a square matrix, shape (n, n); got shape {array.shape}")
+    return array
+
+
+def symbolic_square(value: Any, name: str, hint: str) -> sp.Matrix:
+    """``value`` as a sympy square matrix with finite entries; a numpy array raises."""
+    if isinstance(value, np.ndarray):
+        raise SymbolicMatrixError(f"{name} is a numeric array: {hint}")
+    if not isinstance(value, (sp.MatrixBase, list, tuple)):
+        raise ShapeError(f"{name} must be a sympy Matrix, got {type(value).__name__}")
+    matrix = sp.Matrix(value)
+    if matrix.rows != matrix.cols or matrix.rows == 0:
+        raise ShapeError(f"{name} must be a square matrix, shape (n, n); got {matrix.shape}")
+    if matrix.has(*NON_FINITE):
+        raise NonFiniteError(f"{name} holds NaN or infinity: {matrix.tolist()}")
+    return matrix
