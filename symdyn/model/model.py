@@ -178,17 +178,17 @@ class Model:
     # ------------------------------------------------------------------ names and symbols
     t: sp.Symbol = field(default=TIME, init=False)
 
-    @property
+    @cached_property
     def state_names(self) -> tuple[str, ...]:
         """Names of the states, in order."""
         return tuple(s.name for s in self.states)
 
-    @property
+    @cached_property
     def input_names(self) -> tuple[str, ...]:
         """Names of the inputs, in order."""
         return tuple(i.name for i in self.inputs)
 
-    @property
+    @cached_property
     def param_names(self) -> tuple[str, ...]:
         """Names of the parameters, in order."""
         return tuple(p.name for p in self.params)

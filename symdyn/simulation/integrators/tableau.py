@@ -82,6 +82,12 @@ class ButcherTableau:
     explicit_stages: tuple[Stage, ...] = field(init=False, repr=False, compare=False)
     #: The pairs ``(i, b_i)`` of the non-zero weights, in stage order.
     weights: tuple[tuple[int, sp.Rational], ...] = field(init=False, repr=False, compare=False)
+    #: :attr:`explicit_stages` and :attr:`weights` as floats for :func:`explicit_step`, ``None``
+    #: for a coefficient 1 (and ``c_i = 0`` as ``0.0``): no sympy number in the stepping loop.
+    step_plan: tuple[tuple[float | None, tuple[tuple[int, float | None], ...]], ...] = field(
+        init=False, repr=False, compare=False
+    )
+    weight_plan: tuple[tuple[int, float | None], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         name = self.name
@@ -136,6 +142,16 @@ class ButcherTableau:
         )
         object.__setattr__(self, "explicit_stages", stages)
         object.__setattr__(self, "weights", tuple((i, b_i) for i, b_i in enumerate(b) if b_i != 0))
+
+        def coefficient(value: sp.Rational) -> float | None:
+            return None if value == 1 else float(value)
+
+        plan = tuple(
+            (coefficient(st.c), tuple((j, coefficient(a_ij)) for j, a_ij in st.terms))
+            for st in stages
+        )
+        object.__setattr__(self, "step_plan", plan)
+        object.__setattr__(self, "weight_plan", tuple((i, coefficient(w)) for i, w in self.weights))
         for attr, value in (("a_float", a), ("b_float", b), ("c_float", c)):
             array = np.array(value, dtype=float)
             array.setflags(write=False)
@@ -171,15 +187,15 @@ def explicit_step(
     h*(0.5*t*x + 0.5*(h + t)*(h*t*x + x)) + x
     """
     k: list[Any] = []
-    for stage in tableau.explicit_stages:
+    for c_i, terms in tableau.step_plan:  # the exact coefficients as floats, 1 as None
         x_i = x
-        for j, a_ij in stage.terms:
-            x_i = x_i + (dt if a_ij == 1 else float(a_ij) * dt) * k[j]
-        t_i = t if stage.c == 0 else t + (dt if stage.c == 1 else float(stage.c) * dt)
+        for j, a_ij in terms:
+            x_i = x_i + (dt if a_ij is None else a_ij * dt) * k[j]
+        t_i = t if c_i == 0.0 else t + (dt if c_i is None else c_i * dt)
         k.append(rhs(t_i, x_i))
     slope: Any = None
-    for i, b_i in tableau.weights:
-        term = k[i] if b_i == 1 else float(b_i) * k[i]
+    for i, b_i in tableau.weight_plan:
+        term = k[i] if b_i is None else b_i * k[i]
         slope = term if slope is None else slope + term
     return x + dt * slope
 
