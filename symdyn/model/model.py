@@ -475,7 +475,7 @@ class Model:
             raise ShapeError(f"model {self.name!r} has inputs {list(self.input_names)}: give u")
         uv = self.vector([] if u is None else u, "u")
         tv = _real_number(t, "t", ShapeError)
-        pv = list(self.param_values(params).values())
+        pv = self.bind(params).array.tolist()
         self.check_singularities(xv, uv, pv)
         lowered = lower(self)
         return np.array(lowered.point(lowered.f, "txup", [tv, *xv.tolist(), *uv.tolist(), *pv]))
