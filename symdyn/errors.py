@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import errno
 
+from .suggest import did_you_mean
+
 __all__ = [
     "SymdynError",
     "ModelError",
@@ -78,8 +80,10 @@ class UnknownModelError(SymdynError, LookupError):
     def __init__(self, name: str, available: tuple[str, ...]) -> None:
         self.name = name
         self.available = available
+        hint = did_you_mean(name, available)
         super().__init__(
-            f"unknown model {name!r}; built-in models are: {', '.join(available)}. "
+            f"unknown model {name!r}{f' ({hint})' if hint else ''}; built-in models are: "
+            f"{', '.join(available)}. "
             "A path to a model file (a .py file defining build()) is accepted too."
         )
 

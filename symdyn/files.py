@@ -30,8 +30,8 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
-    "Content", "atomic_write", "atomic_write_all", "current_umask", "new_file_mode", "save_figure",
-    "writable_file", "writable_folder", "write_npz",
+    "Content", "atomic_write", "atomic_write_all", "current_umask", "inside", "new_file_mode",
+    "save_figure", "writable_file", "writable_folder", "write_npz",
 ]  # fmt: skip
 
 #: What to write: the bytes, or a function writing them to a binary file object.
@@ -82,6 +82,55 @@ def _refuse(code: int, message: str, path: Path) -> OutputError:
     error = OutputError(message)
     error.errno, error.filename = code, str(path)
     return error
+
+
+def inside(folder: str | os.PathLike[str], path: str | os.PathLike[str]) -> Path:
+    """``folder / path``, checked to stay inside ``folder``: symdyn's one check of that.
+
+    Both are resolved (``..`` removed, symbolic links followed, also where they point to
+    files or folders that do not exist yet), so neither a name holding ``..`` or ``/`` nor a
+    link inside the folder pointing out of it reaches a file elsewhere. Every writer that
+    composes a path from a name under an output folder passes it through here.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The output folder.
+    path : str or os.PathLike
+        The file or folder to write, relative to ``folder`` (or absolute).
+
+    Returns
+    -------
+    pathlib.Path
+        ``Path(folder) / path``, as composed (not resolved).
+
+    Raises
+    ------
+    OutputError
+        With ``errno`` ``EACCES`` and ``filename`` the path, when it resolves outside
+        ``folder`` (or to ``folder`` itself).
+
+    Examples
+    --------
+    >>> inside("out", "model/f.py")
+    PosixPath('out/model/f.py')
+    >>> inside("out", "../x/escaped.py")
+    Traceback (most recent call last):
+    ...
+    symdyn.errors.OutputError: out/../x/escaped.py resolves to ... outside the output folder ...
+    """
+    base = Path(folder)
+    target = base / path
+    root, resolved = base.resolve(), target.resolve()
+    if resolved == root or not resolved.is_relative_to(root):
+        raise _refuse(
+            errno.EACCES,
+            f"{target} resolves to {resolved}, outside the output folder {root}: symdyn writes "
+            "only inside its output folder; use a name without '..' or '/', and no symbolic "
+            "link pointing out of the folder",
+            target,
+        )
+    return target
 
 
 def writable_folder(

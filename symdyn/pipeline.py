@@ -26,7 +26,7 @@ from .codegen import TARGETS, generate, get_target
 from .codegen.header import model_hash
 from .compiled import CompilerNotFoundError, compile_shared, find_compiler
 from .errors import ModelError
-from .files import writable_folder
+from .files import inside, writable_folder
 from .linear.discretize import Discretization, discretize_linearization
 from .linear.linearize import Linearization, linearize
 from .model.model import Model
@@ -252,7 +252,7 @@ def _compile_c(
     folder = sources[0].parent
     # The hash in the name: a rebuilt library never meets an old one in dlopen's cache.
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
-    library = folder / f"{model.name}-{model_hash(model, 'c', dict(bound.values))}{suffix}"
+    library = inside(folder, f"{model.name}-{model_hash(model, 'c', dict(bound.values))}{suffix}")
     compile_shared(sources, library)
     compiled = CompiledModel.load(library, model, params=bound)
     f0 = compiled.f(float(lin.t0), lin.x0, lin.u0)

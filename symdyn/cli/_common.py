@@ -20,6 +20,7 @@ from ..linear.linearize import Linearization, linearize, linearize_symbolic
 from ..model.model import Model
 from ..model.operating_point import resolve_point
 from ..model.registry import load_model
+from ..suggest import with_hint
 from ._vocabulary import (
     FORMATS,
     VOCABULARY,
@@ -33,6 +34,7 @@ __all__ = [
     "FIGURE_SUFFIXES",
     "FORMATS",
     "VOCABULARY",
+    "Choice",
     "Flag",
     "at_option",
     "build_option",
@@ -239,7 +241,17 @@ def build_option() -> Callable[..., Any]:
                         callback=parse_options, help=flag_help("--option", ""))  # fmt: skip
 
 
-class _Formats(click.Choice):
+class Choice(click.Choice):
+    """click's ``Choice`` whose error for an unknown name adds its close matches."""
+
+    def get_invalid_choice_message(self, value: Any, ctx: click.Context | None) -> str:
+        """click's message (``'rk45' is not one of ...``) with ``; did you mean 'rk4'?``."""
+        message = super().get_invalid_choice_message(value, ctx)
+        hinted = with_hint(message.rstrip("."), str(value), map(str, self.choices))
+        return message if hinted == message.rstrip(".") else hinted
+
+
+class _Formats(Choice):
     """A subset of :data:`FORMATS`; an old spelling (``aliases``) still works, with a warning."""
 
     def __init__(self, choices: tuple[str, ...], aliases: dict[str, str]) -> None:
@@ -300,7 +312,7 @@ def method_option(
     """``--method NAME``, one of ``choices`` (listed in the help); ``multiple`` where the
     vocabulary says so (compare), its ``default`` then a tuple of names."""
     listed = f"One of: {', '.join(choices)}."
-    return click.option("--method", dest, type=click.Choice(list(choices)), metavar="NAME",
+    return click.option("--method", dest, type=Choice(list(choices)), metavar="NAME",
                         multiple=multiple, default=default, show_default=True,
                         help=flag_help("--method", f"{extra} {listed}".strip()))  # fmt: skip
 
@@ -319,8 +331,8 @@ def deprecated_list(old: str, new: str, dest: str, choices: Sequence[str]) -> Ca
         unknown = [item for item in items if item not in choices]
         if unknown:
             what = f"{new.lstrip('-')}s"  # --method: "unknown methods ['rk45']"
-            raise click.BadParameter(f"unknown {what} {unknown}; choose from {list(choices)}",
-                                     ctx, param)  # fmt: skip
+            message = f"unknown {what} {unknown}; choose from {list(choices)}"
+            raise click.BadParameter(with_hint(message, unknown, choices), ctx, param)
         if not items:
             raise click.BadParameter(f"give at least one name, e.g. {new} {choices[0]}", ctx, param)
         return items

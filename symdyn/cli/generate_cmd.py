@@ -14,6 +14,7 @@ from ..model.model import Model
 from ..model.params import BoundParams
 from ..model.registry import list_models
 from ._common import (
+    Choice,
     build_option,
     force_option,
     load,
@@ -74,7 +75,7 @@ def _jobs(
 @with_options(
     click.option("--all", "all_models", is_flag=True,
                  help="Every built-in model, each into PATH/<model>/."),
-    click.option("--target", type=click.Choice(list(TARGETS)), default=None,
+    click.option("--target", type=Choice(list(TARGETS)), default=None,
                  help="Which code to generate (one target per call); with --check, the "
                       "target to check (default: every target)."),
     out_option("out_dir", required=True,

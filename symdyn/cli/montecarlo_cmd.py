@@ -10,6 +10,7 @@ import click
 
 from ..errors import CampaignInterrupted, SymdynError
 from ._common import (
+    Choice,
     build_option,
     force_option,
     format_option,
@@ -65,7 +66,7 @@ def montecarlo() -> None:
 )
 @click.option(
     "--backend",
-    type=click.Choice(["auto", "c", "numpy"]),
+    type=Choice(["auto", "c", "numpy"]),
     default="auto",
     show_default=True,
     help="The batch kernel (c), NumPy, or the fastest available.",

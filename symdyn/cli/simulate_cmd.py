@@ -13,6 +13,7 @@ from ..model.params import BoundParams
 from ..simulation.compare import DEFAULT_METHODS, compare
 from ..simulation.inputs import Expression
 from ..simulation.simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
+from ..suggest import with_hint
 from ._common import (
     at_option,
     build_option,
@@ -144,7 +145,8 @@ def compare_command(
     model = load(model_name, options)
     for name in (plot_x, plot_y):
         if name is not None and name not in model.state_names:
-            raise click.BadParameter(f"{name!r} is not a state of {model.name}")
+            message = f"{name!r} is not a state of {model.name}"
+            raise click.BadParameter(with_hint(message, name, model.state_names))
     figure_file(plot)
     figure_file(plot_error, "'--plot-error'")
     with usage_errors():

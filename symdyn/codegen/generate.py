@@ -19,9 +19,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import OutputError, UnknownMethodError
-from ..files import atomic_write_all, writable_folder
+from ..files import atomic_write_all, inside, writable_folder
 from ..model.model import Model
 from ..model.params import BoundParams
+from ..suggest import with_hint
 from .header import header_lines, is_generated_header
 from .target import CodeTarget, GeneratedFile
 
@@ -38,7 +39,8 @@ TARGETS: dict[str, str] = {
 def get_target(name: str) -> CodeTarget:
     """The target registered as ``name``."""
     if name not in TARGETS:
-        raise UnknownMethodError(f"unknown target {name!r}; targets are {', '.join(TARGETS)}")
+        message = f"unknown target {name!r}; targets are {', '.join(TARGETS)}"
+        raise UnknownMethodError(with_hint(message, str(name), TARGETS))
     return importlib.import_module(TARGETS[name]).TARGET
 
 
@@ -128,7 +130,7 @@ def generate(
     out_dir = writable_folder(out_dir, create=False)
     code_target = get_target(target)
     files = render_files(model, target, params)
-    destinations = [out_dir / f.name for f in files]
+    destinations = [inside(out_dir, f.name) for f in files]  # a name never leaves --out
     existing = [path for path in destinations if path.exists()]
     refused = [why for path in existing if (why := _never_replaced(model, code_target, path))]
     if refused:
@@ -162,7 +164,7 @@ def check(
     out_dir = Path(out_dir)
     diff: list[str] = []
     for f in render_files(model, target, params):
-        path = out_dir / f.name
+        path = inside(out_dir, f.name)
         old = path.read_text(encoding="utf-8") if path.exists() else ""
         if _without_tools_line(old) != _without_tools_line(f.text):
             diff += difflib.unified_diff(

@@ -28,6 +28,7 @@ import numpy as np
 from ..codegen.generate import render_files
 from ..codegen.header import model_hash
 from ..errors import MissingFunctionError, ModelError, ShapeError
+from ..files import inside
 from ..linear.discretize import Discretization
 from ..model.model import Model
 from ..model.params import BoundParams
@@ -155,10 +156,10 @@ class CompiledModel:
             out = Path(workdir)
             out.mkdir(parents=True, exist_ok=True)
         for file in files:
-            (out / file.name).write_text(file.text, encoding="utf-8")
+            inside(out, file.name).write_text(file.text, encoding="utf-8")
         # The hash in the name: a rebuilt library never meets an old one in dlopen's cache.
         suffix = ".dylib" if sys.platform == "darwin" else ".so"
-        library = out / f"{model.name}-{model_hash(model, 'c', values)}{suffix}"
+        library = inside(out, f"{model.name}-{model_hash(model, 'c', values)}{suffix}")
         sources = [out / file.name for file in files if file.name.endswith(".c")]
         compile_shared(sources, library, flags=STRICT_FLAGS)
         compiled = cls.load(library, model, params=bound)

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..files import inside
 from .compile import compile_shared, find_compiler
 
 __all__ = ["cached_library", "compile_library"]
@@ -25,7 +26,7 @@ def compile_library(
 ) -> Path:
     """Write the rendered files into ``folder`` and compile the library there."""
     for f in files:
-        (folder / f.name).write_text(f.text, encoding="utf-8")
+        inside(folder, f.name).write_text(f.text, encoding="utf-8")
     library = folder / f"{Path(source_name).stem}_{'fast' if fast else 'strict'}.so"
     compile_shared([folder / source_name], library, flags=list(flags), libraries=("m",),
                    include=(folder,))  # fmt: skip

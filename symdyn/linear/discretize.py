@@ -41,6 +41,7 @@ from ..errors import (
     TimeStepError,
     UnknownMethodError,
 )
+from ..suggest import with_hint
 from .discretization import Discretization, read_only
 from .expm import exact_expm, numeric_array, numeric_square, symbolic_square
 from .linearize import Linearization
@@ -219,9 +220,9 @@ def _method(name: str) -> DiscretizationMethod:
     try:
         return METHODS[name]
     except (KeyError, TypeError):
-        raise UnknownMethodError(
-            f"unknown discretisation method {name!r}; valid methods are: {', '.join(METHODS)}"
-        ) from None
+        message = f"unknown discretisation method {name!r}; valid methods are: {', '.join(METHODS)}"
+        hint = with_hint(message, name, METHODS) if isinstance(name, str) else message
+        raise UnknownMethodError(hint) from None
 
 
 def _numeric_dt(dt: Any) -> float:

@@ -47,6 +47,7 @@ from ..errors import (
     SymbolicMatrixError,
     UnknownMethodError,
 )
+from ..suggest import with_hint
 
 # symdyn.linear.discretize imports numeric_array, numeric_square and symbolic_square from here
 # (until it imports them from .matrix_checks itself).
@@ -151,9 +152,8 @@ def _symbolic_time(t: Any) -> sp.Expr:
 
 def _check_method(method: str) -> None:
     if method not in EXPM_METHODS:
-        raise UnknownMethodError(
-            f"unknown expm method {method!r}; valid methods are: {', '.join(EXPM_METHODS)}"
-        )
+        message = f"unknown expm method {method!r}; valid methods are: {', '.join(EXPM_METHODS)}"
+        raise UnknownMethodError(with_hint(message, str(method), EXPM_METHODS))
 
 
 def expm_symbolic(

@@ -29,6 +29,7 @@ from ..model.lowering import lower
 from ..model.model import TIME, Model
 from ..model.operating_point import PointValues, resolve_point
 from ..model.params import BoundParams
+from ..suggest import with_hint
 from ..tables import (
     columns,
     csv_blocks,
@@ -191,7 +192,8 @@ class Linearization:
         """
         unknown = [s for s in states if s not in self.state_names]
         if unknown:
-            raise ModelError(f"unknown states {unknown}; states are {list(self.state_names)}")
+            message = f"unknown states {unknown}; states are {list(self.state_names)}"
+            raise ModelError(with_hint(message, unknown, self.state_names))
         keep = [self.state_names.index(s) for s in states]
         drop = [i for i in range(len(self.state_names)) if i not in keep]
         coupling = [

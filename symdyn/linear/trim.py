@@ -32,6 +32,7 @@ from ..model.lowering import numeric_function
 from ..model.model import TIME, Model, OperatingPoint
 from ..model.operating_point import PointValues, resolve_point
 from ..model.params import BoundParams
+from ..suggest import with_hint
 
 __all__ = ["Trim", "trim"]
 
@@ -94,10 +95,11 @@ def _unknowns(
                              (inputs, model.input_names, "input")):  # fmt: skip
         bad = [n for n in name if n not in pool]
         if bad:
-            raise ModelError(
+            message = (
                 f"model {model.name!r} has no {what} {', '.join(map(repr, bad))}; "
                 f"its {what}s are {', '.join(pool) or 'none'}"
             )
+            raise ModelError(with_hint(message, bad, pool))
     unknowns = [model.symbol(n) for n in (*free_states, *inputs)]
     if not unknowns:
         raise ModelError("nothing to trim: give free inputs or free states")
@@ -220,9 +222,8 @@ def trim(
     solved: dict[sp.Symbol, sp.Expr] | None = None
     free: list[sp.Symbol] = []
     if method not in ("auto", "symbolic", "numeric"):
-        raise UnknownMethodError(
-            f"unknown trim method {method!r}; valid methods are: auto, symbolic, numeric"
-        )
+        message = f"unknown trim method {method!r}; valid methods are: auto, symbolic, numeric"
+        raise UnknownMethodError(with_hint(message, str(method), ("auto", "symbolic", "numeric")))
     seconds = check_budget(budget)
     linear = _is_linear(eqs, unknowns)
     if method == "symbolic" or (method == "auto" and linear):

@@ -2,9 +2,10 @@
 
 Functions of the model under construction, called by ``Model.__post_init__`` in this order:
 
-- :func:`check_declarations`: states, inputs and parameters are :class:`State`,
-  :class:`Input` and :class:`Parameter` objects with names unique across the three, and there
-  is at least one state (the names themselves are checked by the declarations);
+- :func:`check_declarations`: the model's name is an identifier; states, inputs and
+  parameters are :class:`State`, :class:`Input` and :class:`Parameter` objects with names
+  unique across the three, and there is at least one state (the names themselves are checked
+  by the declarations);
 - :func:`adopted_declarations`: a symbol is a declared quantity by its name, whatever its
   sympy assumptions: ``sympy.Symbol("m", positive=True)`` in an equation is the parameter
   ``m`` (every expression is rewritten with the declarations' own symbols), and two symbols of
@@ -30,7 +31,7 @@ from sympy.core.function import AppliedUndef
 from ..errors import EventError, ModelError, UndeclaredSymbolError
 from .events import Event
 from .operating_point import OperatingPoint
-from .variables import Input, Parameter, State
+from .variables import Input, Parameter, State, check_identifier
 
 if TYPE_CHECKING:  # the model runs these checks on itself: here it is an annotation only
     from .model import Model
@@ -44,13 +45,16 @@ __all__ = [
 
 
 def check_declarations(model: Model) -> None:
-    """Refuse declarations of the wrong type, a name declared twice, or a model without states.
+    """Refuse a model name that is not an identifier, declarations of the wrong type, a name
+    declared twice, or a model without states.
 
     Raises
     ------
     ModelError
-        Saying which declaration is wrong.
+        Saying which declaration is wrong (for a bad name, an identifier close to it).
     """
+    # the name becomes a folder and file names (``generate``), so "a/b" or "../x" would escape
+    check_identifier(model.name, "model")
     seen: dict[str, str] = {}
     for kind, decls, cls in (
         ("state", model.states, State),

@@ -26,6 +26,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import EventError, ModelError, ShapeError
+from ..suggest import with_hint
 from .constraints import Constraint, Singularity
 from .declaration_checks import (
     adopted_declarations,
@@ -229,10 +230,12 @@ class Model:
         try:
             return self.namespace[name]
         except KeyError:
-            raise ModelError(
+            names = self.state_names + self.input_names + self.param_names
+            message = (
                 f"model {self.name!r} has no state, input or parameter {name!r}; names are "
-                f"{', '.join(self.state_names + self.input_names + self.param_names)}"
-            ) from None
+                f"{', '.join(names)}"
+            )
+            raise ModelError(with_hint(message, name, self.namespace)) from None
 
     @property
     def defaults(self) -> dict[str, float]:
@@ -363,7 +366,8 @@ class Model:
             if op.name == name:
                 return op
         known = ", ".join(op.name for op in self.operating_points) or "none"
-        raise ModelError(f"model {self.name!r} has no operating point {name!r}; it has: {known}")
+        message = f"model {self.name!r} has no operating point {name!r}; it has: {known}"
+        raise ModelError(with_hint(message, name, (op.name for op in self.operating_points)))
 
     # ------------------------------------------------------------------ events
     def event(self, name: str) -> Event:
@@ -385,7 +389,8 @@ class Model:
                 return event
         known = ", ".join(e.name for e in self.events)
         has = f"its events are: {known}" if known else "it declares no events"
-        raise EventError(f"model {self.name!r} has no event {name!r}; {has}")
+        message = f"model {self.name!r} has no event {name!r}; {has}"
+        raise EventError(with_hint(message, name, (e.name for e in self.events)))
 
     def operating_point_values(
         self, name: str, params: Mapping[str, Any] | BoundParams | None = None

@@ -20,6 +20,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ModelError, NonFiniteError, ShapeError
+from ..suggest import with_hint
 
 if TYPE_CHECKING:  # the model holds operating points: here it is an annotation only
     from .model import Model
@@ -75,10 +76,11 @@ def _as_mapping(
     if isinstance(values, Mapping):
         unknown = [k for k in values if k not in names]
         if unknown:
-            raise ModelError(
+            message = (
                 f"model {model.name!r} has no {what} {', '.join(map(repr, unknown))}; "
                 f"its {what}s are {', '.join(names) or 'none'}"
             )
+            raise ModelError(with_hint(message, unknown, names))
         return dict(values)
     if isinstance(values, np.ndarray) and values.ndim != 1:
         raise ShapeError(f"{what} values must be a 1-D sequence, got shape {values.shape}")

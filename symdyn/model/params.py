@@ -22,6 +22,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import NonFiniteError, ParameterError
+from ..suggest import with_hint
 
 if TYPE_CHECKING:  # the model module builds on this one
     from .model import Model
@@ -70,10 +71,11 @@ def _validate(model: Model, overrides: Mapping[str, Any] | None) -> dict[str, fl
     overrides = dict(overrides or {})
     unknown = [k for k in overrides if k not in values]
     if unknown:
-        raise ParameterError(
+        message = (
             f"model {model.name!r} has no parameter {', '.join(map(repr, unknown))}; "
             f"parameters are {', '.join(model.param_names) or 'none'}"
         )
+        raise ParameterError(with_hint(message, unknown, model.param_names))
     for key, value in overrides.items():
         values[key] = _real_number(value, f"parameter {key!r}", ParameterError)
     for p in model.params:

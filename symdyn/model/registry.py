@@ -21,6 +21,7 @@ from types import ModuleType
 from typing import Any
 
 from ..errors import ModelError, ModelFileNotFoundError, UnknownModelError
+from ..suggest import with_hint
 from .model import Model
 
 __all__ = ["ModelInfo", "builtin_models_dir", "list_models", "load_model", "model_path"]
@@ -152,10 +153,11 @@ def load_model(name_or_path: str | Path, **options: Any) -> Model:
     accepted = [n for n, p in signature.parameters.items() if p.kind is not p.VAR_KEYWORD]
     unknown = [k for k in options if k not in accepted]
     if unknown and not accepts_any:
-        raise ModelError(
+        message = (
             f"model {path.stem!r} has no option {', '.join(map(repr, unknown))}; "
             f"its options are: {', '.join(accepted) or 'none'}"
         )
+        raise ModelError(with_hint(message, unknown, accepted))
     model = build(**options)
     if not isinstance(model, Model):
         raise ModelError(f"build() in {path} returned {type(model).__name__}, not a Model")

@@ -12,24 +12,72 @@ from __future__ import annotations
 import keyword
 import math
 import numbers
+import re
 from dataclasses import dataclass
 
 import sympy as sp
 
 from ..errors import ModelError
 
-__all__ = ["State", "Input", "Parameter", "RESERVED_NAMES"]
+__all__ = [
+    "State", "Input", "Parameter", "RESERVED_NAMES", "check_identifier", "identifier_suggestion",
+]  # fmt: skip
 
 #: Names a state, input or parameter may not take: ``t`` is the time symbol of every model.
 RESERVED_NAMES: frozenset[str] = frozenset({"t"})
 
 
+def identifier_suggestion(name: str) -> str:
+    """An identifier close to ``name``: other characters become ``_`` (``"a/b"`` -> ``"a_b"``).
+
+    Examples
+    --------
+    >>> identifier_suggestion("a/b"), identifier_suggestion("1x"), identifier_suggestion("class")
+    ('a_b', '_1x', 'class_')
+    """
+    text = re.sub(r"\W", "_", name).strip("_") or "x"
+    if not text.isidentifier():  # starts with a digit
+        text = "_" + text
+    return text + "_" if keyword.iskeyword(text) else text
+
+
+def check_identifier(name: object, what: str) -> str:
+    """``name`` if it is a Python identifier (not a keyword); else a ModelError suggesting one.
+
+    Parameters
+    ----------
+    name : object
+        The name to check.
+    what : str
+        What it names, for the message (``"state"``, ``"model"``).
+
+    Returns
+    -------
+    str
+        ``name``.
+
+    Raises
+    ------
+    ModelError
+        Naming the bad name, what is allowed, and an identifier close to it; a name that must
+        read differently on screen belongs in the declaration's ``latex`` (display) name.
+    """
+    if isinstance(name, str) and name.isidentifier() and not keyword.iskeyword(name):
+        return name
+    if not isinstance(name, str):
+        raise ModelError(f"{what} name must be a str (a Python identifier), not {name!r}")
+    hint = f"e.g. {identifier_suggestion(name)!r}" if name else "e.g. 'x'"
+    reason = "is a Python keyword" if keyword.iskeyword(name) else "is not a valid identifier"
+    raise ModelError(
+        f"{what} name {name!r} {reason}: use letters, digits and underscores, not starting "
+        f"with a digit ({hint}), so equations can be read back and files named after it stay "
+        "in their folder; a name that must read differently on screen goes in the display "
+        "(latex) name"
+    )
+
+
 def _check_name(name: object, what: str) -> None:
-    if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
-        raise ModelError(
-            f"{what} name {name!r} is not a valid identifier: use letters, digits and "
-            "underscores (e.g. 'f_xp' rather than 'f_x+'), so equations can be read back"
-        )
+    check_identifier(name, what)
     if name in RESERVED_NAMES:
         raise ModelError(f"{what} name {name!r} is reserved for time; choose another name")
 

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import NonFiniteError, ShapeError
+from ..suggest import with_hint
 
 if TYPE_CHECKING:  # the model reads its vectors with this module: an annotation only here
     from .model import Model
@@ -53,10 +54,11 @@ def as_vector(model: Model, value: VectorLike, kind: str) -> np.ndarray:
         unknown = [k for k in value if k not in names]
         missing = [n for n in names if n not in value]
         if unknown or missing:
-            raise ShapeError(
+            message = (
                 f"model {model.name!r}: {what} mapping must name exactly {list(names)}; "
                 f"unknown {unknown}, missing {missing}"
             )
+            raise ShapeError(with_hint(message, unknown, names) if unknown else message)
         value = [value[n] for n in names]
     try:
         arr = np.asarray(value, dtype=float)

@@ -12,7 +12,6 @@ sample ``i`` of target ``section.name`` depends only on the seed, ``i`` and the 
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -23,6 +22,7 @@ from scipy.special import ndtr
 
 from ..checks import count
 from ..errors import DispersionError
+from ..suggest import did_you_mean, with_hint
 from .distributions import AbstractDistribution, Constant, Distribution, Normal, distribution_from
 from .seeds import check_seed, target_key, uniforms
 
@@ -61,8 +61,8 @@ def unknown_name(
 
     ``hint`` follows "none" when ``known`` is empty (what to do instead).
     """
-    close = difflib.get_close_matches(name, known, n=1)
-    maybe = f" (did you mean {close[0]!r}?)" if close else ""
+    hint = did_you_mean(name, known)
+    maybe = f" ({hint})" if hint else ""
     listed = ", ".join(known) if known else f"none{hint}"
     return DispersionError(
         f"{where}: model {model.name!r} has no {kind} {name!r}{maybe}; its {kind}s are: {listed}"
@@ -73,10 +73,11 @@ def check_keys(given: Mapping[str, object], allowed: Sequence[str], where: str) 
     """Refuse keys of ``given`` (a table of the spec file at ``where``) not in ``allowed``."""
     unknown = [k for k in given if k not in allowed]
     if unknown:
-        raise DispersionError(
+        message = (
             f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; allowed are "
             f"{', '.join(allowed)}"
         )
+        raise DispersionError(with_hint(message, unknown, allowed))
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ from scipy.stats import truncnorm
 
 from ..checks import finite_real
 from ..errors import DispersionError
+from ..suggest import with_hint
 
 __all__ = [
     "AbstractDistribution",
@@ -394,7 +395,9 @@ def distribution_from(value: object, where: str) -> AbstractDistribution:
             )
         name = value["dist"]
         if not isinstance(name, str) or name not in DISTRIBUTIONS:
-            raise DispersionError(f"{where}: unknown dist {name!r}; known are {names}")
+            message = f"{where}: unknown dist {name!r}; known are {names}"
+            hint = with_hint(message, name, DISTRIBUTIONS) if isinstance(name, str) else message
+            raise DispersionError(hint)
         cls = DISTRIBUTIONS[name]
         required, optional = _keys_of(cls)
         given = [k for k in value if k != "dist"]
@@ -404,9 +407,8 @@ def distribution_from(value: object, where: str) -> AbstractDistribution:
             allowed = ", ".join(required + [f"{k} (optional)" for k in optional])
             problems = [f"unknown key(s) {', '.join(map(repr, unknown))}"] if unknown else []
             problems += [f"missing key(s) {', '.join(map(repr, missing))}"] if missing else []
-            raise DispersionError(
-                f"{where}: {'; '.join(problems)}; dist = {name!r} takes {allowed}"
-            )
+            message = f"{where}: {'; '.join(problems)}; dist = {name!r} takes {allowed}"
+            raise DispersionError(with_hint(message, unknown, required + optional))
         arguments = {k: value[k] for k in given}
     else:
         raise DispersionError(

@@ -30,6 +30,7 @@ from ..model.model import TIME, Model
 from ..model.params import BoundParams
 from ..numeric.numpy import ParametricRHS, parametric_rhs
 from ..simulation.integrators import get_stepper
+from ..suggest import with_hint
 
 __all__ = [
     "AbstractEngine", "KernelEngine", "NumpyEngine", "Segment", "kernel_cache", "select_engine",
@@ -187,7 +188,8 @@ def select_engine(
         An unknown backend, or ``"c"`` where the kernel cannot be built.
     """
     if backend not in ("auto", "c", "numpy"):
-        raise CampaignError(f"backend must be 'auto', 'c' or 'numpy', not {backend!r}")
+        message = f"backend must be 'auto', 'c' or 'numpy', not {backend!r}"
+        raise CampaignError(with_hint(message, str(backend), ("auto", "c", "numpy")))
     if backend == "numpy":
         return NumpyEngine(model)
     from ..compiled.compile import CompileError, CompilerNotFoundError

@@ -17,7 +17,7 @@ from typing import Any
 
 from .._version import __version__
 from ..errors import CampaignError, OutputError
-from ..files import writable_folder
+from ..files import inside, writable_folder
 from ..model.model import Model
 from .engines import AbstractEngine, Backend
 from .propagate import STATUS
@@ -85,7 +85,7 @@ def prepare_folder(out: Path, resume: bool, force: bool) -> bool:
                 f"{out} already holds a campaign: pass --resume to finish it or --force to "
                 "start it again (which deletes its chunks)"
             )
-    _writable(out / "chunks", create=True)
+    _writable(inside(out, "chunks"), create=True)  # a link out of the folder is refused
     return resume
 
 

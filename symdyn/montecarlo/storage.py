@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CampaignError
-from ..files import atomic_write, write_npz
+from ..files import atomic_write, inside, write_npz
 
 __all__ = [
     "FORMAT", "CampaignData", "chunk_path", "finished_chunks", "load_campaign", "read_manifest",
@@ -44,14 +44,24 @@ MANIFEST = "manifest.json"
 CHUNKS = "chunks"
 
 
+def _chunk_name(i: int) -> str:
+    return f"{CHUNKS}/chunk-{i:06d}.npz"
+
+
 def chunk_path(out: Path, i: int) -> Path:
     """The file of chunk ``i``."""
-    return Path(out) / CHUNKS / f"chunk-{i:06d}.npz"
+    return Path(out) / _chunk_name(i)
 
 
 def write_chunk(out: Path, i: int, columns: Mapping[str, np.ndarray]) -> Path:
-    """Write chunk ``i`` atomically; returns its path."""
-    path = chunk_path(out, i)
+    """Write chunk ``i`` atomically; returns its path.
+
+    Raises
+    ------
+    OutputError
+        ``chunks/`` is a link pointing out of ``out``.
+    """
+    path = inside(out, _chunk_name(i))
     atomic_write(path, lambda fh: write_npz(fh, columns))
     return path
 
@@ -60,7 +70,7 @@ def write_manifest(out: Path, manifest: Mapping[str, Any]) -> None:
     """Write the manifest atomically (JSON, indented)."""
     # default=str: build options such as sympy numbers are recorded as text
     text = json.dumps({"format": FORMAT, **manifest}, indent=2, default=str) + "\n"
-    atomic_write(Path(out) / MANIFEST, text.encode("utf-8"))
+    atomic_write(inside(out, MANIFEST), text.encode("utf-8"))
 
 
 def read_manifest(out: Path) -> dict[str, Any]:

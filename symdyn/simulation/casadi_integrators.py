@@ -27,6 +27,7 @@ from ..errors import ModelError
 from ..model.model import TIME, Model
 from ..model.params import BoundParams
 from ..numeric.casadi import to_casadi
+from ..suggest import with_hint
 from .inputs import AbstractInput, Saturated, symbolic_law
 from .trajectory import Trajectory
 
@@ -86,7 +87,8 @@ def simulate_casadi(
     Trajectory
     """
     if method not in PLUGINS:
-        raise ModelError(f"unknown CasADi method {method!r}; choose from {sorted(PLUGINS)}")
+        message = f"unknown CasADi method {method!r}; choose from {sorted(PLUGINS)}"
+        raise ModelError(with_hint(message, str(method), PLUGINS))
     n = model.n_states
     f = _closed_loop_f(model, law, model.bind(params))
     xs = ca.SX.sym("x", n)

@@ -39,6 +39,7 @@ from .simulate import (
     CASADI_METHODS,
     HAND_WRITTEN_METHODS,
     SaturationWarning,
+    check_method,
     initial_state,
     simulate,
     time_grid,
@@ -271,6 +272,11 @@ def compare(
     -------
     Comparison
 
+    Raises
+    ------
+    UnknownMethodError
+        A name in ``methods`` no integrator has (with its close matches), before any run.
+
     Examples
     --------
     >>> from symdyn import load_model
@@ -279,6 +285,8 @@ def compare(
     >>> [r.method for r in c.rows]
     ['euler', 'rk4', 'analytic']
     """
+    for method in methods:  # an unknown name is a typo to report, not a failed run
+        check_method(method)
     steps = [float(dt)] if isinstance(dt, (int, float)) else [float(d) for d in dt]
     params = model.bind(params)  # checked once, for every run below
     x_start = initial_state(model, x0, at, params)

@@ -33,22 +33,31 @@ import numpy as np
 import sympy as sp
 
 from ..checks import positive_real, time_step
-from ..errors import DivergenceError, EventError, ModelError, ShapeError, TimeStepError
+from ..errors import (
+    DivergenceError,
+    EventError,
+    ModelError,
+    ShapeError,
+    TimeStepError,
+    UnknownMethodError,
+)
 from ..model.events import event_function
 from ..model.model import Model
 from ..model.operating_point import resolve_point
 from ..model.params import BoundParams
 from ..numeric.numpy import numpy_rhs
+from ..suggest import with_hint
 from .driver import EVENT, GridRun, StepperAdvance, TerminalEvent, run_fixed_grid
 from .event_location import past_event
 from .inputs import AbstractInput, Saturated, as_input
-from .integrators import get_stepper, stiffness_hint
+from .integrators import METHODS, get_stepper, stiffness_hint
 from .trajectory import Trajectory
 
 __all__ = [
     "CASADI_METHODS",
     "HAND_WRITTEN_METHODS",
     "SaturationWarning",
+    "check_method",
     "simulate",
     "time_grid",
     "initial_state",
@@ -58,6 +67,21 @@ __all__ = [
 HAND_WRITTEN_METHODS: tuple[str, ...] = ("euler", "rk2", "rk4", "backward-euler")
 #: CasADi's integrators, on the same grid.
 CASADI_METHODS: tuple[str, ...] = ("casadi-rk", "cvodes", "idas", "collocation")
+
+
+def check_method(method: str) -> None:
+    """Refuse an integration ``method`` :func:`simulate` does not know, suggesting a close one.
+
+    Raises
+    ------
+    UnknownMethodError
+        Naming the valid methods (:data:`HAND_WRITTEN_METHODS`, their aliases, and
+        :data:`CASADI_METHODS`) and the close matches of ``method``.
+    """
+    valid = (*METHODS, *CASADI_METHODS)
+    if not isinstance(method, str) or method not in valid:
+        message = f"unknown integration method {method!r}; valid methods are: {', '.join(valid)}"
+        raise UnknownMethodError(with_hint(message, str(method), valid))
 
 
 class SaturationWarning(UserWarning):
@@ -236,6 +260,7 @@ def simulate(
     >>> round(float(traj.x_final[0]), 12)  # x = v t
     1.0
     """
+    check_method(method)
     grid, steps = time_grid(t_final, dt)
     params = model.bind(params)  # checked once: every stage below takes the bound values
     x_start = initial_state(model, x0, at, params)

@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import ModelError, ShapeError, TrajectoryFileError
 from ..files import atomic_write, write_npz
+from ..suggest import with_hint
 from ..tables import array_json
 
 __all__ = ["Trajectory", "TrajectoryFileError", "NPZ_FORMAT"]
@@ -154,10 +155,11 @@ class Trajectory:
 
     def _index(self, name: str, names: tuple[str, ...], what: str) -> int:
         if name not in names:
-            raise ModelError(
+            message = (
                 f"trajectory of {self.model!r} has no {what} {name!r}; {what}s are "
                 f"{', '.join(names) or 'none'}"
             )
+            raise ModelError(with_hint(message, str(name), names))
         return names.index(name)
 
     def __repr__(self) -> str:

@@ -17,6 +17,7 @@ from ...errors import InputSpecError, ModelError, UndeclaredSymbolError
 from ...model.expressions import parse_expression
 from ...model.lowering import numeric_function
 from ...model.model import TIME
+from ...suggest import with_hint
 from .base import AbstractInput, finite_time, finite_vector, state_array
 
 if TYPE_CHECKING:
@@ -87,10 +88,11 @@ class Expression(AbstractInput):
     ) -> None:
         unknown = [k for k in laws if k not in model.input_names]
         if unknown:
-            raise ModelError(
+            message = (
                 f"model {model.name!r} has no input {', '.join(map(repr, unknown))}; inputs "
                 f"are {', '.join(model.input_names) or 'none'}"
             )
+            raise ModelError(with_hint(message, unknown, model.input_names))
         params = model.bind(params)  # checked once, for the defaults and the expressions
         u0 = default_inputs(model, defaults, params)
         values = params.values

@@ -32,6 +32,7 @@ from ...errors import MissingJacobianError as MissingJacobianError
 from ...errors import NewtonError as NewtonError
 from ...errors import TableauError as TableauError
 from ...errors import UnknownMethodError
+from ...suggest import with_hint
 from .explicit import EULER as EULER
 from .explicit import HEUN as HEUN
 from .explicit import RK4 as RK4
@@ -83,6 +84,6 @@ def get_stepper(name: str) -> AbstractStepper:
     try:
         return METHODS[name]
     except (KeyError, TypeError):  # TypeError: an unhashable name
-        raise UnknownMethodError(
-            f"unknown integration method {name!r}; valid methods are: {', '.join(METHODS)}"
-        ) from None
+        message = f"unknown integration method {name!r}; valid methods are: {', '.join(METHODS)}"
+        hint = with_hint(message, name, METHODS) if isinstance(name, str) else message
+        raise UnknownMethodError(hint) from None
