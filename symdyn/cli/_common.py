@@ -461,7 +461,10 @@ def load(model_name: str, options: dict[str, Any]) -> Model:
     except UnknownModelError as exc:
         raise click.BadParameter(str(exc), param_hint="MODEL") from None
     except (SymdynError, ValueError, TypeError) as exc:
-        raise click.UsageError(f"cannot build {model_name!r}: {exc}") from None
+        message = str(exc)  # a model file's own error already names the file
+        if model_name not in message:
+            message = f"cannot build {model_name!r}: {message}"
+        raise click.UsageError(message) from None
 
 
 @contextmanager

@@ -15,6 +15,7 @@ import hashlib
 import importlib.util
 import inspect
 import sys
+import traceback
 from dataclasses import dataclass, replace
 from pathlib import Path
 from types import ModuleType
@@ -107,10 +108,28 @@ def _import_file(path: Path) -> ModuleType:
     sys.modules[module_name] = module
     try:
         spec.loader.exec_module(module)
-    except BaseException:
+    except Exception as exc:  # the user's file: its error is a message, not a traceback
+        del sys.modules[module_name]
+        raise ModelError(f"cannot load model file {path}: {_file_error(exc, path)}") from exc
+    except BaseException:  # KeyboardInterrupt, SystemExit: not the file's fault
         del sys.modules[module_name]
         raise
     return module
+
+
+def _file_error(exc: Exception, path: Path) -> str:
+    """``exc`` raised while executing the model file ``path``, as one line with its place."""
+    if isinstance(exc, SyntaxError):
+        where = f"line {exc.lineno}" + (f", column {exc.offset}" if exc.offset else "")
+        text = f": {exc.text.strip()!r}" if exc.text and exc.text.strip() else ""
+        return f"syntax error at {where}{text} ({exc.msg})"
+    line = next(
+        (frame.lineno for frame in reversed(traceback.extract_tb(exc.__traceback__))
+         if Path(frame.filename) == path),
+        None,
+    )  # fmt: skip
+    at = f" at line {line}" if line else ""
+    return f"{type(exc).__name__}{at}: {exc}"
 
 
 def load_model(name_or_path: str | Path, **options: Any) -> Model:

@@ -10,6 +10,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from click.testing import CliRunner
 
 from symdyn import (
     Model,
@@ -20,6 +21,7 @@ from symdyn import (
     list_models,
     load_model,
 )
+from symdyn.cli import main
 from symdyn.model.registry import builtin_models_dir
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -141,3 +143,34 @@ def test_plain_wheel_ships_the_models_inside_the_package(tmp_path):
     assert Path(out[0]) == site / "symdyn"
     assert out[1] == str(sorted(BUILTIN))
     assert out[2] == "g*m/4"
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("def build(:\n", r"syntax error at line 1, column 11: 'def build\(:' \(invalid syntax\)"),
+        ("import symdyn_no_such_module\n", r"ModuleNotFoundError at line 1: No module named"),
+        ("x = 1\ny = 1 / 0\n", r"ZeroDivisionError at line 2: division by zero"),
+    ],
+    ids=["syntax", "import", "raises"],
+)
+def test_a_broken_model_file_is_a_model_error_naming_file_and_line(tmp_path, text, expected):
+    """The user's file fails while it is executed: a ModelError naming the file and the line,
+    the original exception chained for ``--debug``-style inspection, never a bare traceback."""
+    path = tmp_path / "broken.py"
+    path.write_text(text)
+    with pytest.raises(
+        ModelError, match=rf"cannot load model file .*broken\.py: {expected}"
+    ) as info:
+        load_model(path)
+    assert info.value.__cause__ is not None
+
+
+def test_the_cli_shows_a_broken_model_file_in_one_message(tmp_path):
+    path = tmp_path / "broken.py"
+    path.write_text("def build(:\n")
+    result = CliRunner().invoke(main, ["show", str(path)])
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output
+    assert result.output.count(str(path)) == 1, result.output
+    assert "syntax error at line 1" in result.output
