@@ -18,9 +18,8 @@ import sympy as sp
 from ..errors import InputSpecError, ModelError, NonFiniteError, ParameterError, ShapeError
 from ..model.constraints import check_param_rows
 from ..model.model import Model
-from ..model.params import BoundParams
+from ..model.params import BoundParams, check_param_names
 from ..simulation.inputs import LinearFeedback
-from ..suggest import with_hint
 
 __all__ = ["finite_array", "kernel_bounds", "kernel_inputs", "kernel_params", "kernel_states"]
 
@@ -70,13 +69,7 @@ def kernel_params(model: Model, defaults: np.ndarray, params: Any, N: int) -> np
     if isinstance(params, BoundParams):  # checked by the model that bound it
         params = model.bind(params).array
     if isinstance(params, Mapping):
-        unknown = [k for k in params if k not in model.param_names]
-        if unknown:
-            message = (
-                f"model {model.name!r} has no parameter {', '.join(map(repr, unknown))}; "
-                f"parameters are {', '.join(model.param_names) or 'none'}"
-            )
-            raise ParameterError(with_hint(message, unknown, model.param_names))
+        check_param_names(model, params)
         for name, value in params.items():
             column = np.asarray(value, dtype=float)
             if column.shape not in ((), (N,)):

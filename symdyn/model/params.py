@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import numbers
 import weakref
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
@@ -58,6 +58,18 @@ def _real_number(value: Any, what: str, error: type[Exception]) -> float:
     return out
 
 
+def check_param_names(model: Model, names: Iterable[str]) -> None:
+    """Raise :class:`ParameterError` for a name in ``names`` that is not a parameter of ``model``
+    (with close-match suggestions): the one wording of that error."""
+    unknown = [k for k in names if k not in model.param_names]
+    if unknown:
+        message = (
+            f"model {model.name!r} has no parameter {', '.join(map(repr, unknown))}; "
+            f"parameters are {', '.join(model.param_names) or 'none'}"
+        )
+        raise ParameterError(with_hint(message, unknown, model.param_names))
+
+
 def _validate(model: Model, overrides: Mapping[str, Any] | None) -> dict[str, float]:
     """The model's defaults with ``overrides`` applied, checked: the one parameter check.
 
@@ -69,13 +81,7 @@ def _validate(model: Model, overrides: Mapping[str, Any] | None) -> dict[str, fl
     """
     values = model.defaults
     overrides = dict(overrides or {})
-    unknown = [k for k in overrides if k not in values]
-    if unknown:
-        message = (
-            f"model {model.name!r} has no parameter {', '.join(map(repr, unknown))}; "
-            f"parameters are {', '.join(model.param_names) or 'none'}"
-        )
-        raise ParameterError(with_hint(message, unknown, model.param_names))
+    check_param_names(model, overrides)
     for key, value in overrides.items():
         values[key] = _real_number(value, f"parameter {key!r}", ParameterError)
     for p in model.params:
