@@ -207,15 +207,17 @@ decay  # noqa: B018 (displayed)
 
 # %% [markdown]
 # With $\Delta t = 10\ \mathrm{ms}$, $\lambda\Delta t = -10$: far outside the explicit
-# methods' intervals. `simulate` knows the fastest mode of the Jacobian at the start and
-# stops with a `DivergenceError` that names the limit, instead of returning $10^{95}$.
+# methods' intervals. `simulate` checks the fastest mode of the Jacobian at the start
+# against the method's stability polynomial and refuses the step before running, with an
+# `UnstableStepError` that names the mode and the largest stable $\Delta t$, instead of
+# returning $10^{95}$ (`allow_unstable=True` runs it anyway).
 
 # %%
 for name in ["euler", "rk4"]:
     try:
         symdyn.simulate(decay, {"x": 1.0}, t_final=0.1, dt=0.01, method=name)
-    except symdyn.DivergenceError as exc:
-        print(f"{name}: DivergenceError (stability limit |lambda dt| = {exc.stability_limit:.3f})")
+    except symdyn.errors.UnstableStepError as exc:
+        print(f"{name}: refused (largest stable dt = {exc.dt_max:.4g} s)")
         print(f"  {exc}\n")
 
 implicit = symdyn.simulate(decay, {"x": 1.0}, t_final=0.1, dt=0.01, method="backward-euler")
@@ -227,7 +229,8 @@ print(
 # Just inside the limit ($\Delta t = 1.5$ ms, $R = -0.5$) explicit Euler decays, with a
 # sign flip every step; just outside ($\Delta t = 2.5$ ms, $R = -1.5$) it grows
 # geometrically; backward Euler decays monotonically even at $\Delta t = 10$ ms
-# ($R = 1/11$), although it is only first-order accurate there.
+# ($R = 1/11$), although it is only first-order accurate there. The unstable run needs
+# `allow_unstable=True`.
 
 # %%
 fine = np.linspace(0.0, 0.03, 301)
@@ -239,7 +242,9 @@ runs = [
 fig, ax = plt.subplots(figsize=(7, 4.5))
 ax.semilogy(fine, np.exp(-decay.defaults["k"] * fine), "k-", lw=2, label="exact $e^{-kt}$")
 for name, dt, t_final in runs:
-    traj = symdyn.simulate(decay, {"x": 1.0}, t_final=t_final, dt=dt, method=name)
+    traj = symdyn.simulate(
+        decay, {"x": 1.0}, t_final=t_final, dt=dt, method=name, allow_unstable=True
+    )
     ax.semilogy(traj.t, np.abs(traj.state("x")), "o-", ms=3, label=f"{name}, dt = {dt * 1e3:g} ms")
 ax.set_ylim(1e-16, 1e4)
 ax.set_xlabel("t [s]")

@@ -17,7 +17,9 @@ from .errors import DivergenceError as DivergenceError
 from .errors import EventError as EventError
 from .errors import ExpressionError as ExpressionError
 from .errors import GimbalLockError as GimbalLockError
+from .errors import InfeasiblePointError as InfeasiblePointError
 from .errors import InputSpecError as InputSpecError
+from .errors import IntegratorError as IntegratorError
 from .errors import MissingFunctionError as MissingFunctionError
 from .errors import MissingJacobianError as MissingJacobianError
 from .errors import ModelError as ModelError
@@ -39,6 +41,7 @@ from .errors import UndeclaredNameError as UndeclaredNameError
 from .errors import UndeclaredSymbolError as UndeclaredSymbolError
 from .errors import UnknownMethodError as UnknownMethodError
 from .errors import UnknownModelError as UnknownModelError
+from .errors import UnstableStepError as UnstableStepError
 from .errors import UnsupportedExpressionError as UnsupportedExpressionError
 from .errors import UntranslatableError as UntranslatableError
 from .interop.control import dlqr as dlqr
@@ -62,6 +65,7 @@ from .linear.lti import lti_response_of as lti_response_of
 from .linear.lti import superposition_gap as superposition_gap
 from .linear.trim import Trim as Trim
 from .linear.trim import trim as trim
+from .model.bounds import InputBoundsWarning as InputBoundsWarning
 from .model.constraints import Constraint as Constraint
 from .model.constraints import Singularity as Singularity
 from .model.events import Event as Event
@@ -136,8 +140,9 @@ __all__ = [
     "discretize_linearization", "discretize_symbolic", "DispersionError", "DivergenceError",
     "dlqr", "EquationsOfMotion", "euler_rate_matrix", "Event", "EventError", "expm_numeric",
     "expm_plan", "expm_symbolic", "ExpmBlock", "ExpressionError", "ForceInput", "get_stepper",
-    "GimbalLockError", "Gravity", "inertia_tensor", "Input", "InputSpecError",
-    "integrate_fixed", "LinearDrag", "LinearFeedback", "Linearization", "linearize",
+    "GimbalLockError", "Gravity", "inertia_tensor", "InfeasiblePointError", "Input",
+    "InputBoundsWarning", "InputSpecError", "integrate_fixed", "IntegratorError", "LinearDrag",
+    "LinearFeedback", "Linearization", "linearize",
     "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
     "MissingFunctionError", "MissingJacobianError", "Model", "ModelError",
     "ModelFileNotFoundError", "NewtonError", "NoClosedFormError", "NonEquilibriumWarning",
@@ -149,7 +154,7 @@ __all__ = [
     "steering_to_curvature", "steering_to_turn_rate", "stiffness_hint", "superposition_gap",
     "SymbolicBudgetExceeded", "SymbolicMatrixError", "SymdynError", "TableauError", "Thruster",
     "TIME", "TimeStepError", "to_casadi", "to_nlsys", "to_ss", "total_wrench", "Trajectory",
-    "TrajectoryFileError", "transport_theorem", "Trim", "trim", "TrimError",
+    "TrajectoryFileError", "transport_theorem", "Trim", "trim", "TrimError", "UnstableStepError",
     "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredNameError",
     "UndeclaredSymbolError", "UnknownMethodError", "UnknownModelError",
     "UnsupportedExpressionError", "UntranslatableError", "Wrench", "__version__",

@@ -27,12 +27,24 @@ import sympy as sp
 
 from .errors import NonFiniteError, NonFiniteTimeStepError, TimeStepError
 
-__all__ = ["count", "finite_real", "positive_real", "symbolic_time_step", "time_step"]
+__all__ = [
+    "count",
+    "finite_entries",
+    "finite_expression",
+    "finite_real",
+    "point_text",
+    "positive_real",
+    "symbolic_time_step",
+    "time_step",
+]
 
 #: ``error=`` takes an exception class, or any callable that makes one from a message.
 ErrorFactory = Callable[[str], Exception]
 
 _NON_FINITE = (sp.nan, sp.zoo, sp.oo, -sp.oo)
+
+#: At most this many non-finite entries are listed by :func:`finite_entries`.
+_SHOWN = 8
 
 
 def _as_float(value: Any) -> float | None:
@@ -251,6 +263,56 @@ def symbolic_time_step(dt: Any, *, name: str = "dt") -> sp.Expr:
     return value
 
 
+def finite_expression(value: Any, name: str, *, type_error: ErrorFactory) -> sp.Expr:
+    """A scalar that may be symbolic (a time ``t``), as a sympy expression: not NaN or infinite.
+
+    Numbers and sympy expressions are accepted (strings and ``bool`` are not: they are read
+    strictly), unless they hold NaN or infinity or are known not to be real.
+
+    Parameters
+    ----------
+    value : object
+    name : str
+        How the message names it.
+    type_error : exception class
+        Raised for a value that is not a real scalar expression.
+
+    Returns
+    -------
+    sympy.Expr
+
+    Raises
+    ------
+    NonFiniteError
+        The value holds NaN or infinity.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> finite_expression(sp.Symbol("t") + 1, "t", type_error=TypeError)
+    t + 1
+    >>> finite_expression("0.1", "t", type_error=TypeError)
+    Traceback (most recent call last):
+    ...
+    TypeError: t must be a real number or a sympy expression, got '0.1'
+    """
+    if isinstance(value, bool | np.bool_ | str):
+        raise type_error(f"{name} must be a real number or a sympy expression, got {value!r}")
+    try:
+        expr = sp.sympify(value, strict=True)
+    except sp.SympifyError:
+        raise type_error(
+            f"{name} must be a real number or a sympy expression, got {value!r}"
+        ) from None
+    if not isinstance(expr, sp.Expr) or isinstance(expr, sp.MatrixBase | sp.MatrixExpr):
+        raise type_error(f"{name} must be a scalar expression, got {value!r}")
+    if expr.has(*_NON_FINITE):
+        raise NonFiniteError(f"{name} must be finite, got {expr}")
+    if expr.is_extended_real is False:
+        raise type_error(f"{name} must be real, got {expr}")
+    return expr
+
+
 def count(value: Any, name: str, *, error: ErrorFactory, minimum: int | None = 1) -> int:
     """``value`` as an ``int`` >= ``minimum``.
 
@@ -290,3 +352,90 @@ def count(value: Any, name: str, *, error: ErrorFactory, minimum: int | None = 1
     ):
         raise error(f"{name} must be an integer{bound}, got {value!r}")
     return int(value)
+
+
+def _is_finite_entry(value: Any) -> bool:
+    if isinstance(value, sp.Basic):
+        return not value.has(*_NON_FINITE)
+    try:
+        return bool(np.isfinite(complex(value)))
+    except (TypeError, ValueError):
+        return True  # not a number: not this check's business
+
+
+def finite_entries(
+    values: Any,
+    labels: Any,
+    what: str,
+    *,
+    at: str,
+    hint: str = "",
+    error: ErrorFactory = NonFiniteError,
+) -> None:
+    """Refuse a result that holds NaN or infinity, naming the entries and the point.
+
+    The one check of computed values (a right-hand side ``f``, a Jacobian, an exponential,
+    a symbolic result at numbers): a non-finite result at a requested point is an error, never
+    a printed ``inf``.
+
+    Parameters
+    ----------
+    values : sequence
+        Floats, numpy scalars or sympy expressions (``zoo``, ``nan``, ``oo`` count as
+        non-finite), flat.
+    labels : sequence of str
+        One name per entry, e.g. ``"d(x)/dt"`` or ``"A[vx, theta]"``.
+    what : str
+        What was computed, for the message (``"model 'inv': f"``).
+    at : str
+        The point, for the message (``"x = 0, t = 0"``, see :func:`point_text`).
+    hint : str
+        What to do instead, appended to the message.
+    error : exception class, default NonFiniteError
+
+    Raises
+    ------
+    NonFiniteError
+        (or ``error``) listing up to 8 of the non-finite entries.
+
+    Examples
+    --------
+    >>> finite_entries([1.0, 2.0], ["a", "b"], "f", at="x = 0")
+    >>> finite_entries([1.0, float("inf")], ["a", "b"], "f", at="x = 0")
+    Traceback (most recent call last):
+    ...
+    symdyn.errors.NonFiniteError: f is not finite at x = 0: b = inf
+    """
+    bad = [(label, value) for label, value in zip(labels, values) if not _is_finite_entry(value)]
+    if not bad:
+        return
+    shown = ", ".join(f"{label} = {value}" for label, value in bad[:_SHOWN])
+    if len(bad) > _SHOWN:
+        shown += f" and {len(bad) - _SHOWN} more"
+    raise error(f"{what} is not finite at {at}: {shown}" + (f"; {hint}" if hint else ""))
+
+
+def point_text(names: Any, values: Any) -> str:
+    """``"x = 0, v = 1.5"``: names and values of a point.
+
+    Numbers to 6 significant digits, exact sympy values (``pi/2``, ``g*m/4``) as sympy
+    prints them.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> point_text(["x", "theta"], [0.0, 1.5707963267948966])
+    'x = 0, theta = 1.5708'
+    >>> point_text(["theta"], [sp.pi / 2])
+    'theta = pi/2'
+    >>> point_text([], [])
+    'no values'
+    """
+    parts = []
+    for name, value in zip(names, values):
+        # exact values as sympy prints them, unless they are a float's exact rational
+        exact = isinstance(value, sp.Basic) and not isinstance(value, sp.Float)
+        exact = exact and not (isinstance(value, sp.Rational) and value.q > 1000)
+        number = None if exact else _as_float(value)
+        parts.append(f"{name} = {value}" if number is None else f"{name} = {number:.6g}")
+    return ", ".join(parts) or "no values"

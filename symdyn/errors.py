@@ -29,7 +29,9 @@ __all__ = [
     "BudgetError",
     "TimeStepError",
     "NonFiniteTimeStepError",
+    "UnstableStepError",
     "TrimError",
+    "InfeasiblePointError",
     "TableauError",
     "MissingJacobianError",
     "NewtonError",
@@ -39,6 +41,7 @@ __all__ = [
     "InputSpecError",
     "TrajectoryFileError",
     "OutputError",
+    "IntegratorError",
     "UntranslatableError",
     "UnsupportedExpressionError",
     "BatchError",
@@ -46,6 +49,9 @@ __all__ = [
     "EventError",
     "DispersionError",
     "CampaignError",
+    "CampaignDataError",
+    "CampaignLockedError",
+    "CampaignWriteError",
     "CampaignInterrupted",
 ]
 
@@ -95,17 +101,27 @@ class ModelFileNotFoundError(UnknownModelError, FileNotFoundError):
     """A model path (it has a path separator or ends in ``.py``) names no file.
 
     Both an :class:`UnknownModelError` (what callers of :func:`symdyn.load_model` catch) and a
-    ``FileNotFoundError`` with ``filename`` set.
+    ``FileNotFoundError`` with ``filename`` set. ``nearby`` (the ``.py`` files in the folder
+    of ``path``, spelled as ``path`` is) gives the suggestion ``did you mean ...?``.
     """
 
-    def __init__(self, path: str, available: tuple[str, ...], *, is_dir: bool = False) -> None:
+    def __init__(
+        self,
+        path: str,
+        available: tuple[str, ...],
+        *,
+        is_dir: bool = False,
+        nearby: tuple[str, ...] = (),
+    ) -> None:
         self.name = path
         self.available = available
         detail = " (it is a directory)" if is_dir else ""
+        hint = did_you_mean(path, nearby)  # nearby: the model files beside the path given
+        hint = f"{hint} " if hint else ""
         SymdynError.__init__(
             self,
-            f"no such model file: {path}{detail}; give the path of an existing .py file that "
-            "defines build(), or the name of a built-in model (a name with a path separator "
+            f"no such model file: {path}{detail}; {hint}give the path of an existing .py file "
+            "that defines build(), or the name of a built-in model (a name with a path separator "
             f"or ending in .py is read as a path); built-in models are: {', '.join(available)}",
         )
         self.errno, self.strerror, self.filename = errno.ENOENT, "no such model file", path
@@ -147,8 +163,37 @@ class NonFiniteTimeStepError(TimeStepError, NonFiniteError):
     """A time step is NaN or infinite; ``except`` either parent class catches it."""
 
 
+class UnstableStepError(TimeStepError):
+    """An explicit fixed-step run was refused: ``dt`` is outside the method's stability region.
+
+    Raised before any step, from the linearisation at the start point (or, for a campaign,
+    along its nominal trajectory); ``allow_unstable=True`` (``--allow-unstable``) runs anyway.
+    ``method``, ``dt``, ``dt_max`` (the largest stable step for the offending mode, 0.0 if no
+    step is stable) and ``eigenvalue`` (that mode) say why.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        method: str | None = None,
+        dt: float | None = None,
+        dt_max: float | None = None,
+        eigenvalue: complex | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.method = method
+        self.dt = dt
+        self.dt_max = dt_max
+        self.eigenvalue = eigenvalue
+
+
 class TrimError(SymdynError, ValueError):
     """No trim exists, or it would violate the input bounds."""
+
+
+class InfeasiblePointError(TrimError):
+    """A named operating point needs inputs outside the model's bounds at these parameters."""
 
 
 class TableauError(SymdynError, ValueError):
@@ -215,6 +260,10 @@ class OutputError(SymdynError, OSError):
         return str(self.args[0]) if len(self.args) == 1 else super().__str__()
 
 
+class IntegratorError(SymdynError, RuntimeError):
+    """A CasADi integrator failed (its message kept); e.g. cvodes past a singularity."""
+
+
 class UntranslatableError(SymdynError, TypeError):
     """A sympy expression holds a function or object that has no exact CasADi counterpart."""
 
@@ -243,8 +292,31 @@ class CampaignError(SymdynError, ValueError):
     """A Monte-Carlo campaign cannot run or be read: its output folder, manifest or settings."""
 
 
+class CampaignDataError(CampaignError):
+    """A campaign folder's data are damaged: a chunk file (truncated, empty, altered, not a
+    zip, a copy of another chunk, wrong rows) or a manifest edited by hand.
+
+    ``path`` names the file; ``symdyn montecarlo run ... --resume`` recomputes a damaged chunk.
+    """
+
+    def __init__(self, message: str, path: str | None = None) -> None:
+        super().__init__(message)
+        self.path = path
+
+
+class CampaignLockedError(CampaignError):
+    """Another live process is writing the campaign folder (its lock file names it)."""
+
+
+class CampaignWriteError(OutputError):
+    """Writing a campaign's chunk failed mid-run (disk full, read-only folder, ...).
+
+    The finished chunks are kept; ``--resume`` continues once the cause is removed.
+    """
+
+
 class CampaignInterrupted(KeyboardInterrupt):
-    """A campaign was interrupted (Ctrl-C) after writing its finished chunks.
+    """A campaign was interrupted (Ctrl-C or SIGTERM) after writing its finished chunks.
 
     A ``KeyboardInterrupt``, so that it stops a program as Ctrl-C does.
 
@@ -252,9 +324,13 @@ class CampaignInterrupted(KeyboardInterrupt):
     ----------
     done, total : int
         Chunks on disk, and chunks of the campaign.
+    signum : int
+        The signal that stopped it: 2 (SIGINT, Ctrl-C) or 15 (SIGTERM); the CLI exits with
+        128 + signum (130 or 143).
     """
 
-    def __init__(self, message: str, done: int, total: int) -> None:
+    def __init__(self, message: str, done: int, total: int, signum: int = 2) -> None:
         super().__init__(message)
         self.done = done
         self.total = total
+        self.signum = signum

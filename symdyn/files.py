@@ -230,7 +230,7 @@ def _stage(target: Path, content: Content) -> str:
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
     except OSError as exc:
-        raise type(exc)(exc.errno, f"cannot write in {str(folder)!r}", str(target)) from exc
+        raise _named(exc, f"cannot write in {str(folder)!r}", target) from exc
     try:
         with os.fdopen(fd, "wb") as fh:
             if isinstance(content, bytes):
@@ -240,11 +240,22 @@ def _stage(target: Path, content: Content) -> str:
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, new_file_mode(target))
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename is None:  # a full disk names no file
+            raise _named(exc, f"cannot write {target}", target) from exc
         raise
     return tmp
+
+
+def _named(exc: OSError, what: str, target: Path) -> OSError:
+    """``exc`` again, its message ``what: <reason>`` and its ``filename`` ``target``."""
+    reason = exc.strerror or str(exc)
+    try:
+        return type(exc)(exc.errno, f"{what}: {reason}", str(target))
+    except TypeError:  # an OSError subclass with another signature
+        return OSError(exc.errno, f"{what}: {reason}", str(target))
 
 
 def atomic_write_all(
@@ -275,7 +286,10 @@ def atomic_write_all(
             target = Path(path)
             staged.append((_stage(target, content), target))
         for tmp, target in staged:
-            os.replace(tmp, target)
+            try:
+                os.replace(tmp, target)
+            except OSError as exc:
+                raise _named(exc, f"cannot write {target}", target) from exc
     finally:
         for tmp, _ in staged:
             with contextlib.suppress(FileNotFoundError):

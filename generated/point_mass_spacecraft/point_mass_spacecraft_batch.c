@@ -15,13 +15,14 @@
 //
 // Inputs (u_mode): zero; a table u_table[k] held over step k, for all stages of the step
 // (a sampled-data zero-order hold); or linear feedback u0 - K (x - x_ref) on the state of
-// every stage (the continuous closed loop). Either is clipped to [u_lower, u_upper].
+// every stage (the continuous closed loop). Either is clipped to [u_lower, u_upper]; a
+// trajectory whose input was clipped at any stage is flagged (flags bit 4, CLIPPED).
 //
 // Non-finite states: after each step the new state of each trajectory is checked; if any
-// component is NaN or infinite the trajectory is flagged, its state becomes NaN in every
-// component and stays so (its later samples, final state and extremes are NaN), so it cannot
-// be averaged silently. The other trajectories are unaffected. The model's singularities
-// (gimbal lock) are not checked here: only non-finite states.
+// component is NaN or infinite the trajectory is flagged (bit 1, DIVERGED), its state becomes
+// NaN in every component and stays so (its later samples, final state and extremes are NaN),
+// so it cannot be averaged silently. The other trajectories are unaffected.
+// Singularities: the model declares none (flags bit 2, SINGULAR, is never set).
 //
 // Build: see symdyn.codegen.targets.batch_c (strict: IEEE, scalar, one thread; fast: OpenMP,
 // -fno-math-errno, vector sin/cos from glibc's libmvec with -DSYMDYN_BATCH_VECTOR_MATH).
@@ -114,10 +115,17 @@ static inline double clip(double u, double lower, double upper)
     return u > upper ? upper : u;
 }
 
-/* u = u0 - K (x - x_ref), clipped, for the trajectories of a block. */
+/* Whether clip() changes u (NaN: no). */
+static inline unsigned char outside(double u, double lower, double upper)
+{
+    return (unsigned char)((u < lower) | (u > upper));
+}
+
+/* u = u0 - K (x - x_ref), clipped (and `clipped` set where it was), for a block. */
 static inline void feedback_block(const struct batch *a, double (*restrict x)[BLOCK],
                                   double (*restrict u0)[BLOCK], double (*restrict K)[BLOCK],
-                                  double (*restrict x_ref)[BLOCK], double (*restrict u)[BLOCK])
+                                  double (*restrict x_ref)[BLOCK], double (*restrict u)[BLOCK],
+                                  unsigned char *restrict clipped)
 {
     for (int j = 0; j < NU; ++j) {
         const double lower = a->lower[j], upper = a->upper[j];
@@ -126,19 +134,24 @@ static inline void feedback_block(const struct batch *a, double (*restrict x)[BL
             double dot = 0.0;
             for (int l = 0; l < NX; ++l)
                 dot += K[j * NX + l][i] * (x[l][i] - x_ref[l][i]);
-            u[j][i] = clip(u0[j][i] - dot, lower, upper);
+            const double raw = u0[j][i] - dot;
+            clipped[i] |= outside(raw, lower, upper);
+            u[j][i] = clip(raw, lower, upper);
         }
     }
 }
 
-/* u = u_table[k], clipped, for the trajectories of a block. */
+/* u = u_table[k], clipped (and `clipped` set where it was), for the trajectories of a block. */
 static void table_block(const struct batch *a, int64_t k, const int64_t *restrict lane,
-                        double (*restrict u)[BLOCK])
+                        double (*restrict u)[BLOCK], unsigned char *restrict clipped)
 {
     for (int j = 0; j < NU; ++j) {
         const double *row = a->u_table + (j * a->n_steps + k) * (a->shared ? 1 : a->N);
-        for (int i = 0; i < BLOCK; ++i)
-            u[j][i] = clip(row[a->shared ? 0 : lane[i]], a->lower[j], a->upper[j]);
+        for (int i = 0; i < BLOCK; ++i) {
+            const double raw = row[a->shared ? 0 : lane[i]];
+            clipped[i] |= outside(raw, a->lower[j], a->upper[j]);
+            u[j][i] = clip(raw, a->lower[j], a->upper[j]);
+        }
     }
 }
 
@@ -174,9 +187,11 @@ static void advance_block(const struct batch *a, int64_t b)
     double u[NU > 0 ? NU : 1][BLOCK], p[NP > 0 ? NP : 1][BLOCK], q[NQ > 0 ? NQ : 1][BLOCK];
     double u0[NU > 0 ? NU : 1][BLOCK], K[NU > 0 ? NU * NX : 1][BLOCK], x_ref[NX][BLOCK];
     double x_min[NX][BLOCK], x_max[NX][BLOCK];
-    unsigned char live[BLOCK];
-    for (int i = 0; i < BLOCK; ++i)
+    unsigned char live[BLOCK], singular[BLOCK], clipped[BLOCK];
+    for (int i = 0; i < BLOCK; ++i) {
         live[i] = 1;
+        singular[i] = clipped[i] = 0;
+    }
     load_block(a->x, NX, a->N, 0, lane, x);
     if (NP > 0)
         load_block(a->p, NP, a->N, 0, lane, p);
@@ -187,8 +202,10 @@ static void advance_block(const struct batch *a, int64_t b)
         load_block(a->x_ref, NX, a->N, a->shared, lane, x_ref);
     } else {
         for (int j = 0; j < NU; ++j)
-            for (int i = 0; i < BLOCK; ++i)
+            for (int i = 0; i < BLOCK; ++i) {
+                clipped[i] |= outside(0.0, a->lower[j], a->upper[j]);
                 u[j][i] = clip(0.0, a->lower[j], a->upper[j]);
+            }
     }
     if (a->x_min || a->x_max)
         for (int j = 0; j < NX; ++j)
@@ -201,10 +218,10 @@ static void advance_block(const struct batch *a, int64_t b)
     for (int64_t step = 0; step < a->n_steps; ++step) {
         const double t = (double)step * dt;
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
-            table_block(a, step, lane, u);
+            table_block(a, step, lane, u, clipped);
         /* stage 1: the state x at t + 0.0 dt */
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
-            feedback_block(a, x, u0, K, x_ref, u);
+            feedback_block(a, x, u0, K, x_ref, u, clipped);
         rhs_block(t + 0.0 * dt, x, u, p, q, k);
         for (int j = 0; j < NX; ++j) {
             const double h = 0.5 * dt;
@@ -216,7 +233,7 @@ static void advance_block(const struct batch *a, int64_t b)
         }
         /* stage 2: the state xs at t + 0.5 dt */
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
-            feedback_block(a, xs, u0, K, x_ref, u);
+            feedback_block(a, xs, u0, K, x_ref, u, clipped);
         rhs_block(t + 0.5 * dt, xs, u, p, q, k);
         for (int j = 0; j < NX; ++j) {
             const double h = 0.5 * dt;
@@ -228,7 +245,7 @@ static void advance_block(const struct batch *a, int64_t b)
         }
         /* stage 3: the state xs at t + 0.5 dt */
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
-            feedback_block(a, xs, u0, K, x_ref, u);
+            feedback_block(a, xs, u0, K, x_ref, u, clipped);
         rhs_block(t + 0.5 * dt, xs, u, p, q, k);
         for (int j = 0; j < NX; ++j) {
             const double h = 1.0 * dt;
@@ -240,7 +257,7 @@ static void advance_block(const struct batch *a, int64_t b)
         }
         /* stage 4: the state xs at t + 1.0 dt */
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
-            feedback_block(a, xs, u0, K, x_ref, u);
+            feedback_block(a, xs, u0, K, x_ref, u, clipped);
         rhs_block(t + 1.0 * dt, xs, u, p, q, k);
         for (int j = 0; j < NX; ++j) {
             SYMDYN_SIMD
@@ -282,7 +299,9 @@ static void advance_block(const struct batch *a, int64_t b)
 
     store_block(x, NX, a->N, len, a->x + i0);
     for (int i = 0; i < len; ++i)
-        a->flags[i0 + i] = (uint8_t)(live[i] ? 0 : 1);
+        a->flags[i0 + i] = (uint8_t)((live[i] ? 0 : singular[i] ? SYMDYN_BATCH_SINGULAR
+                                                              : SYMDYN_BATCH_DIVERGED) |
+                                     (clipped[i] ? SYMDYN_BATCH_CLIPPED : 0));
     if (a->x_min || a->x_max) {
         for (int j = 0; j < NX; ++j)
             for (int i = 0; i < BLOCK; ++i)

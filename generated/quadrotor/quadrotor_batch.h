@@ -33,6 +33,16 @@ extern "C" {
 #define SYMDYN_BATCH_EINVAL (-1)
 #endif
 
+#ifndef SYMDYN_BATCH_FLAGS
+#define SYMDYN_BATCH_FLAGS
+/* Bits of flags[i]: the state became non-finite (then frozen at NaN). */
+#define SYMDYN_BATCH_DIVERGED 1
+/* It reached one of the model's declared singularities (then frozen at NaN; not DIVERGED). */
+#define SYMDYN_BATCH_SINGULAR 2
+/* Its input was clipped to [u_lower, u_upper] at some stage. */
+#define SYMDYN_BATCH_CLIPPED 4
+#endif
+
 /* Advance N trajectories n_steps steps of dt; returns 0, or SYMDYN_BATCH_EINVAL.
  *
  * x        n x N, in: x0, out: the final states (NaN for a flagged trajectory)
@@ -43,7 +53,8 @@ extern "C" {
  * u_lower, u_upper  m each (-INFINITY/INFINITY where unbounded), or NULL: no bounds
  * samples  NULL, or n x (n_steps / out_stride + 1) x N: x at steps 0, s, 2s, ... (s = out_stride)
  * x_min, x_max  NULL, or n x N each: running extremes over steps 0..n_steps
- * flags    N: 0 finite throughout, 1 became non-finite (then frozen at NaN)
+ * flags    N: 0, or SYMDYN_BATCH_DIVERGED or SYMDYN_BATCH_SINGULAR (then frozen at NaN),
+ *          or-ed with SYMDYN_BATCH_CLIPPED
  * n_threads  OpenMP threads (ignored by a build without OpenMP)
  */
 int quadrotor_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const double *p,

@@ -1,26 +1,37 @@
-"""Options and error handling shared by the ``symdyn`` commands (no maths here)."""
+"""Options and error handling shared by the ``symdyn`` commands (no maths here).
+
+The output options and their checks live in :mod:`symdyn.cli._paths`, the error boundary
+(and :func:`usage_errors`) in :mod:`symdyn.cli._boundary`; both are re-exported here.
+"""
 
 from __future__ import annotations
 
 import functools
 import json
 import math
-import warnings
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
-from pathlib import Path
+from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 import click
 from click.core import ParameterSource
 
-from ..errors import OutputError, SymdynError, UnknownModelError
-from ..files import writable_file, writable_folder
+from ..errors import SymdynError, UnknownModelError
 from ..linear.linearize import Linearization, linearize, linearize_symbolic
 from ..model.model import Model
 from ..model.operating_point import resolve_point
 from ..model.registry import load_model
 from ..suggest import with_hint
+from ._boundary import debugging, usage_errors
+from ._paths import (
+    FIGURE_SUFFIXES,
+    figure_file,
+    figure_suffix,
+    force_option,
+    out_option,
+    output_file,
+    output_folder,
+    plot_option,
+)
 from ._vocabulary import (
     FORMATS,
     VOCABULARY,
@@ -127,37 +138,6 @@ parse_options = key_values(_json_or_word)
 
 parse_numbers = key_values(_finite_number)
 """``NAME=VALUE`` pairs with finite numeric values (a click callback)."""
-
-
-def output_folder(
-    path: Path, *, create: bool = False, writable: bool = True, hint: str = "'--out'"
-) -> Path:
-    """:func:`symdyn.files.writable_folder` for an option: its refusal is a usage error (exit 2).
-
-    ``writable=False`` asks only that the folder exist (``generate --check`` reads it).
-    """
-    try:
-        return writable_folder(path, create=create, check_access=writable)
-    except OutputError as exc:
-        raise click.BadParameter(str(exc), param_hint=hint) from None
-
-
-def output_file(path: Path, *, create: bool = False, hint: str | None = None) -> Path:
-    """:func:`symdyn.files.writable_file` for an option: its refusal is a usage error (exit 2).
-
-    ``create=True`` first creates the file's folder when it is missing (the ``--out`` rule,
-    that of every output file: ``--out`` and ``--plot``). A folder in the way, a file where
-    the folder should be, or a folder without write permission is refused before any work.
-    """
-    if create and not path.is_dir():
-        try:
-            writable_folder(path.parent, create=True, check_access=False)
-        except OutputError as exc:
-            raise click.BadParameter(f"cannot write {path}: {exc}", param_hint=hint) from None
-    try:
-        return writable_file(path)
-    except OutputError as exc:
-        raise click.BadParameter(str(exc), param_hint=hint) from None
 
 
 def _expression_text(text: str) -> str:
@@ -278,14 +258,6 @@ def format_option(
                         help=flag_help("--format", extra))  # fmt: skip
 
 
-def out_option(dest: str = "out", *, required: bool = False, extra: str = "") -> Callable[..., Any]:
-    """``--out PATH``: created when missing (check it with :func:`output_folder` with
-    ``create=True``, or :func:`output_file` with ``create=True``)."""
-    return click.option("--out", dest, metavar="PATH", required=required,
-                        type=click.Path(readable=False, path_type=Path),
-                        help=flag_help("--out", extra))  # fmt: skip
-
-
 def dt_option(
     dest: str = "dt",
     *,
@@ -354,49 +326,6 @@ def deprecated_list(old: str, new: str, dest: str, choices: Sequence[str]) -> Ca
     return decorate
 
 
-def plot_option(dest: str = "plot", *, check: bool = False, extra: str = "") -> Callable[..., Any]:
-    """``--plot PATH``: a figure file, checked by :func:`figure_file` (which creates its folder
-    when missing, the ``--out`` rule): by the command, or with ``check`` as it is parsed."""
-
-    def checked(ctx: click.Context, param: click.Parameter, value: Path | None) -> Path | None:
-        figure_file(value, hint=f"'{param.opts[-1]}'")
-        return value
-
-    return click.option("--plot", dest, metavar="PATH", default=None,
-                        type=click.Path(readable=False, path_type=Path),
-                        callback=checked if check else None,
-                        help=flag_help("--plot", extra))  # fmt: skip
-
-
-#: The figure formats of ``--plot`` (matplotlib writes them all without extra packages).
-FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
-
-
-def figure_suffix(path: Path | None, hint: str = "'--plot'") -> None:
-    """Refuse a figure path whose extension is not one of :data:`FIGURE_SUFFIXES` (exit 2);
-    nothing is written or created (check it before the work, :func:`figure_file` after)."""
-    if path is not None and path.suffix.lower() not in FIGURE_SUFFIXES:
-        raise click.BadParameter(
-            f"{path}: a figure must end in {', '.join(FIGURE_SUFFIXES[:-1])} or "
-            f"{FIGURE_SUFFIXES[-1]}",
-            param_hint=hint,
-        )
-
-
-def figure_file(path: Path | None, hint: str = "'--plot'") -> None:
-    """Check a figure path: its extension (:func:`figure_suffix`), then :func:`output_file`
-    with ``create=True`` (a missing folder is created; a folder in the way, a file where the
-    folder should be, or an unwritable folder is a usage error)."""
-    if path is not None:
-        figure_suffix(path, hint)
-        output_file(path, create=True, hint=hint)
-
-
-def force_option(extra: str = "") -> Callable[..., Any]:
-    """``--force``: replace symdyn's own outputs, never anything else."""
-    return click.option("--force", is_flag=True, help=flag_help("--force", extra))
-
-
 def with_options(*decorators: Callable[..., Any]) -> Callable[..., Any]:
     """Apply click options in the order they are listed (as they show in --help)."""
 
@@ -458,24 +387,12 @@ def load(model_name: str, options: dict[str, Any]) -> Model:
     """Build a model, turning symdyn's errors into usage errors (exit code 2)."""
     try:
         return load_model(model_name, **options)
-    except UnknownModelError as exc:
-        raise click.BadParameter(str(exc), param_hint="MODEL") from None
     except (SymdynError, ValueError, TypeError) as exc:
+        if debugging():  # symdyn --debug: the traceback, not the message
+            raise
+        if isinstance(exc, UnknownModelError):
+            raise click.BadParameter(str(exc), param_hint="MODEL") from None
         message = str(exc)  # a model file's own error already names the file
         if model_name not in message:
             message = f"cannot build {model_name!r}: {message}"
         raise click.UsageError(message) from None
-
-
-@contextmanager
-def usage_errors() -> Iterator[None]:
-    """Report symdyn's input errors as usage errors (exit 2) and warnings on stderr."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            yield
-        except (SymdynError, ValueError) as exc:
-            raise click.UsageError(str(exc)) from None
-        finally:
-            for w in caught:
-                click.echo(f"warning: {w.message}", err=True)

@@ -73,7 +73,9 @@ VOCABULARY: tuple[Flag, ...] = (
          "Where a figure is written, a .png, .pdf or .svg file; its folder is created when "
          "missing (as --out's)."),
     Flag(("--force",), None,
-         "Replace symdyn's own earlier outputs in --out; never any other file."),
+         "Replace an existing output: without it an existing output file is refused; in an "
+         "output folder (generate, pipeline, montecarlo run) only what symdyn wrote there, "
+         "never another file."),
 )  # fmt: skip
 """What each shared flag means, in every command (``symdyn --help``, the README's table)."""
 

@@ -9,9 +9,8 @@ from typing import Any
 
 import click
 
-from ..codegen import TARGETS, OutputError, check, generate, get_target
+from ..codegen import TARGETS, check, generate, get_target
 from ..model.model import Model
-from ..model.params import BoundParams
 from ..model.registry import list_models
 from ._common import (
     Choice,
@@ -46,15 +45,6 @@ def _repeat(flag: str, pairs: dict[str, Any]) -> list[str]:
         text = value if isinstance(value, str) else json.dumps(value)
         out += [flag, f"{key}={text}"]
     return out
-
-
-def _write(model: Model, target: str, folder: Path, params: BoundParams, force: bool) -> list[Path]:
-    try:
-        return generate(model, target, folder, params=params, force=force)
-    except OutputError:
-        raise  # a usage error (missing folder, files without --force): exit 2
-    except OSError as exc:  # the disk, not the user: exit 1; the writes left nothing behind
-        raise click.ClickException(f"cannot write into {folder}: {exc}") from None
 
 
 def _jobs(
@@ -142,7 +132,9 @@ def generate_command(
                 continue
             if all_models:
                 folder = output_folder(out_dir / model.name, create=True)
-            for path in _write(model, targets[0], folder, bound, force):
+            # a refusal (files without --force) is a usage error, exit 2; a failed write (a
+            # full disk) exit 1 with its path (the error boundary); the writes are atomic
+            for path in generate(model, targets[0], folder, params=bound, force=force):
                 click.echo(str(path))
     if not check_only:
         return

@@ -1,4 +1,12 @@
-"""``symdyn montecarlo run|report``: dispersion campaigns from the command line (no maths here)."""
+"""``symdyn montecarlo run|report``: dispersion campaigns from the command line (no maths here).
+
+Exit codes (also in each command's help): 0 done; 2 a usage error (bad options, a folder that
+is not a campaign, another live writer holding the folder's lock, a chunk size too large for
+the memory); 1 a chunk that could not be written mid-run (disk full, read-only folder: the
+finished chunks are kept, ``--resume`` continues) or a damaged campaign file named by
+``report`` (``--resume`` recomputes a damaged chunk); 130 after Ctrl-C (SIGINT) and 143 after
+SIGTERM, the finished chunks kept, with the resume hint.
+"""
 
 from __future__ import annotations
 
@@ -8,10 +16,12 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from ..errors import CampaignInterrupted, SymdynError
+from ..errors import CampaignDataError, CampaignInterrupted, CampaignWriteError, SymdynError
+from ._boundary import CommandError
 from ._common import (
     Choice,
     build_option,
+    figure_file,
     force_option,
     format_option,
     load,
@@ -27,13 +37,24 @@ if TYPE_CHECKING:
 
 __all__ = ["montecarlo"]
 
+_RUN_EXITS = """\b
+Exit codes: 0 done; 2 usage (bad options, a folder that is not this campaign, another live
+writer holding its lock, a chunk too large for the memory); 1 a chunk that could not be
+written (disk full, read-only folder: finished chunks kept, --resume continues); 130 Ctrl-C,
+143 SIGTERM (finished chunks kept; --resume continues)."""
+
+_REPORT_EXITS = """\b
+Exit codes: 0 done; 2 usage (not a campaign, unknown columns, an unfinished campaign without
+--partial); 1 a damaged file (named; `montecarlo run ... --resume` recomputes a damaged chunk)
+or a figure that could not be drawn. The status table is printed first, whatever else fails."""
+
 
 @click.group("montecarlo")
 def montecarlo() -> None:
     """Monte-Carlo dispersion campaigns: run them, report on them."""
 
 
-@montecarlo.command("run")
+@montecarlo.command("run", epilog=_RUN_EXITS)
 @click.argument("model_name", metavar="MODEL")
 @click.option(
     "--spec",
@@ -81,18 +102,27 @@ def montecarlo() -> None:
     default=None,
     help="Show a progress bar (default: on a terminal only).",
 )
+@click.option(
+    "--allow-unstable",
+    "allow_unstable",
+    is_flag=True,
+    help="Run even if the spec's dt is outside RK4's stability region along the nominal "
+    "trajectory (refused by default, with the largest stable dt).",
+)
 @build_option()
 def run_command(
     model_name: str, spec_path: Path, n: int, out: Path, chunk: int | None, workers: int,
     scheduler: str | None, backend: str, resume: bool, force: bool, progress: bool | None,
-    options: dict[str, Any],
+    allow_unstable: bool, options: dict[str, Any],
 ) -> None:  # fmt: skip
     """Run N samples of the dispersion SPEC of MODEL into the folder --out (created).
 
     Samples are reproducible one by one (the spec's seed): the result does not depend on
-    --chunk, --workers or --scheduler, and an interrupted run (Ctrl-C) finishes with --resume
-    to the same bits. --force deletes only a symdyn campaign (a folder with symdyn's
-    manifest.json): run_campaign refuses any other folder that is not empty.
+    --chunk, --workers or --scheduler, and an interrupted run (Ctrl-C, SIGTERM) finishes
+    with --resume to the same bits; --resume also verifies the chunks on disk and recomputes
+    damaged ones. --force deletes only a symdyn campaign (a folder with symdyn's
+    manifest.json): run_campaign refuses any other folder that is not empty. One writer at a
+    time: a folder another live run is writing (its writer.lock) is refused.
     """
     from ..montecarlo import dask_executor, load_spec, run_campaign
 
@@ -107,11 +137,13 @@ def run_command(
                 result = run_campaign(
                     model, spec, n, out, chunk=chunk, workers=1 if scheduler else workers,
                     executor=executor, backend=backend, resume=resume, force=force,  # type: ignore[arg-type]
-                    progress=progress,
+                    progress=progress, allow_unstable=allow_unstable,
                 )  # fmt: skip
         except CampaignInterrupted as exc:
             click.echo(f"{exc}", err=True)
-            raise SystemExit(130) from None
+            raise SystemExit(128 + exc.signum) from None  # as a shell reports the signal
+        except CampaignWriteError as exc:  # the system's refusal mid-run: not a usage error
+            raise CommandError(str(exc)) from None
     click.echo(f"backend: {result.backend} ({result.backend_description})")
 
     def chunks(k: int) -> str:
@@ -124,7 +156,7 @@ def run_command(
     )
 
 
-@montecarlo.command("report")
+@montecarlo.command("report", epilog=_REPORT_EXITS)
 @click.argument("out", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
 @format_option("text", "json")
 @click.option(
@@ -142,9 +174,10 @@ def run_command(
     help="Statistics per value of a discrete column (e.g. inputs.sigma).",
 )
 @click.option("--partial", is_flag=True, help="Report on the finished chunks of an unfinished run.")
+@force_option(extra="Here: an existing --plot file.")
 def report_command(
     out: Path, fmt: str, footprint: str | None, plot: Path | None, by: str | None,
-    partial: bool,
+    partial: bool, force: bool,
 ) -> None:  # fmt: skip
     """Statistics of the campaign in DIR: status counts, mean, covariance, percentiles, footprint.
 
@@ -154,8 +187,12 @@ def report_command(
     from ..montecarlo import load_campaign
     from ..montecarlo.report import campaign_report
 
+    figure_file(plot, force=force)  # an existing figure needs --force, before any work
     with usage_errors():
-        data = load_campaign(out, allow_partial=partial)
+        try:
+            data = load_campaign(out, allow_partial=partial)
+        except CampaignDataError as exc:  # a damaged file: not a usage error
+            raise CommandError(str(exc)) from None
         pair = None
         if footprint is not None:
             names = [s.strip() for s in footprint.split(",")]
@@ -163,12 +200,28 @@ def report_command(
                 raise click.BadParameter("give two column names, e.g. s,V",
                                          param_hint="'--footprint'")  # fmt: skip
             pair = (names[0], names[1])
-        report = campaign_report(data, footprint=pair, by=by)
-    if plot is not None:
-        _write_figure(data, plot, pair)
+        try:
+            report = campaign_report(data, footprint=pair, by=by)
+        except SymdynError:
+            _echo_status(data, fmt)  # the status table first, whatever else fails
+            raise
     echo_formatted(report, fmt, allow_nan=True)
     if plot is not None:
+        _write_figure(data, plot, pair)
         click.echo(f"wrote {plot}", err=True)
+
+
+def _echo_status(data: CampaignData, fmt: str) -> None:
+    """Print the status table alone (the statistics could not be computed)."""
+    import json
+
+    from ..montecarlo.report import status_table, status_text
+
+    if fmt == "json":
+        table = [{"code": c, "name": n, "count": k} for c, n, k in status_table(data)]
+        click.echo(json.dumps({"n_samples": int(data.status.size), "statuses": table}, indent=2))
+    else:
+        click.echo(status_text(data))
 
 
 def _write_figure(data: CampaignData, plot: Path, footprint: tuple[str, str] | None) -> None:

@@ -8,12 +8,14 @@ from typing import Any
 
 import click
 
+from ..errors import SymdynError
 from ..files import save_figure
 from ..model.params import BoundParams
 from ..simulation.compare import DEFAULT_METHODS, compare
 from ..simulation.inputs import Expression
 from ..simulation.simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
 from ..suggest import with_hint
+from ._boundary import debugging
 from ._common import (
     at_option,
     build_option,
@@ -21,6 +23,7 @@ from ._common import (
     dt_option,
     figure_file,
     figure_suffix,
+    force_option,
     format_option,
     input_option,
     load,
@@ -34,6 +37,7 @@ from ._common import (
     with_options,
 )
 from ._output import echo_formatted
+from ._paths import trajectory_suffix
 
 __all__ = ["simulate_command", "compare_command"]
 
@@ -51,16 +55,24 @@ scenario_options = with_options(
 )  # fmt: skip
 """The scenario options shared by simulate and compare."""
 
+allow_unstable_option = click.option(
+    "--allow-unstable", "allow_unstable", is_flag=True,
+    help="Run an explicit method (euler, rk2, rk4, casadi-rk) even where dt is outside its "
+    "stability region at the start point (refused by default, exit 2); a run that then "
+    "diverges is stopped with an error.",
+)  # fmt: skip
+
 
 def _law(model: Any, laws: dict[str, str], at: str | None, params: BoundParams) -> Any:
+    """The --u laws as one input law; a law symdyn refuses is a usage error naming --u."""
     if not laws:
         return None
-    return Expression(model, laws, defaults=at, params=params)
-
-
-def _trajectory_suffix(path: Path | None) -> None:
-    if path is not None and path.suffix.lower() not in (".csv", ".npz"):
-        raise click.BadParameter(f"{path}: --out must end in .csv or .npz", param_hint="'--out'")
+    try:
+        return Expression(model, laws, defaults=at, params=params)
+    except SymdynError as exc:
+        if debugging():
+            raise
+        raise click.BadParameter(str(exc), param_hint="'--u'") from None
 
 
 @click.command("simulate")
@@ -70,6 +82,7 @@ def _trajectory_suffix(path: Path | None) -> None:
 @method_option(_METHODS, "rk4")
 @out_option(extra="Here: the trajectory, a .csv or .npz file.")
 @plot_option(extra="Here: the states, grouped by unit.")
+@force_option(extra="Here: an existing --out or --plot file.")
 @format_option("text", "json")
 @click.option(
     "--event",
@@ -77,28 +90,31 @@ def _trajectory_suffix(path: Path | None) -> None:
     metavar="NAME",
     help="Stop at this terminal event of the model (e.g. deploy of mars_entry).",
 )
+@allow_unstable_option
 def simulate_command(
     model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,
     t_final: float, params: dict[str, float], options: dict[str, Any], dt: float,
-    method: str, out: Path | None, plot: Path | None, fmt: str, event: str | None,
+    method: str, out: Path | None, plot: Path | None, force: bool, fmt: str, event: str | None,
+    allow_unstable: bool,
 ) -> None:  # fmt: skip
     """Simulate MODEL from --x0 under the input laws --u on the grid 0, dt, ..., t_final.
 
     States not given start at --at's values, or 0; inputs without a law take --at's values,
     or 0. With --event the run stops at the model's terminal event, its last point the
-    located crossing. --out and --plot are files; their folders are created when missing.
+    located crossing. --out and --plot are files; their folders are created when missing,
+    and both are checked before the run; an existing file is replaced only with --force.
     """
-    _trajectory_suffix(out)
+    trajectory_suffix(out)
     figure_suffix(plot)
     model = load(model_name, options)
     if out is not None:
-        output_file(out, create=True, hint="'--out'")
-    figure_file(plot)
+        output_file(out, create=True, hint="'--out'", force=force)
+    figure_file(plot, force=force)
     with usage_errors():
         bound = model.bind(params)  # checked once, for the law and the run
         law = _law(model, laws, at, bound)
         traj = simulate(model, x0, law, t_final=t_final, dt=dt, method=method, params=bound,
-                        at=at, event=event)  # fmt: skip
+                        at=at, event=event, allow_unstable=allow_unstable)  # fmt: skip
     if out is not None:
         traj.to_npz(out) if out.suffix.lower() == ".npz" else traj.to_csv(out)
     if plot is not None:
@@ -131,14 +147,21 @@ def simulate_command(
 @click.option("--plot-error", "plot_error", metavar="PATH", default=None,
               type=click.Path(readable=False, path_type=Path),
               help="The max error against dt, log-log, to a figure file (as --plot).")  # fmt: skip
+@force_option(extra="Here: an existing --plot or --plot-error file.")
 @format_option("text", "json")
+@allow_unstable_option
 def compare_command(
     model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,
     t_final: float, params: dict[str, float], options: dict[str, Any], dts: tuple[float, ...],
     methods: tuple[str, ...], linearized_at: str | None, plot: Path | None, plot_x: str | None,
-    plot_y: str | None, plot_error: Path | None, fmt: str,
+    plot_y: str | None, plot_error: Path | None, force: bool, fmt: str, allow_unstable: bool,
 ) -> None:  # fmt: skip
-    """Run one scenario through several integrators; tabulate the errors against DOP853."""
+    """Run one scenario through several integrators; tabulate the errors against DOP853.
+
+    --plot and --plot-error are checked before the runs; an existing file is replaced only
+    with --force. An explicit method whose dt is unstable at the start point is not run: its
+    row says so and gives the largest stable dt (--allow-unstable runs it).
+    """
     chosen = list(methods)
     figure_suffix(plot)
     figure_suffix(plot_error, "'--plot-error'")
@@ -147,13 +170,14 @@ def compare_command(
         if name is not None and name not in model.state_names:
             message = f"{name!r} is not a state of {model.name}"
             raise click.BadParameter(with_hint(message, name, model.state_names))
-    figure_file(plot)
-    figure_file(plot_error, "'--plot-error'")
+    figure_file(plot, force=force)
+    figure_file(plot_error, "'--plot-error'", force=force)
     with usage_errors():
         bound = model.bind(params)  # checked once, for the law and every run
         law = _law(model, laws, at, bound)
         result = compare(model, x0, law, t_final=t_final, dt=list(dts), methods=chosen,
-                         params=bound, at=at, linearized_at=linearized_at)  # fmt: skip
+                         params=bound, at=at, linearized_at=linearized_at,
+                         allow_unstable=allow_unstable)  # fmt: skip
     if plot is not None:
         ax = result.plot_trajectories(plot_x, plot_y)
         save_figure(ax.figure, plot, dpi=120, tight=True)

@@ -18,10 +18,17 @@ Conventions (those of :func:`symdyn.simulate` with ``method="rk4"``):
   the next sample (``t_k + dt`` is the next sample time);
 - ``feedback`` is evaluated on the state of every stage (the continuous closed loop, as
   ``simulate`` with :class:`~symdyn.simulation.inputs.LinearFeedback`);
-- inputs are clipped to the model's bounds unless ``bounds=False``;
+- inputs are clipped to the model's bounds unless ``bounds=False``, and a trajectory whose
+  input was clipped at any stage is flagged in ``clipped`` (clipping is always reported);
 - a trajectory whose state becomes NaN or infinite is flagged in ``diverged`` and frozen at
-  NaN (final state, later samples, extremes); the others are unaffected. The model's declared
-  singularities (gimbal lock) are not checked: only non-finite states.
+  NaN (final state, later samples, extremes); the others are unaffected;
+- a trajectory that reaches one of the model's declared singularities (gimbal lock: the
+  lowering's guards, printed into the kernel like ``f``, tested at the initial state and at
+  every grid state) is flagged in ``singular`` (not in ``diverged``) and frozen at NaN from
+  that grid point on, like a diverged one: a state at gimbal lock has no meaningful
+  continuation, and NaN keeps it out of every average. Like every route's, the check is of
+  points (here the grid states, not the stages): a trajectory that crosses the singularity
+  between two grid points without landing within its tolerance is not flagged.
 
 The arguments' checks and conversions are in :mod:`symdyn.compiled.batch_args`, the compiled
 libraries and their cache in :mod:`symdyn.compiled.library_cache`.
@@ -46,9 +53,13 @@ from ..errors import BatchError, ModelError, TimeStepError
 from ..model.model import Model
 from ..model.params import BoundParams
 from .batch_args import kernel_bounds, kernel_inputs, kernel_params, kernel_states
+from .batch_step_check import check_batch_step
 from .library_cache import cached_library, compile_library
 
 __all__ = ["BatchError", "BatchKernel", "BatchResult"]
+
+#: The bits of the kernel's flags (SYMDYN_BATCH_DIVERGED, _SINGULAR, _CLIPPED in its header).
+DIVERGED, SINGULAR, CLIPPED = 1, 2, 4
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _ARGTYPES = [
@@ -71,6 +82,11 @@ class BatchResult:
         The states at ``t = n_steps dt``; NaN rows for diverged trajectories.
     diverged : ndarray of bool, shape (N,)
         Which trajectories became non-finite (and were frozen at NaN).
+    singular : ndarray of bool, shape (N,)
+        Which trajectories reached a declared singularity of the model (and were frozen at
+        NaN from that grid point); never also ``diverged``.
+    clipped : ndarray of bool, shape (N,)
+        Which trajectories had an input clipped to the bounds at some stage.
     samples : ndarray, shape (S, N, n), or None
         The states at steps ``0, every, 2 every, ...`` (``S = n_steps // every + 1``).
     sample_times : ndarray, shape (S,), or None
@@ -88,6 +104,8 @@ class BatchResult:
     x_min: np.ndarray | None
     x_max: np.ndarray | None
     wall_time: float
+    singular: np.ndarray
+    clipped: np.ndarray
 
 
 def _pointer(array: np.ndarray | None) -> Any:
@@ -240,6 +258,7 @@ class BatchKernel:
         reduce: bool = False,
         n_threads: int = 2,
         views: bool = False,
+        allow_unstable: bool = False,
     ) -> BatchResult:
         """Advance N trajectories ``n_steps`` steps of RK4 with step ``dt``.
 
@@ -273,6 +292,11 @@ class BatchKernel:
             Return ``final`` and ``samples`` as transposed views of the kernel's
             structure-of-arrays output (same shapes and values, not C-contiguous) instead of
             row-major copies: saves a copy of every sample where the caller reads columns.
+        allow_unstable : bool
+            Skip the stability check of ``dt`` at every start point
+            (:mod:`symdyn.compiled.batch_step_check`), e.g. where the caller has checked
+            already (a campaign, at its nominal); a trajectory that then diverges is flagged
+            ``diverged`` once it is non-finite.
 
         Returns
         -------
@@ -286,6 +310,9 @@ class BatchKernel:
             Unknown, non-finite or unphysical parameters (the model's constraints, per row).
         TimeStepError
             ``dt``, ``n_steps`` or ``every`` not valid.
+        UnstableStepError
+            ``dt`` is outside RK4's stability region at some trajectory's start point (and
+            not ``allow_unstable``): before the kernel runs, naming the row.
         InputSpecError
             Both ``u_table`` and ``feedback``, or an input of another kind.
         """
@@ -300,6 +327,8 @@ class BatchKernel:
         P = kernel_params(model, self.defaults, params, N)
         mode, inputs = kernel_inputs(model, N, n_steps, u_table, feedback)
         lower, upper = kernel_bounds(model, self.defaults, bounds, P)
+        if not allow_unstable:  # every row's start point (symdyn.compiled.batch_step_check)
+            check_batch_step(model, x, P, mode, inputs, (lower, upper), dt)
 
         # always a copy: the kernel writes the final states into X, and x.T of a single row is
         # already contiguous (ascontiguousarray would hand the caller's x0 to the kernel)
@@ -321,7 +350,9 @@ class BatchKernel:
             raise BatchError(f"the batch kernel refused its arguments (status {status})")
         return BatchResult(
             final=X.T if views else X.T.copy(),
-            diverged=flags.astype(bool),
+            diverged=(flags & DIVERGED) != 0,
+            singular=(flags & SINGULAR) != 0,
+            clipped=(flags & CLIPPED) != 0,
             samples=None
             if samples is None
             else samples.transpose(1, 2, 0)

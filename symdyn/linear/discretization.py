@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from ..errors import NonFiniteError, ShapeError
+from ..checks import finite_entries, finite_real, point_text, time_step
+from ..errors import ParameterError, ShapeError
 from ..tables import (
     columns,
     csv_blocks,
@@ -96,42 +97,75 @@ class Discretization:
 
         Raises
         ------
+        TimeStepError
+            The time step at ``values`` is not a real number > 0 (``dt = 0`` would give
+            ``Ad = I``, ``dt < 0`` the backwards map); the same check as every numeric route
+            (:func:`symdyn.checks.time_step`).
+        NonFiniteTimeStepError
+            The time step is NaN or infinite.
+        ParameterError
+            A value is not a real number.
         NonFiniteError
-            If the exact expressions, valid for generic values, are singular at ``values``
-            (e.g. ``m / D`` terms of the quadrotor's ZOH at ``D = 0``): substitute such values
+            A value is NaN or infinite; or the exact expressions, valid for generic values,
+            are singular at ``values`` (e.g. ``m / D`` terms of the quadrotor's ZOH at
+            ``D = 0``): the message names the values and the entries; substitute such values
             before :func:`discretize_symbolic`, or use the numeric :func:`discretize`.
         ShapeError
             If a free symbol has no value.
         """
         by_name = {str(k): v for k, v in values.items()}
+        step, numbers = self._time_step(by_name)
         parts = {"Ad": self.Ad, "Bd": self.Bd, "Bd1": self.Bd1, "offset": self.offset}
+        symbols = set().union(*(sp.Matrix(m).free_symbols for m in parts.values() if m is not None))
+        missing = sorted(str(s) for s in symbols if str(s) not in by_name)
+        if missing:
+            raise ShapeError(f"no value for {', '.join(missing)}")
+        for s in sorted(symbols, key=str):
+            if str(s) not in numbers:
+                numbers[str(s)] = finite_real(
+                    by_name[str(s)], f"the value of {s}", type_error=ParameterError
+                )
+        table = {s: sp.Rational(repr(numbers[str(s)])) for s in symbols}
+        at = point_text(sorted(numbers), [numbers[k] for k in sorted(numbers)])
         out: dict[str, Any] = {}
         for key, matrix in parts.items():
-            if matrix is None:
-                out[key] = None
-                continue
-            m = sp.Matrix(matrix)
-            table = {s: sp.Rational(repr(float(by_name[str(s)]))) for s in m.free_symbols
-                     if str(s) in by_name}  # fmt: skip
-            missing = sorted(str(s) for s in m.free_symbols if str(s) not in by_name)
-            if missing:
-                raise ShapeError(f"no value for {', '.join(missing)}")
-            exact = m.xreplace(table)
-            if exact.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
-                raise NonFiniteError(
-                    f"{key} is singular at these values (the exact expressions hold for generic "
-                    "parameters, e.g. m/D at D = 0): substitute them before discretize_symbolic, "
-                    "or use discretize() with numbers"
-                )
-            out[key] = read_only(np.array(exact.evalf(30), dtype=float))
-        dt = sp.sympify(self.dt)
-        step = float(
-            dt.xreplace({s: by_name[str(s)] for s in dt.free_symbols if str(s) in by_name})
-        )
+            out[key] = None if matrix is None else self._at_numbers(key, matrix, table, at)
         offset = out["offset"].reshape(-1) if out["offset"] is not None else None
         return Discretization(
             out["Ad"], out["Bd"], step, self.method, out["Bd1"], offset, self.linearization
         )
+
+    def _time_step(self, by_name: Mapping[str, Any]) -> tuple[float, dict[str, float]]:
+        """The checked time step at ``by_name``, and the checked values of its symbols."""
+        dt = sp.sympify(self.dt)
+        if isinstance(dt, sp.Symbol) and str(dt) in by_name:  # the time step itself: its rule
+            step = time_step(by_name[str(dt)], name=str(dt))
+            return step, {str(dt): step}
+        numbers = {str(s): finite_real(by_name[str(s)], f"the value of {s}",
+                                       type_error=ParameterError)
+                   for s in dt.free_symbols if str(s) in by_name}  # fmt: skip
+        missing = sorted(str(s) for s in dt.free_symbols if str(s) not in by_name)
+        if missing:
+            raise ShapeError(f"no value for {', '.join(missing)} (in the time step {dt})")
+        exact = dt.xreplace({s: sp.Rational(repr(numbers[str(s)])) for s in dt.free_symbols})
+        return time_step(exact, name=f"the time step {dt}" if dt.free_symbols else "dt"), numbers
+
+    def _at_numbers(self, key: str, matrix: Any, table: Mapping[sp.Symbol, Any], at: str) -> Any:
+        """One matrix at exact numbers, as a read-only float array; non-finite entries raise."""
+        exact = sp.Matrix(matrix).xreplace(dict(table))
+        x, u = self._names()
+        cols = {"Ad": x, "Bd": u, "Bd1": u, "offset": None}[key]
+        if cols is None:
+            labels = [f"{key}[{r}]" for r in x]
+        else:
+            labels = [f"{key}[{r}, {c}]" for r in x for c in cols]
+        finite_entries(
+            list(exact), labels, f"the exact {key}", at=at,
+            hint="the exact expressions are singular at these values (they hold for generic "
+            "values, e.g. m/D at D = 0): substitute them before discretize_symbolic, or use "
+            "discretize() with numbers",
+        )  # fmt: skip
+        return read_only(np.array(exact.evalf(30), dtype=float))
 
     # ------------------------------------------------------------------ rendering
     def _names(self) -> tuple[tuple[str, ...], tuple[str, ...]]:

@@ -43,8 +43,9 @@ from ..errors import (
 )
 from ..suggest import with_hint
 from .discretization import Discretization, read_only
-from .expm import exact_expm, numeric_array, numeric_square, symbolic_square
+from .expm import exact_expm
 from .linearize import Linearization
+from .matrix_checks import finite_result, numeric_array, numeric_square, symbolic_square
 
 __all__ = [
     "METHODS",
@@ -279,7 +280,9 @@ def discretize(A: ArrayLike, B: ArrayLike, dt: float, method: str = "zoh") -> Di
     ShapeError
         ``A`` is not square or ``B`` has not n rows.
     NonFiniteError
-        NaN or infinity in ``A``, ``B`` or ``dt``.
+        NaN or infinity in ``A``, ``B`` or ``dt``; or an output overflows (``||A dt||`` too
+        large, e.g. ``A = [[1000]]``, ``dt = 1``): the message gives ``||A dt||`` and says to
+        use a smaller ``dt``.
     TimeStepError
         ``dt`` is not a real number, or ``dt <= 0``.
     UnknownMethodError
@@ -300,7 +303,10 @@ def discretize(A: ArrayLike, B: ArrayLike, dt: float, method: str = "zoh") -> Di
     a = numeric_square(A, "A", _NUMERIC_HINT)
     b = _input_columns(numeric_array(B, "B", _NUMERIC_HINT), a.shape[0])
     step = _numeric_dt(dt)
-    Ad, Bd, Bd1 = entry.numeric(a, b, step)
+    Ad, Bd, Bd1 = finite_result(
+        lambda: entry.numeric(a, b, step), lambda r: dict(zip(("Ad", "Bd", "Bd1"), r)),
+        f"the {entry.name} discretisation", a, ("dt", step),
+    )  # fmt: skip
     return Discretization(
         read_only(Ad), read_only(Bd), step, entry.name, None if Bd1 is None else read_only(Bd1)
     )

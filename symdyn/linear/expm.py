@@ -37,27 +37,17 @@ from sympy.matrices.exceptions import MatrixError
 
 from .. import _budget
 from .._budget import check_budget
-from ..checks import finite_real
+from ..checks import finite_expression, finite_real
 from ..errors import (
     BudgetError,
     NoClosedFormError,
-    NonFiniteError,
     ShapeError,
     SymbolicBudgetExceeded,
     SymbolicMatrixError,
     UnknownMethodError,
 )
 from ..suggest import with_hint
-
-# symdyn.linear.discretize imports numeric_array, numeric_square and symbolic_square from here
-# (until it imports them from .matrix_checks itself).
-from .matrix_checks import (
-    NON_FINITE,
-    free_symbols,
-    numeric_array,  # noqa: F401
-    numeric_square,
-    symbolic_square,
-)
+from .matrix_checks import finite_result, free_symbols, numeric_square, symbolic_square
 
 __all__ = [
     "EXPM_METHODS",
@@ -115,7 +105,9 @@ def expm_numeric(A: ArrayLike, t: float = 1.0) -> np.ndarray:
     ShapeError
         ``A`` is not a square matrix of numbers, or ``t`` is not a real scalar.
     NonFiniteError
-        ``A`` or ``t`` holds NaN or infinity.
+        ``A`` or ``t`` holds NaN or infinity; or the exponential overflows (``||A t||`` too
+        large for floats, e.g. ``A = [[1000]]``): the message gives ``||A t||`` and says to
+        use a smaller ``t``.
 
     Examples
     --------
@@ -124,7 +116,11 @@ def expm_numeric(A: ArrayLike, t: float = 1.0) -> np.ndarray:
            [0., 1.]])
     """
     matrix = numeric_square(A, "A", "use expm_symbolic, or substitute numbers first")
-    return scipy.linalg.expm(matrix * _numeric_time(t))
+    time_ = _numeric_time(t)
+    return finite_result(
+        lambda: scipy.linalg.expm(matrix * time_), lambda e: {"e^(A t)": e},
+        "the exponential e^(A t)", matrix, ("t", time_),
+    )  # fmt: skip
 
 
 def _numeric_time(t: Any) -> float:
@@ -139,15 +135,7 @@ def _numeric_time(t: Any) -> float:
 
 
 def _symbolic_time(t: Any) -> sp.Expr:
-    try:
-        value = sp.sympify(t, strict=True)
-    except sp.SympifyError:
-        raise ShapeError(f"t must be a sympy expression or a number, got {t!r}") from None
-    if not isinstance(value, sp.Expr):
-        raise ShapeError(f"t must be a scalar expression, got {t!r}")
-    if value.has(*NON_FINITE):
-        raise NonFiniteError(f"t must be finite, got {value}")
-    return value
+    return finite_expression(t, "t", type_error=ShapeError)
 
 
 def _check_method(method: str) -> None:

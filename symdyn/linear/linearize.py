@@ -16,6 +16,7 @@ it at numbers.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -24,11 +25,19 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from ..errors import ModelError
+from ..checks import finite_expression, finite_real
+from ..errors import ModelError, ShapeError
 from ..model.lowering import lower
 from ..model.model import TIME, Model
 from ..model.operating_point import PointValues, resolve_point
 from ..model.params import BoundParams
+from ..model.point_guards import (
+    check_finite,
+    check_singularities_exact,
+    jacobian_labels,
+    model_point_text,
+    rate_labels,
+)
 from ..suggest import with_hint
 from ..tables import (
     columns,
@@ -243,6 +252,19 @@ def _jacobians(model: Model) -> tuple[sp.Matrix, sp.Matrix]:
     return A, B
 
 
+def _check_finite_result(
+    model: Model, point: tuple[Any, Any, Any], f0: Any, A: Any, B: Any
+) -> None:
+    """Refuse a non-finite ``f0``, ``A`` or ``B`` (flat, row-major), naming the point
+    ``(x0, u0, t)`` and the entries."""
+    values = [*f0, *A, *B]
+    if all(isinstance(v, float) and math.isfinite(v) for v in values):
+        return  # the usual case, numeric: no labels, no message
+    a_labels, b_labels = jacobian_labels(model)
+    parts = [(list(f0), rate_labels(model, "f0[{}]")), (list(A), a_labels), (list(B), b_labels)]
+    check_finite(model, "the linearisation", model_point_text(model, *point), parts)
+
+
 def _numeric_jacobians(model: Model) -> Callable[..., Any]:
     """``fn(t, x, u, p) -> (A, B, f)`` at one point, from the model's one lowering.
 
@@ -293,6 +315,17 @@ def linearize_symbolic(
     Linearization
         With sympy matrices, symbolic in the parameters.
 
+    Raises
+    ------
+    ModelError, ShapeError
+        Unknown operating point or names, wrong lengths.
+    SingularityError
+        The point (``at`` or ``x``/``u``) lies at a declared singularity, found by the same
+        guards as :func:`linearize` (gimbal lock: :class:`~symdyn.errors.GimbalLockError`).
+    NonFiniteError
+        ``f0``, ``A`` or ``B`` holds ``zoo``, ``nan`` or ``oo`` at the point; the message
+        names the point and the entries.
+
     Examples
     --------
     >>> from symdyn import load_model
@@ -302,6 +335,8 @@ def linearize_symbolic(
     [0, 1],
     [0, 0]]), Matrix([[0, 1/m]]))
     """
+    if t != TIME:
+        t = finite_expression(t, "t", type_error=ShapeError)
     A, B = _jacobians(model)
     f = sp.Matrix(model.f)
     if at is None and x is None and u is None:
@@ -314,6 +349,10 @@ def linearize_symbolic(
         u0 = sp.Matrix([us[n] for n in model.input_names]) if model.inputs else sp.zeros(0, 1)
         subs = {**dict(zip(model.x, x0)), **dict(zip(model.u, u0)), TIME: sp.sympify(t)}
 
+    at_a_point = at is not None or x is not None or u is not None
+    if at_a_point:  # the numeric route's guards, exactly
+        check_singularities_exact(model, subs)
+
     def at_point(m: sp.Matrix) -> sp.Matrix:
         out = m.xreplace(subs)
         return out.applyfunc(sp.simplify) if simplify else out
@@ -322,7 +361,7 @@ def linearize_symbolic(
         model.name, model.state_names, model.input_names, at_point(A), at_point(B),
         at_point(f), x0, u0, None, sp.sympify(t), True,
     )  # fmt: skip
-    at_a_point = at is not None or x is not None or u is not None
+    _check_finite_result(model, (x0, u0, t), lin.f0, lin.A, lin.B)
     if warn and at_a_point and not lin.is_equilibrium:
         _warn_non_equilibrium(lin)
     return lin
@@ -366,6 +405,9 @@ def linearize(
         Unknown operating point or names, missing values, wrong lengths.
     SingularityError
         At a declared singularity (gimbal lock).
+    NonFiniteError
+        ``f0``, ``A`` or ``B`` holds NaN or infinity at the point (``f = 1/x`` at ``x = 0``);
+        the message names the point and the entries.
 
     Examples
     --------
@@ -374,14 +416,17 @@ def linearize(
     >>> float(lin.A[3, 7]), float(lin.A[4, 6])   # vx' = -g theta, vy' = g phi
     (-9.81, 9.81)
     """
-    values = dict(model.bind(params).values)
-    xs, us = resolve_point(model, at, x, u)
+    t = finite_real(t, "t", type_error=ShapeError)
+    bound = model.bind(params)
+    values = dict(bound.values)
+    xs, us = resolve_point(model, at, x, u, params=bound)  # checks the input bounds
     subs = {sp.Symbol(k): sp.Float(v) for k, v in values.items()}
     x0 = model.vector([float(xs[n].xreplace(subs)) for n in model.state_names], "x")
     u0 = model.vector([float(us[n].xreplace(subs)) for n in model.input_names], "u")
     p = list(values.values())
     model.check_singularities(x0, u0, p)
     A, B, f0 = _numeric_jacobians(model)(float(t), list(x0), list(u0), p)
+    _check_finite_result(model, (x0, u0, t), f0, A, B)
     A = np.array(A, dtype=float).reshape(model.n_states, model.n_states)
     B = np.array(B, dtype=float).reshape(model.n_states, model.n_inputs)
     f0 = np.array(f0, dtype=float).reshape(model.n_states)

@@ -94,7 +94,9 @@ def lti_response(
         ``A``, ``B``, ``x0`` or ``u`` is a numpy array.
     ShapeError, NonFiniteError
         Shapes that do not fit (``A`` square, ``B`` with ``n`` rows, ``x0`` with ``n``
-        entries, ``u`` with one entry per column of ``B``); non-symbol ``t``; NaN or infinity.
+        entries, ``u`` with one entry per column of ``B``); non-symbol ``t`` (a number such
+        as ``0`` or ``-1`` is a ShapeError; NaN or infinity a NonFiniteError); NaN or infinity
+        in the arguments.
     ModelError
         ``A``, ``B`` or ``x0`` depends on ``t`` (not time-invariant), or ``tau`` appears in
         the arguments or equals ``t``.
@@ -380,7 +382,9 @@ def _checked_times(
 ) -> tuple[sp.Symbol, sp.Symbol]:
     """``t`` and ``tau`` as distinct symbols; ``constants`` free of both, ``signal`` of ``tau``."""
     if not isinstance(t, sp.Symbol):
-        raise ShapeError(f"t must be a sympy Symbol (substitute numbers afterwards), got {t!r}")
+        message = f"t must be a sympy Symbol (substitute numbers afterwards), got {t!r}"
+        # NaN and infinity are refused as on every route, as non-finite
+        raise (NonFiniteError if _is_non_finite_number(t) else ShapeError)(message)
     if tau is None:
         tau = sp.Dummy("tau")
     elif not isinstance(tau, sp.Symbol) or tau == t:
@@ -419,6 +423,15 @@ def _state(value: ArrayLike, index: int) -> np.ndarray:
     if not np.all(np.isfinite(state)):
         raise NonFiniteError(f"initial state {index} holds NaN or infinity: {state.tolist()}")
     return state
+
+
+def _is_non_finite_number(value: Any) -> bool:
+    if isinstance(value, sp.Basic):
+        return value.has(*_NON_FINITE)
+    try:
+        return isinstance(value, numbers.Number) and not np.isfinite(complex(value))
+    except (TypeError, ValueError):
+        return False
 
 
 def _is_signal_function(u: Any) -> bool:

@@ -9,7 +9,8 @@ arrays the same way. These helpers are shared by those modules; they are not pub
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable, Mapping
+from typing import Any, TypeVar
 
 import numpy as np
 import sympy as sp
@@ -17,10 +18,19 @@ from numpy.typing import ArrayLike
 
 from ..errors import NonFiniteError, ShapeError, SymbolicMatrixError
 
-__all__ = ["NON_FINITE", "free_symbols", "numeric_array", "numeric_square", "symbolic_square"]
+__all__ = [
+    "NON_FINITE",
+    "finite_result",
+    "free_symbols",
+    "numeric_array",
+    "numeric_square",
+    "symbolic_square",
+]
 
 #: The sympy values that are not finite numbers.
 NON_FINITE = (sp.nan, sp.zoo, sp.oo, -sp.oo)
+
+_T = TypeVar("_T")
 
 
 def free_symbols(value: Any) -> set[sp.Symbol]:
@@ -88,3 +98,50 @@ def symbolic_square(value: Any, name: str, hint: str) -> sp.Matrix:
     if matrix.has(*NON_FINITE):
         raise NonFiniteError(f"{name} holds NaN or infinity: {matrix.tolist()}")
     return matrix
+
+
+def finite_result(
+    compute: Callable[[], _T],
+    parts: Callable[[_T], Mapping[str, np.ndarray | None]],
+    what: str,
+    A: np.ndarray,
+    step: tuple[str, float],
+) -> _T:
+    """``compute()``, refused when an output overflows to infinity or NaN.
+
+    The one check of a numeric exponential's (or discretisation's) outputs: with finite
+    inputs, a non-finite output means ``e^(A t)`` left the float range (``||A t||`` > ~709
+    for a real eigenvalue), so the message gives that norm and says to shorten the step.
+    NumPy's overflow warnings inside ``compute`` are silenced: the error replaces them.
+
+    Parameters
+    ----------
+    compute : callable
+        The computation.
+    parts : callable
+        Its outputs by name (``{"Ad": ..., "Bd": ...}``), None for an absent one.
+    what : str
+        What was computed (``"the exponential e^(A t)"``, ``"the zoh discretisation"``).
+    A : ndarray
+        The matrix whose exponential it is.
+    step : (str, float)
+        The name and value of the time (``("t", 1.0)``, ``("dt", 0.01)``); the message gives
+        ``||A||_1 |t|``.
+
+    Raises
+    ------
+    NonFiniteError
+        An output holds NaN or infinity.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        result = compute()
+    bad = [k for k, v in parts(result).items() if v is not None and not np.all(np.isfinite(v))]
+    if bad:
+        name, value = step
+        norm = float(np.linalg.norm(A, 1)) * abs(value)  # a float: overflows to inf quietly
+        raise NonFiniteError(
+            f"{what} overflows: {', '.join(bad)} {'holds' if len(bad) == 1 else 'hold'} NaN "
+            f"or infinity (||A {name}|| = {norm:.6g}, the 1-norm; e^(A {name}) grows like "
+            f"e^||A {name}||, beyond the float range past about 709): use a smaller {name}"
+        )
+    return result

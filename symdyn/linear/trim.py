@@ -27,11 +27,13 @@ from scipy.optimize import least_squares
 
 from .. import _budget
 from .._budget import check_budget
+from ..checks import point_text
 from ..errors import ModelError, TrimError, UnknownMethodError
 from ..model.lowering import numeric_function
 from ..model.model import TIME, Model, OperatingPoint
 from ..model.operating_point import PointValues, resolve_point
 from ..model.params import BoundParams
+from ..model.point_guards import check_finite, check_singularities_exact
 from ..suggest import with_hint
 
 __all__ = ["Trim", "trim"]
@@ -195,6 +197,10 @@ def trim(
     ------
     TrimError
         No trim exists, a trim needs inputs outside their bounds, or none was found.
+    SingularityError
+        The fixed states lie at a declared singularity (gimbal lock).
+    NonFiniteError
+        ``f`` is not finite at the fixed values (``1/x`` at ``x = 0``).
     SymbolicBudgetExceeded
         A symbolic solve ran past ``budget``.
     UnknownMethodError
@@ -206,6 +212,10 @@ def trim(
     >>> trim(load_model("quadrotor")).expressions["T1"]
     g*m/4
     """
+    if method not in ("auto", "symbolic", "numeric"):  # refused before any work
+        message = f"unknown trim method {method!r}; valid methods are: auto, symbolic, numeric"
+        raise UnknownMethodError(with_hint(message, str(method), ("auto", "symbolic", "numeric")))
+    seconds = check_budget(budget)
     bound = model.bind(params)  # checked once: the stages below take the bound values
     values = dict(bound.values)
     psubs = {sp.Symbol(k): sp.Float(v) for k, v in values.items()}
@@ -221,10 +231,6 @@ def trim(
 
     solved: dict[sp.Symbol, sp.Expr] | None = None
     free: list[sp.Symbol] = []
-    if method not in ("auto", "symbolic", "numeric"):
-        message = f"unknown trim method {method!r}; valid methods are: auto, symbolic, numeric"
-        raise UnknownMethodError(with_hint(message, str(method), ("auto", "symbolic", "numeric")))
-    seconds = check_budget(budget)
     linear = _is_linear(eqs, unknowns)
     if method == "symbolic" or (method == "auto" and linear):
         solutions = _budget.run_within_budget(
@@ -282,7 +288,11 @@ def _equations(
     fixed = {model.symbol(n): v for n, v in point.items()}
     for s in unknowns:
         fixed.pop(s)
+    # the numeric routes' guards, at the fixed values: a declared singularity, then 1/0
+    check_singularities_exact(model, {**fixed, **psubs})
     eqs = [model.f[model.state_names.index(r)].xreplace({**fixed, TIME: 0}) for r in row_names]
+    at = point_text([str(s) for s in fixed], list(fixed.values()))
+    check_finite(model, "f", f"the fixed values {at}", [(eqs, [f"d({r})/dt" for r in row_names])])
     stuck = [
         f"d({r})/dt = {e}"
         for r, e in zip(row_names, eqs)

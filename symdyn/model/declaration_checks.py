@@ -10,7 +10,8 @@ Functions of the model under construction, called by ``Model.__post_init__`` in 
   sympy assumptions: ``sympy.Symbol("m", positive=True)`` in an equation is the parameter
   ``m`` (every expression is rewritten with the declarations' own symbols), and two symbols of
   one name with contradictory assumptions (``positive=True``, ``negative=True``) are refused;
-- :func:`check_expressions`: ``f`` holds no undefined functions, infinities or NaN and every
+- :func:`check_expressions`: ``f`` holds no undefined functions, infinities, NaN or complex
+  values (the imaginary unit ``I``, or a row non-real for every real value) and every
   free symbol is a state, an input, a parameter or ``t``; input bounds, operating points,
   constraints, singularities and events mention only the names allowed there (parameters in a
   bound, no time in a singularity); event and operating-point names are unique; and no declared
@@ -174,13 +175,19 @@ def check_expression(
     Raises
     ------
     ModelError
-        An infinity or NaN.
+        An infinity, NaN or the imaginary unit ``I`` (a complex value).
     UndeclaredSymbolError
         An undefined function, a symbol the model does not declare, or a declared one not
         allowed there (a state in an input bound); the message says which is which.
     """
     if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
         raise ModelError(f"model {model.name!r}: {what} contains an infinity or NaN")
+    if expr.has(sp.I):
+        raise ModelError(
+            f"model {model.name!r}: {what} is complex-valued (it holds the imaginary unit I, "
+            f"in {expr}); symdyn's quantities are real: write a complex quantity as two real "
+            "ones (real and imaginary parts)"
+        )
     undefined = expr.atoms(AppliedUndef)
     if undefined:
         shown = ", ".join(sorted(map(str, undefined)))
@@ -225,6 +232,7 @@ def check_expressions(model: Model) -> None:
         is taken, an operating point given twice or not giving exactly every state and input,
         or a declared name that is also a sympy constant or function used in the model.
     """
+    _check_real_rates(model)
     check_expression(model, model.f, "f", allowed=frozenset(model.namespace.values()))
     allowed_p = frozenset(model.p)
     for inp in model.inputs:
@@ -239,6 +247,27 @@ def check_expressions(model: Model) -> None:
     _check_events(model, xup)
     _check_operating_points(model)
     _check_name_clashes(model)
+
+
+def _check_real_rates(model: Model) -> None:
+    """Refuse a row of ``f`` that is complex: it holds ``I``, or is non-real for every real
+    value of its symbols (``sqrt(-1 - x**2)``); the message names the row."""
+    real = {s: sp.Dummy(s.name, real=True) for s in (*model.x, *model.u, model.t)}
+    real.update({p.symbol: sp.Dummy(p.name, real=True, positive=p.positive or None)
+                 for p in model.params})  # fmt: skip
+    for name, row in zip(model.state_names, model.f):
+        what = f"f row {name!r} (d({name})/dt = {row})"
+        if row.has(sp.I):
+            check_expression(model, row, what, frozenset(model.namespace.values()))
+        if row.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
+            continue  # not complex: check_expression says what it is
+        if row.xreplace(real).is_extended_real is False:
+            raise ModelError(
+                f"model {model.name!r}: {what} is complex-valued for every real value of its "
+                "symbols (e.g. the square root or logarithm of a negative quantity); "
+                "symdyn's quantities are real: correct the sign, or write a complex quantity "
+                "as two real ones"
+            )
 
 
 def _check_events(model: Model, allowed: frozenset[sp.Symbol]) -> None:

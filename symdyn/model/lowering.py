@@ -294,8 +294,10 @@ class Lowered:
         try:
             return [float(v) for v in pair[0](*values)]
         except Exception:
+            # NumPy scalars, so that 1/0 is inf (Python floats would raise ZeroDivisionError)
             with np.errstate(all="ignore"):
-                return [float(np.real_if_close(v)) for v in pair[1](*values)]
+                numbers = [np.float64(v) for v in values]
+                return [float(np.real_if_close(v)) for v in pair[1](*numbers)]
 
     # ------------------------------------------------------------------ events, constraints
     def event_function(self, expr: sp.Expr, defaults: Sequence[float]) -> EventFunction:

@@ -27,6 +27,7 @@ import sympy as sp
 
 from ..errors import EventError, ModelError, ShapeError
 from ..suggest import with_hint
+from .bounds import warn_outside_bounds
 from .constraints import Constraint, Singularity
 from .declaration_checks import (
     adopted_declarations,
@@ -39,6 +40,8 @@ from .expressions import parse_expression
 from .lowering import lower
 from .operating_point import OperatingPoint
 from .params import BoundParams, _real_number, bind
+from .path_guards import check_point_singularities
+from .point_guards import check_finite, model_point_text, rate_labels
 from .variables import Input, Parameter, State
 from .vectors import VectorLike, as_vector
 
@@ -425,21 +428,9 @@ class Model:
         return as_vector(self, value, kind)
 
     def check_singularities(self, x: np.ndarray, u: np.ndarray, p: Sequence[float]) -> None:
-        """Raise the declared error if ``(x, u, p)`` lies at a declared singularity."""
-        if not self.singularities:
-            return
-        lowered = lower(self)
-        values = lowered.point(lowered.guards, "xup", [*map(float, x), *map(float, u),
-                                                        *map(float, p)])  # fmt: skip
-        for sing, value in zip(self.singularities, values):
-            if abs(value) < sing.tolerance:
-                sing.check(
-                    {
-                        **dict(zip(self.x, map(float, x))),
-                        **dict(zip(self.u, map(float, u))),
-                        **dict(zip(self.p, map(float, p))),
-                    }
-                )
+        """Raise the declared error if ``(x, u, p)`` lies at a declared singularity
+        (:func:`symdyn.model.path_guards.check_point_singularities`)."""
+        check_point_singularities(self, x, u, p)
 
     def evaluate(
         self,
@@ -469,11 +460,17 @@ class Model:
         ShapeError
             Wrong number of states or inputs.
         NonFiniteError
-            NaN or infinity in ``x``, ``u`` or ``t``.
+            NaN or infinity in ``x``, ``u`` or ``t``; or ``f`` itself is not finite at the
+            point (``1/x`` at ``x = 0``): the message names the point and the rows.
         SingularityError
             At a declared singularity (e.g. :class:`~symdyn.errors.GimbalLockError`).
         ParameterError
             Bad parameter values.
+
+        Warns
+        -----
+        InputBoundsWarning
+            ``u`` outside the input bounds: evaluated as given (:mod:`symdyn.model.bounds`).
         """
         xv = self.vector(x, "x")
         if u is None and self.inputs:
@@ -482,8 +479,14 @@ class Model:
         tv = _real_number(t, "t", ShapeError)
         pv = self.bind(params).array.tolist()
         self.check_singularities(xv, uv, pv)
+        warn_outside_bounds(self, uv, pv, "Model.evaluate")  # the rule: symdyn.model.bounds
         lowered = lower(self)
-        return np.array(lowered.point(lowered.f, "txup", [tv, *xv.tolist(), *uv.tolist(), *pv]))
+        f = lowered.point(lowered.f, "txup", [tv, *xv.tolist(), *uv.tolist(), *pv])
+        out = np.array(f)
+        if not np.all(np.isfinite(out)):  # the message is made only when it is needed
+            at = model_point_text(self, xv, uv, tv)
+            check_finite(self, "f", at, [(f, rate_labels(self))])
+        return out
 
     # ------------------------------------------------------------------ printing
     def __repr__(self) -> str:

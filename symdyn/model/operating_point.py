@@ -21,6 +21,7 @@ import sympy as sp
 
 from ..errors import ModelError, NonFiniteError, ShapeError
 from ..suggest import with_hint
+from .bounds import check_point_bounds
 
 if TYPE_CHECKING:  # the model holds operating points: here it is an annotation only
     from .model import Model
@@ -114,6 +115,7 @@ def resolve_point(
     *,
     default: float | None = None,
     exact: bool = False,
+    params: Any = None,
 ) -> tuple[dict[str, sp.Expr], dict[str, sp.Expr]]:
     """The values of every state and input at an operating point, as sympy expressions.
 
@@ -130,6 +132,10 @@ def resolve_point(
     exact : bool
         Turn floats into the exact rationals of their decimal form (``0.1 -> 1/10``), for
         symbolic work.
+    params : mapping of str to float, or BoundParams, optional
+        The parameters the point is used at: when given, its inputs are checked against the
+        model's bounds there (:func:`symdyn.model.bounds.check_point_bounds`): a named point
+        whose own inputs violate them is refused, an explicit value outside them warned about.
 
     Returns
     -------
@@ -141,6 +147,13 @@ def resolve_point(
         Unknown operating point or name, or a missing value.
     ShapeError
         A sequence of the wrong length.
+    InfeasiblePointError
+        With ``params``: the named point's own inputs violate the bounds.
+
+    Warns
+    -----
+    InputBoundsWarning
+        With ``params``: an explicit input lies outside its bounds.
     """
     xs = _as_mapping(x, model.state_names, "state", model)
     us = _as_mapping(u, model.input_names, "input", model)
@@ -172,4 +185,9 @@ def resolve_point(
                 f"value of {name!r} may depend on parameters only, but holds "
                 f"{', '.join(sorted(map(str, extra)))}"
             )
+    if params is not None and model.inputs:
+        # an explicit value equal to the point's own is the point's (the CLI passes both)
+        own = base_u if at is not None else {}
+        explicit = {k for k, v in us.items() if k not in own or sp.sympify(v) != own[k]}
+        check_point_bounds(model, at, u0, params, explicit)
     return x0, u0

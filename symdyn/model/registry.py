@@ -21,8 +21,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from ..errors import ModelError, ModelFileNotFoundError, UnknownModelError
-from ..suggest import with_hint
+from ..errors import ModelError, ModelFileNotFoundError, SymdynError, UnknownModelError
+from ..suggest import close_matches, with_hint
 from .model import Model
 
 __all__ = ["ModelInfo", "builtin_models_dir", "list_models", "load_model", "model_path"]
@@ -88,11 +88,29 @@ def model_path(name_or_path: str | Path) -> Path:
         if candidate.is_file():
             return candidate.resolve()
         available = tuple(m.name for m in list_models())
-        raise ModelFileNotFoundError(text, available, is_dir=candidate.is_dir())
+        raise ModelFileNotFoundError(
+            text, available, is_dir=candidate.is_dir(), nearby=_nearby_files(text)
+        )
     for info in list_models():
         if info.name == text:
             return info.path
     raise UnknownModelError(text, tuple(m.name for m in list_models()))
+
+
+def _nearby_files(text: str) -> tuple[str, ...]:
+    """The ``.py`` files in the folder of the path ``text`` whose names are close to its name
+    (:func:`~symdyn.suggest.close_matches`), spelled as ``text`` is.
+
+    ``models/quadrotr.py`` gives ``models/quadrotor.py``: what the typo meant.
+    """
+    head, sep, name = text.replace("\\", "/").rpartition("/")
+    prefix = text[: len(head) + len(sep)]  # the folder as the user typed it, separator kept
+    folder = Path(prefix or ".").expanduser()
+    try:
+        names = [p.name for p in folder.glob("*.py") if p.is_file()]
+    except OSError:  # an unreadable folder: no suggestion
+        return ()
+    return tuple(prefix + close for close in close_matches(name, names))
 
 
 def _import_file(path: Path) -> ModuleType:
@@ -130,6 +148,16 @@ def _file_error(exc: Exception, path: Path) -> str:
     )  # fmt: skip
     at = f" at line {line}" if line else ""
     return f"{type(exc).__name__}{at}: {exc}"
+
+
+def _build(build: Any, path: Path, options: dict[str, Any]) -> Any:
+    """``build(**options)``; an exception of the user's code as a :class:`ModelError`."""
+    try:
+        return build(**options)
+    except SymdynError:
+        raise  # symdyn's own refusal (a bad name, a bad option value) says what is wrong
+    except Exception as exc:  # the user's file: its error is a message, not a traceback
+        raise ModelError(f"build() in {path} failed: {_file_error(exc, path)}") from exc
 
 
 def load_model(name_or_path: str | Path, **options: Any) -> Model:
@@ -177,7 +205,7 @@ def load_model(name_or_path: str | Path, **options: Any) -> Model:
             f"its options are: {', '.join(accepted) or 'none'}"
         )
         raise ModelError(with_hint(message, unknown, accepted))
-    model = build(**options)
+    model = _build(build, path, options)
     if not isinstance(model, Model):
         raise ModelError(f"build() in {path} returned {type(model).__name__}, not a Model")
     if model.source is None:

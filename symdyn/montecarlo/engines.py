@@ -3,10 +3,12 @@
 Both advance N trajectories, each with its own constant inputs and parameters, by the classical
 RK4 of :mod:`symdyn.simulation.integrators` on the grid ``t_k = k dt``, and return every state of a
 segment of steps (for event location) or only the last. A trajectory whose state becomes NaN
-or infinite is flagged and frozen at NaN, in both. Each trajectory's numbers depend only on its
-own data, never on the other rows of the batch (the kernel computes whole blocks in the same
-vector code; NumPy's ufuncs give the same bits for every array length on contiguous rows), so
-a sample's result is the same whatever chunk it is run in.
+or infinite is flagged and frozen at NaN, in both; so is one that reaches a singularity the
+model declares (gimbal lock: the lowering's guards, tested at the segment's start and at every
+new grid state), flagged ``singular`` instead of ``diverged``. Each trajectory's numbers depend
+only on its own data, never on the other rows of the batch (the kernel computes whole blocks in
+the same vector code; NumPy's ufuncs give the same bits for every array length on contiguous
+rows), so a sample's result is the same whatever chunk it is run in.
 
 :func:`select_engine` picks the fastest available: the batch kernel where a C compiler exists
 and the model does not depend on ``t`` (the kernel's clock restarts with each call), NumPy
@@ -26,6 +28,7 @@ from typing import Literal
 import numpy as np
 
 from ..errors import CampaignError
+from ..model.lowering import lower
 from ..model.model import TIME, Model
 from ..model.params import BoundParams
 from ..numeric.numpy import ParametricRHS, parametric_rhs
@@ -49,10 +52,15 @@ class Segment:
         The states at the segment's grid points, its start included (``S = steps + 1``), or
         only its last state (``S = 1``) when no path was asked for.
     diverged : ndarray of bool, shape (N,)
+        Trajectories that became non-finite (frozen at NaN).
+    singular : ndarray of bool, shape (N,)
+        Trajectories that reached a declared singularity (frozen at NaN from that grid
+        point); never also ``diverged``.
     """
 
     states: np.ndarray
     diverged: np.ndarray
+    singular: np.ndarray
 
 
 class AbstractEngine(ABC):
@@ -89,6 +97,11 @@ class NumpyEngine(AbstractEngine):
         self.rhs = parametric_rhs(model)
         self.description = "NumPy RK4 (vectorised over the batch)"
         self._rk4 = get_stepper("rk4")
+        lowered = lower(model)  # the guards the batch kernel prints, as NumPy code
+        self._guards = (
+            lowered.function(lowered.guards, "numpy", "xup") if model.singularities else None
+        )
+        self._tolerances = [s.tolerance for s in model.singularities]
 
     def advance(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, t0: float, dt: float, steps: int,
@@ -100,25 +113,43 @@ class NumpyEngine(AbstractEngine):
         N = X.shape[1]
         # structure of arrays, handed out as an (S, N, n) view (columns stay contiguous)
         out = np.empty((X.shape[0], steps + 1 if path else 1, N))
-        if path:
-            out[:, 0] = X
         bad = ~np.isfinite(X).all(axis=0)
+        singular = np.zeros(N, dtype=bool)
         soa = self.rhs.soa
 
         def f(t: float, state: np.ndarray) -> np.ndarray:
             return soa(t, state, U, P)
 
         with np.errstate(all="ignore"):
+            self._singular(X, U, P, bad, singular)
+            if path:
+                out[:, 0] = X
             for k in range(steps):
                 # the grid time as simulate() forms it, k dt, not an accumulated sum
                 X, _ = self._rk4.step(f, t0 + k * dt, X, dt)
                 bad |= ~np.isfinite(X).all(axis=0)
                 X[:, bad] = np.nan
+                self._singular(X, U, P, bad, singular)
                 if path:
                     out[:, k + 1] = X
         if not path:
             out[:, 0] = X
-        return Segment(states=out.transpose(1, 2, 0), diverged=bad)
+        return Segment(states=out.transpose(1, 2, 0), diverged=bad & ~singular, singular=singular)
+
+    def _singular(
+        self, X: np.ndarray, U: np.ndarray, P: np.ndarray, bad: np.ndarray, singular: np.ndarray
+    ) -> None:
+        """Flag, and freeze at NaN, the live columns of ``X`` at a declared singularity."""
+        if self._guards is None:
+            return
+        hit = np.zeros(X.shape[1], dtype=bool)
+        for value, tolerance in zip(self._guards(*X, *U, *P), self._tolerances):
+            hit |= np.abs(np.asarray(value, dtype=float)) < tolerance
+        hit &= ~bad
+        if hit.any():
+            singular |= hit
+            bad |= hit  # frozen like a diverged trajectory; told apart by `singular`
+            X[:, hit] = np.nan
 
 
 class KernelEngine(AbstractEngine):
@@ -147,12 +178,15 @@ class KernelEngine(AbstractEngine):
     ) -> Segment:  # fmt: skip
         N, m = u.shape
         table = np.broadcast_to(u[:, None, :], (N, steps, m)) if m else None
+        # allow_unstable: a campaign checks dt once, at its nominal (montecarlo.preflight),
+        # not at the start of every segment of every chunk
         result = self.kernel.run(
             x, p, dt=dt, n_steps=steps, u_table=table, bounds=False,
             every=1 if path else None, n_threads=self.n_threads, views=True,
+            allow_unstable=True,
         )  # fmt: skip
         states = result.samples if path else result.final[None]
-        return Segment(states=states, diverged=result.diverged)
+        return Segment(states=states, diverged=result.diverged, singular=result.singular)
 
 
 def kernel_cache() -> Path:

@@ -20,6 +20,8 @@ from ..errors import CampaignError, OutputError
 from ..files import inside, writable_folder
 from ..model.model import Model
 from .engines import AbstractEngine, Backend
+from .integrity import check_manifest
+from .lock import LOCK
 from .propagate import STATUS
 from .spec import Spec
 from .storage import read_manifest
@@ -62,10 +64,11 @@ def prepare_folder(out: Path, resume: bool, force: bool) -> bool:
         _writable(out, create=False, check_access=False)
     if resume and not has_manifest:
         raise CampaignError(f"there is no campaign to resume in {out} (no manifest.json)")
-    # an empty chunks/ folder is what a run that failed before its first chunk leaves
+    # an empty chunks/ folder is what a run that failed before its first chunk leaves; the
+    # lock is a writer's (live or stale: campaign_lock decides)
     leftovers = [
         p for p in (out.iterdir() if out.is_dir() else ())
-        if not (p.name == "chunks" and p.is_dir() and not any(p.iterdir()))
+        if not (p.name == "chunks" and p.is_dir() and not any(p.iterdir())) and p.name != LOCK
     ]  # fmt: skip
     if leftovers and not resume:
         try:
@@ -106,6 +109,7 @@ def resumed_settings(
     """The chunk size and backend of the campaign in ``out``, which a resumed run keeps;
     refused where the model, spec, ``n``, ``chunk`` or ``backend`` differ from its manifest."""
     manifest = read_manifest(out)
+    check_manifest(manifest, out / "manifest.json")  # a hand-edited n, chunk or n_chunks
     for what, mine, theirs in (
         ("model", fingerprint, manifest["model"]["fingerprint"]),
         ("spec", spec.to_dict(), manifest["spec"]),

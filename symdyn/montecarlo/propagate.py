@@ -19,8 +19,12 @@ Each sample ends with one status (:data:`STATUS`):
   at ``t_final``;
 - ``started_past_event`` (3): the initial state already lies beyond the event (e.g. below
   the deployment altitude), so the event cannot happen; the end state is the initial state;
-- ``rejected`` (4): the sample's parameters violate the model's constraints; nothing was
-  integrated, the end state is NaN.
+- ``rejected`` (4): the sample's parameters violate the model's constraints, or its inputs
+  leave their bounds at its own parameters (:func:`symdyn.montecarlo.chunk.bounds_check`);
+  nothing was integrated, the end state is NaN;
+- ``singular`` (5): the state reached a singularity the model declares (gimbal lock) before
+  any event; ``t_end`` is the grid time at which it did, the end state NaN (the engines
+  freeze such a trajectory like a diverged one and flag it apart).
 """
 
 from __future__ import annotations
@@ -44,10 +48,13 @@ from ..simulation.driver import (
 from ..simulation.driver import SKIPPED as REJECTED
 from .engines import AbstractEngine
 
-__all__ = ["SEGMENT", "STATUS", "Outcome", "propagate"]
+__all__ = ["SEGMENT", "SINGULAR", "STATUS", "Outcome", "propagate"]
 
 #: Steps per segment: the event check's granularity (memory 8 (SEGMENT + 1) N n bytes).
 SEGMENT = 32
+
+#: A sample that reached a declared singularity (the driver's codes are 0 to 4).
+SINGULAR = 5
 
 #: The status codes of a sample's end (those of :mod:`symdyn.simulation.driver`).
 STATUS = MappingProxyType(
@@ -57,6 +64,7 @@ STATUS = MappingProxyType(
         NO_EVENT: "no_event",
         STARTED_PAST_EVENT: "started_past_event",
         REJECTED: "rejected",
+        SINGULAR: "singular",
     }
 )
 
@@ -118,21 +126,32 @@ def propagate(
             rhs=lambda rows, t, X: _rhs_at(engine, t, X, u[rows], p[rows]),
             direction=event.direction,
         )
+    singular = np.zeros(x0.shape[0], dtype=bool)
     run = run_fixed_grid(
-        _engine_advance(engine, u, p, dt), x0, dt=dt, n_steps=n_steps, event=terminal,
-        segment=SEGMENT, skip=rejected,
+        _engine_advance(engine, u, p, dt, singular), x0, dt=dt, n_steps=n_steps,
+        event=terminal, segment=SEGMENT, skip=rejected,
     )  # fmt: skip
-    return Outcome(t_end=run.t_end, x_end=run.x_end, status=run.status)
+    # the driver ends a frozen trajectory as diverged; the engine said which were singular
+    status = run.status.copy()
+    status[singular & (status == DIVERGED)] = SINGULAR
+    return Outcome(t_end=run.t_end, x_end=run.x_end, status=status)
 
 
-def _engine_advance(engine: AbstractEngine, u: np.ndarray, p: np.ndarray, dt: float) -> Advance:
-    """The driver's ``advance``: the engine on a segment, with the rows' inputs and parameters."""
+def _engine_advance(
+    engine: AbstractEngine, u: np.ndarray, p: np.ndarray, dt: float, singular: np.ndarray
+) -> Advance:
+    """The driver's ``advance``: the engine on a segment, with the rows' inputs and parameters.
+
+    A trajectory the engine froze at a singularity ends for the driver as a diverged one; it
+    is marked in ``singular`` (N,), by batch row.
+    """
 
     def advance(
         rows: np.ndarray, x: np.ndarray, k: int, steps: int, path: bool
     ) -> tuple[np.ndarray, np.ndarray]:
         seg = engine.advance(x, u[rows], p[rows], k * dt, dt, steps, path=path)
-        return seg.states, seg.diverged
+        singular[rows[seg.singular]] = True
+        return seg.states, seg.diverged | seg.singular
 
     return advance
 

@@ -16,167 +16,64 @@ chunk size, number of workers and order of execution, and a resumed run equals a
 uninterrupted one. Only the backend changes the bits (the batch kernel and NumPy agree to
 rounding, not exactly): a resumed run keeps the backend the manifest records.
 
-Interruption: Ctrl-C (SIGINT) stops the run after cancelling the pending chunks; finished
-chunks are on disk, a chunk being written is either complete or absent, and
-:class:`~symdyn.errors.CampaignInterrupted` says how many are done. ``resume=True`` computes
-the missing chunks only.
+Interruption and faults (:mod:`symdyn.montecarlo.schedule`): Ctrl-C (SIGINT) or SIGTERM
+stops the run after cancelling the pending chunks and stopping the workers (which also die
+with this process if it is killed: :mod:`symdyn.montecarlo.workers`); finished chunks are on
+disk, a chunk being written is either complete or absent, and
+:class:`~symdyn.errors.CampaignInterrupted` says how many are done. A chunk that cannot be
+written (disk full, read-only folder) stops the run the same way with a
+:class:`~symdyn.errors.CampaignWriteError`. ``resume=True`` verifies the chunks on disk
+(:mod:`symdyn.montecarlo.integrity`), removes damaged ones, and computes the missing ones.
+
+One writer at a time: the run holds the folder's lock (:mod:`symdyn.montecarlo.lock`).
+Start-up does no work per chunk of ``n`` (the chunks to do are an iterator, the finished ones
+are listed from the folder), and the memory a chunk needs is checked before any work
+(:mod:`symdyn.montecarlo.memory`).
 """
 
 from __future__ import annotations
 
-import itertools
-import json
-import multiprocessing
 import signal
 import sys
 import time
-from collections.abc import Callable, Mapping
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+import warnings
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import sympy as sp
 
 from ..checks import count
 from ..codegen.header import model_hash
 from ..errors import CampaignError, CampaignInterrupted
-from ..model.constraints import check_param_rows
 from ..model.model import Model
 from ..model.params import BoundParams
-from ..model.registry import load_model
 from ..simulation.simulate import time_grid
+from .chunk import ChunkContext, ChunkTask, bounds_check, run_chunk
 from .engines import AbstractEngine, Backend, select_engine
 from .folder import new_manifest, prepare_folder, resumed_settings
-from .propagate import propagate
-from .spec import Spec, load_spec
+from .lock import campaign_lock
+from .memory import check_chunk_memory
+from .preflight import check_campaign_step
+from .schedule import ChunkWriter, compute_chunks
+from .spec import Spec
 from .storage import (
-    finished_chunks,
+    chunk_files,
+    read_manifest,
     remove_campaign,
+    remove_chunk,
     remove_temporaries,
-    write_chunk,
+    verified_chunks,
     write_manifest,
 )
+from .workers import Terminated, sigterm_as_interrupt
 
 __all__ = ["CampaignRun", "ChunkTask", "model_fingerprint", "run_campaign", "run_chunk"]
 
 #: The default number of samples per chunk (a multiple of the kernel's block of 32).
 DEFAULT_CHUNK = 4096
-
-
-@dataclass(frozen=True)
-class ChunkTask:
-    """One chunk's work, picklable: what a worker needs to rebuild the model and compute it.
-
-    Attributes
-    ----------
-    model_source : str or None
-        The model's file (``Model.source``), rebuilt with ``model_options`` in a worker; None
-        for a model built in Python, which only this process can run.
-    model_options : dict
-    spec : dict
-        :meth:`Spec.to_dict` of the spec.
-    backend : str
-        ``"batch-c"`` or ``"numpy"``.
-    index, start, stop : int
-        The chunk's number and its samples ``start .. stop-1``.
-    n_threads : int
-        Threads of the batch kernel in this task.
-    """
-
-    model_source: str | None
-    model_options: dict[str, Any]
-    spec: dict[str, Any]
-    backend: str
-    index: int
-    start: int
-    stop: int
-    n_threads: int = 1
-
-    @property
-    def key(self) -> str:
-        """What identifies the model, spec and backend of the task (the cache key)."""
-        return json.dumps([self.model_source, self.model_options, self.spec, self.backend,
-                           self.n_threads], sort_keys=True, default=repr)  # fmt: skip
-
-
-@dataclass(eq=False)
-class _Context:
-    """What a process builds once per campaign: model, spec, engine, nominal point."""
-
-    model: Model
-    spec: Spec
-    engine: AbstractEngine
-    x0: np.ndarray
-    u0: np.ndarray
-    p0: np.ndarray
-
-
-# Per process: campaigns' contexts by ChunkTask.key (a worker serves many chunks of one run).
-_CONTEXTS: dict[str, _Context] = {}
-
-
-def _context(task: ChunkTask, model: Model | None = None) -> _Context:
-    ctx = _CONTEXTS.get(task.key)
-    if ctx is None:
-        if model is None:
-            if task.model_source is None:
-                raise CampaignError("a model built in Python runs in this process only")
-            model = load_model(task.model_source, **task.model_options)
-        spec = load_spec(task.spec)
-        backend: Backend = "c" if task.backend == "batch-c" else "numpy"
-        params = model.bind()  # the defaults, checked once per process
-        engine = select_engine(model, backend, n_threads=task.n_threads, params=params)
-        x0, u0 = spec.nominal(model, params)
-        ctx = _Context(model, spec, engine, x0, u0, params.array.copy())
-        _CONTEXTS.clear()  # one campaign at a time: compiled kernels are not kept forever
-        _CONTEXTS[task.key] = ctx
-    return ctx
-
-
-def run_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
-    """Compute one chunk: its samples' dispersed values and outcomes, as columns.
-
-    Returns
-    -------
-    dict of str to ndarray, each shape (stop - start,)
-        ``index``, ``status``, ``t_end``, the end state by state name, and the dispersed
-        quantities by target name.
-    """
-    ctx = _context(task)
-    return _compute(ctx, task)
-
-
-def _compute(ctx: _Context, task: ChunkTask) -> dict[str, np.ndarray]:
-    model, spec = ctx.model, ctx.spec
-    N = task.stop - task.start
-    samples = spec.dispersion.sample(task.start, task.stop)
-    x0 = np.tile(ctx.x0, (N, 1))
-    u = np.tile(ctx.u0, (N, 1))
-    p = np.tile(ctx.p0, (N, 1))
-    places = {"x0": (x0, model.state_names), "inputs": (u, model.input_names),
-              "params": (p, model.param_names)}  # fmt: skip
-    for target, values in samples.items():
-        section, _, name = target.partition(".")
-        array, names = places[section]
-        array[:, names.index(name)] = values
-    refused = check_param_rows(model, p.T, collect=True)
-    rejected = np.zeros(N, dtype=bool)
-    rejected[list(refused)] = True
-    _, n_steps = time_grid(spec.t_final, spec.dt)
-    event = model.event(spec.event) if spec.event else None
-    outcome = propagate(ctx.engine, x0, u, p, dt=spec.dt, n_steps=n_steps, event=event,
-                        rejected=rejected if refused else None)  # fmt: skip
-    columns: dict[str, np.ndarray] = {
-        "index": np.arange(task.start, task.stop, dtype=np.int64),
-        "status": outcome.status,
-        "t_end": outcome.t_end,
-    }
-    for j, name in enumerate(model.state_names):
-        columns[name] = np.ascontiguousarray(outcome.x_end[:, j])
-    columns.update(samples)
-    return columns
 
 
 def model_fingerprint(model: Model, params: BoundParams | None = None) -> str:
@@ -224,11 +121,6 @@ class CampaignRun:
         return self.samples_computed / self.wall_time if self.wall_time > 0 else float("nan")
 
 
-def _ignore_sigint() -> None:
-    # Workers leave Ctrl-C to the parent, which cancels and stops them.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _checked_arguments(
     model: Model, spec: Spec, n: int, chunk: int | None, workers: int, max_pending: int,
     executor: Executor | None, params: BoundParams,
@@ -252,93 +144,6 @@ def _checked_arguments(
     return n, chunk, workers, max_pending
 
 
-@dataclass(eq=False)
-class _Writer:
-    """Writes each chunk as it arrives (:func:`write_chunk`), counts it, moves the bar."""
-
-    out: Path
-    bar: Any
-    on_chunk: Callable[[int], None] | None
-    computed: int = 0
-    samples_computed: int = 0
-
-    def __call__(self, i: int, columns: Mapping[str, np.ndarray]) -> None:
-        write_chunk(self.out, i, columns)
-        self.computed += 1
-        self.samples_computed += len(columns["index"])
-        self.bar.update(len(columns["index"]))
-        if self.on_chunk is not None:
-            self.on_chunk(i)
-
-
-def _submit_all(
-    pool: Executor,
-    todo: list[int],
-    task: Callable[[int], ChunkTask],
-    window: int,
-    finish: _Writer,
-    futures: dict[Future[dict[str, np.ndarray]], int],
-) -> None:
-    """Run the chunks ``todo`` on ``pool``, at most ``window`` in flight, each written as it
-    finishes; ``futures`` holds those in flight (for the caller to cancel on Ctrl-C)."""
-    # A bounded window of chunks in flight: memory stays independent of n (a finished
-    # future holds its chunk until it is written and dropped), and Ctrl-C has little
-    # to cancel.
-    queue = iter(todo)
-    for i in itertools.islice(queue, window):
-        futures[pool.submit(run_chunk, task(i))] = i
-    while futures:
-        done_now, _ = wait(futures, return_when=FIRST_COMPLETED)
-        for fut in done_now:
-            finish(futures.pop(fut), fut.result())
-            for j in itertools.islice(queue, 1):
-                futures[pool.submit(run_chunk, task(j))] = j
-        del done_now, fut
-
-
-def _compute_chunks(
-    model: Model, spec: Spec, engine: AbstractEngine, params: BoundParams, out: Path,
-    todo: list[int], task: Callable[[int], ChunkTask], n_chunks: int, finish: _Writer, *,
-    workers: int, executor: Executor | None, max_pending: int,
-) -> None:  # fmt: skip
-    """Compute and write the chunks ``todo``: here, on ``workers`` local processes, or on
-    ``executor``; on Ctrl-C cancel the rest and raise :class:`CampaignInterrupted`."""
-    owned: ProcessPoolExecutor | None = None
-    futures: dict[Future[dict[str, np.ndarray]], int] = {}
-    try:
-        if executor is None and workers == 1:
-            ctx = _Context(model, spec, engine, *spec.nominal(model, params),
-                           params.array.copy())  # fmt: skip
-            for i in todo:
-                finish(i, _compute(ctx, task(i)))
-        else:
-            if executor is None:
-                owned = ProcessPoolExecutor(max_workers=workers,
-                                            mp_context=multiprocessing.get_context("spawn"),
-                                            initializer=_ignore_sigint)  # fmt: skip
-            pool = executor or owned
-            assert pool is not None
-            window = 2 * workers if executor is None else max_pending
-            _submit_all(pool, todo, task, window, finish, futures)
-    except KeyboardInterrupt:
-        for fut in futures:
-            fut.cancel()
-        if owned is not None:
-            _stop_pool(owned)
-        finish.bar.close()
-        remove_temporaries(out)
-        have = len(finished_chunks(out, n_chunks))
-        raise CampaignInterrupted(
-            f"interrupted: {have} of {n_chunks} chunks are in {out}; finish with --resume",
-            done=have,
-            total=n_chunks,
-        ) from None
-    finally:
-        finish.bar.close()
-        if owned is not None:
-            owned.shutdown(wait=True, cancel_futures=True)
-
-
 def run_campaign(
     model: Model,
     spec: Spec,
@@ -354,6 +159,7 @@ def run_campaign(
     progress: bool | None = None,
     on_chunk: Callable[[int], None] | None = None,
     max_pending: int = 16,
+    allow_unstable: bool = False,
 ) -> CampaignRun:
     """Run ``n`` samples of a dispersion campaign into the folder ``out``.
 
@@ -389,6 +195,10 @@ def run_campaign(
     max_pending : int
         Chunks submitted to an ``executor`` and not yet written, at most (local pools keep
         twice their workers busy): what bounds the memory of a distributed run.
+    allow_unstable : bool
+        Run even when the spec's ``dt`` is outside RK4's stability region along the nominal
+        trajectory (:func:`~symdyn.montecarlo.preflight.check_campaign_step`); by default
+        such a campaign is refused before any work, with the largest stable ``dt``.
 
     Returns
     -------
@@ -397,58 +207,63 @@ def run_campaign(
     Raises
     ------
     CampaignError
-        Bad ``n``, ``chunk``, ``workers``, an unusable output folder (before any work), or a
-        resume that does not match the manifest.
+        Bad ``n``, ``chunk``, ``workers``, an unusable output folder, a chunk size whose
+        memory exceeds what is available (all before any work), or a resume that does not
+        match the manifest.
+    UnstableStepError
+        The spec's ``dt`` is unstable for RK4 along the nominal trajectory (before any work;
+        the message gives the largest stable ``dt``), unless ``allow_unstable``.
+    CampaignLockedError
+        Another live process is writing ``out`` (its lock names it).
+    CampaignDataError
+        Resuming a campaign whose manifest was edited or damaged.
     DispersionError
         A spec that does not fit the model.
+    CampaignWriteError
+        A chunk could not be written (disk full, read-only folder): the run stopped, the
+        finished chunks are kept, ``resume`` continues.
     CampaignInterrupted
-        On Ctrl-C, after the finished chunks are safely written.
+        On Ctrl-C or SIGTERM (its ``signum``), after the finished chunks are safely written.
+
+    Warns
+    -----
+    UserWarning
+        Resuming: for each damaged chunk removed to be computed again; taking over the stale
+        lock of a run that no longer runs.
     """
     started = time.perf_counter()
     params = model.bind()  # the defaults, checked once per call (the samples: by rows)
     n, chunk, workers, max_pending = _checked_arguments(
         model, spec, n, chunk, workers, max_pending, executor, params
     )
+    check_campaign_step(model, spec, params, allow_unstable=allow_unstable)
     out = Path(out)
     resuming = prepare_folder(out, resume, force)
-    fingerprint = model_fingerprint(model, params)
-    if resuming:
-        chunk, engine_backend = resumed_settings(out, fingerprint, spec, n, chunk, backend)
-    else:
-        if force:
-            remove_campaign(out)
-            (out / "chunks").mkdir(parents=True, exist_ok=True)
-        chunk = min(chunk or DEFAULT_CHUNK, n)
-        engine_backend = backend
-    n_chunks = -(-n // chunk)
-    # One kernel thread per process: OpenMP's barriers cost more than they give on the short
-    # segments of event detection (and on busy cores); parallelism comes from processes.
-    n_threads = 1
-    engine = select_engine(model, engine_backend, n_threads=n_threads, params=params)
-    if not resuming:
-        write_manifest(out, new_manifest(model, spec, n, chunk, engine, fingerprint))
-    remove_temporaries(out)
-    done = set(finished_chunks(out, n_chunks))
-    todo = [i for i in range(n_chunks) if i not in done]
-
-    def task(i: int) -> ChunkTask:
-        return ChunkTask(model_source=model.source, model_options=dict(model.options),
-                         spec=spec.to_dict(), backend=engine.name, index=i, start=i * chunk,
-                         stop=min(n, (i + 1) * chunk), n_threads=n_threads)  # fmt: skip
-
-    from tqdm import tqdm  # the text bar on stderr (tqdm.auto wants ipywidgets in Jupyter)
-
-    bar = tqdm(total=n, initial=sum(min(chunk, n - i * chunk) for i in done), unit="sample",
-               disable=None if progress is None else not progress, file=sys.stderr,
-               desc=f"{model.name} [{engine.name}]", dynamic_ncols=True)  # fmt: skip
-    finish = _Writer(out, bar, on_chunk)
-    _compute_chunks(model, spec, engine, params, out, todo, task, n_chunks, finish,
-                    workers=workers, executor=executor, max_pending=max_pending)  # fmt: skip
+    with campaign_lock(out), sigterm_as_interrupt():
+        try:
+            chunk, engine = _settle(model, spec, params, out, n, chunk, backend, resuming,
+                                    workers=workers if executor is None else 0)  # fmt: skip
+            if not resuming:
+                if force:
+                    remove_campaign(out)
+                    (out / "chunks").mkdir(parents=True, exist_ok=True)
+                write_manifest(out, new_manifest(model, spec, n, chunk, engine,
+                                                 model_fingerprint(model, params)))  # fmt: skip
+            manifest = read_manifest(out)
+            remove_temporaries(out)
+            done = _finished(out, manifest) if resuming else set()
+            finish = _run_chunks(model, spec, params, engine, out, n, chunk, manifest["key"],
+                                 done, progress=progress, on_chunk=on_chunk, workers=workers,
+                                 executor=executor, max_pending=max_pending)  # fmt: skip
+        except KeyboardInterrupt as exc:
+            if isinstance(exc, CampaignInterrupted):
+                raise
+            raise _interrupted(out, exc, -(-n // (chunk or DEFAULT_CHUNK))) from None
     return CampaignRun(
         out=out,
         n=n,
         chunk=chunk,
-        n_chunks=n_chunks,
+        n_chunks=-(-n // chunk),
         computed=finish.computed,
         backend=engine.name,
         backend_description=engine.description,
@@ -457,9 +272,85 @@ def run_campaign(
     )
 
 
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """Stop a local pool's workers now (their running chunks are lost, never written)."""
-    # concurrent.futures has no public way to stop running tasks; its workers are processes
-    for process in list(getattr(pool, "_processes", {}).values()):
-        process.terminate()
-    pool.shutdown(wait=False, cancel_futures=True)
+def _settle(
+    model: Model, spec: Spec, params: BoundParams, out: Path, n: int, chunk: int | None,
+    backend: Backend, resuming: bool, *, workers: int,
+) -> tuple[int, AbstractEngine]:  # fmt: skip
+    """The chunk size and the engine (the manifest's when resuming), the memory of a chunk
+    checked (``workers`` local processes; 0: a remote executor, not checked here)."""
+    if resuming:
+        fingerprint = model_fingerprint(model, params)
+        chunk, backend = resumed_settings(out, fingerprint, spec, n, chunk, backend)
+    else:
+        chunk = min(chunk or DEFAULT_CHUNK, n)
+    if workers:
+        check_chunk_memory(model, spec, chunk, workers)
+    # One kernel thread per process: OpenMP's barriers cost more than they give on the short
+    # segments of event detection (and on busy cores); parallelism comes from processes.
+    return chunk, select_engine(model, backend, n_threads=1, params=params)
+
+
+def _finished(out: Path, manifest: dict[str, Any]) -> set[int]:
+    """The chunks on disk that verify; damaged ones, and files beyond the campaign's chunks,
+    are removed (with a warning) to be computed again."""
+    n_chunks = int(manifest["n_chunks"])
+    for i, path in chunk_files(out).items():
+        if i >= n_chunks:
+            warnings.warn(f"{path} lies beyond the campaign's {n_chunks} chunks: removed",
+                          stacklevel=4)  # fmt: skip
+            remove_chunk(out, i)
+    done: set[int] = set()
+    for i, problem in verified_chunks(out, manifest):
+        if problem is None:
+            done.add(i)
+        else:
+            warnings.warn(f"{problem.path} is damaged ({_why(problem)}): removed, computing "
+                          "it again", stacklevel=4)  # fmt: skip
+            remove_chunk(out, i)
+    return done
+
+
+def _why(problem: Exception) -> str:
+    return str(problem).partition(" is damaged: ")[2].partition("; run `symdyn")[0] or str(problem)
+
+
+def _run_chunks(
+    model: Model, spec: Spec, params: BoundParams, engine: AbstractEngine, out: Path, n: int,
+    chunk: int, key: str, done: set[int], *, progress: bool | None,
+    on_chunk: Callable[[int], None] | None, workers: int, executor: Executor | None,
+    max_pending: int,
+) -> ChunkWriter:  # fmt: skip
+    """Compute and write the chunks not in ``done``; returns the writer (what it counted)."""
+    n_chunks = -(-n // chunk)
+    todo: Iterator[int] = (i for i in range(n_chunks) if i not in done)  # lazily: n may be 1e12
+    source, options, spec_dict = model.source, dict(model.options), spec.to_dict()
+
+    def task(i: int) -> ChunkTask:
+        return ChunkTask(model_source=source, model_options=options, spec=spec_dict,
+                         backend=engine.name, index=i, start=i * chunk,
+                         stop=min(n, (i + 1) * chunk), n_threads=1)  # fmt: skip
+
+    from tqdm import tqdm  # the text bar on stderr (tqdm.auto wants ipywidgets in Jupyter)
+
+    bar = tqdm(total=n, initial=sum(min(chunk, n - i * chunk) for i in done), unit="sample",
+               disable=None if progress is None else not progress, file=sys.stderr,
+               desc=f"{model.name} [{engine.name}]", dynamic_ncols=True)  # fmt: skip
+    finish = ChunkWriter(out, key, bar, on_chunk)
+    ctx = None
+    if executor is None and workers == 1:
+        ctx = ChunkContext(model, spec, engine, *spec.nominal(model, params), params.array.copy(),
+                           bounds_check(model, spec))  # fmt: skip
+    compute_chunks(ctx, out, todo, task, n_chunks, finish, workers=workers,  # type: ignore[arg-type]
+                   executor=executor, max_pending=max_pending)  # fmt: skip
+    return finish
+
+
+def _interrupted(out: Path, exc: KeyboardInterrupt, n_chunks: int) -> CampaignInterrupted:
+    """Ctrl-C or SIGTERM before the chunks were being computed (the engine's build, the
+    verification of a resumed run's chunks)."""
+    signum = signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT
+    have = len(chunk_files(out))
+    then = ("finish with --resume" if (out / "manifest.json").is_file()
+            else "nothing was written; run it again")  # fmt: skip
+    return CampaignInterrupted(f"interrupted: {have} of {n_chunks} chunks are in {out}; {then}",
+                               done=have, total=n_chunks, signum=int(signum))  # fmt: skip

@@ -92,6 +92,9 @@ class Summary:
         The two columns of the footprint, when one was asked for.
     footprint : tuple of Ellipse, optional
         Their 1-, 2-, 3-sigma ellipses (see :func:`footprint_ellipses`).
+    ok_code : int
+        The status code of the samples the statistics are over (0 unless ``summarize`` was
+        given another ``ok``).
 
     Examples
     --------
@@ -114,6 +117,7 @@ class Summary:
     cov: np.ndarray
     footprint_names: tuple[str, str] | None = None
     footprint: tuple[Ellipse, ...] | None = None
+    ok_code: int = 0
 
     def __post_init__(self) -> None:
         for name in ("mean", "std", "min", "max", "percentile_values", "cov"):
@@ -122,7 +126,7 @@ class Summary:
     @property
     def n_ok(self) -> int:
         """Number of status-0 samples, those the statistics are over."""
-        return sum(count for code, _, count in self.statuses if code == 0)
+        return sum(count for code, _, count in self.statuses if code == self.ok_code)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -130,7 +134,8 @@ class Summary:
         return {name: count for _, name, count in self.statuses}
 
     def _ok_name(self) -> str:
-        return next((name for code, name, _ in self.statuses if code == 0), "status 0")
+        fallback = f"status {self.ok_code}"
+        return next((name for code, name, _ in self.statuses if code == self.ok_code), fallback)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-safe dict (plain ints, floats, strings, lists; None for NaN).
@@ -190,7 +195,8 @@ class Summary:
         lines += [f"  {n:<{width}}  {c:>4}  {k:>5}" for c, n, k in self.statuses]
         lines += [
             "",
-            f"statistics over the {self.n_ok} samples with status {self._ok_name()} (0); the "
+            f"statistics over the {self.n_ok} samples with status {self._ok_name()} "
+            f"({self.ok_code}); the "
             f"other {n_other} are counted above, not averaged",
         ]
         name_w = max(len("column"), *(len(n) for n in self.names))
@@ -262,6 +268,7 @@ def summarize(
     units: Mapping[str, str] | None = None,
     *,
     footprint: tuple[str, str] | None = None,
+    ok: int = 0,
 ) -> Summary:
     """Count the samples per status and summarise each column over the status-0 samples.
 
@@ -283,6 +290,9 @@ def summarize(
         Units per column; columns without one get ``""``.
     footprint : tuple of two str, optional
         Two columns whose 1-, 2-, 3-sigma ellipses (:func:`footprint_ellipses`) to include.
+    ok : int
+        The status code of the samples to summarise (default 0); the codes are reported as
+        given.
 
     Returns
     -------
@@ -314,7 +324,7 @@ def summarize(
     units = dict(units or {})
 
     names = tuple(columns)
-    data = _ok_rows(columns, status)
+    data = _ok_rows(columns, status, ok)
     stats = _statistics(data, levels)
 
     ellipses = None
@@ -338,6 +348,7 @@ def summarize(
         **stats,
         footprint_names=footprint,
         footprint=ellipses,
+        ok_code=int(ok),
     )
 
 
@@ -353,9 +364,9 @@ def _status_codes(status: ArrayLike) -> np.ndarray:
     return status
 
 
-def _ok_rows(columns: Mapping[str, ArrayLike], status: np.ndarray) -> np.ndarray:
-    """The status-0 rows of the columns, shape (n_ok, n), each checked for shape and NaN."""
-    ok = status == 0
+def _ok_rows(columns: Mapping[str, ArrayLike], status: np.ndarray, code: int = 0) -> np.ndarray:
+    """The status-``code`` rows of the columns, shape (n_ok, n), each checked for shape and NaN."""
+    ok = status == code
     n_ok = int(ok.sum())
     data = np.empty((n_ok, len(columns)))
     for j, name in enumerate(columns):
@@ -368,7 +379,7 @@ def _ok_rows(columns: Mapping[str, ArrayLike], status: np.ndarray) -> np.ndarray
             first = int(np.flatnonzero(ok)[np.argmax(bad)])
             raise NonFiniteError(
                 f"column {name!r} holds {int(bad.sum())} NaN/inf values among the {n_ok} "
-                f"samples with status 0 (first at sample {first})"
+                f"samples with status {code} (first at sample {first})"
             )
     return data
 

@@ -2,15 +2,19 @@
 
 A campaign folder holds::
 
-    manifest.json            what was run: model, spec, n, chunk size, backend, columns
+    manifest.json            what was run: model, spec, n, chunk size, backend, columns, key
+    writer.lock              while a run writes the folder: who (symdyn.montecarlo.lock)
     chunks/chunk-000000.npz  samples 0 .. chunk-1
+    chunks/chunk-000000.json its record: rows, sample range, size and SHA-256 of the .npz
     chunks/chunk-000001.npz  samples chunk .. 2 chunk-1
     ...
 
 Every chunk file is complete or absent: it is written under a temporary name in the same
-folder and renamed (:func:`symdyn.files.atomic_write`), so an interrupted run
-leaves only whole chunks, and a resumed run computes exactly the missing ones. The manifest is
-written once, when the run starts.
+folder and renamed (:func:`symdyn.files.atomic_write_all`), then its record beside it, so an
+interrupted run leaves only whole chunks, and a resumed run computes exactly the missing ones.
+The manifest is written once, when the run starts. A reader checks everything
+(:mod:`symdyn.montecarlo.integrity`): the manifest against its key, each chunk against its
+record; a damaged chunk is an error naming it, which a resumed run repairs.
 
 A chunk file is a plain NumPy ``.npz`` (``numpy.load(path)``), one 1-D array per column, all
 of the chunk's length: ``index`` (int64, the sample numbers), ``status`` (int8, the codes of
@@ -22,26 +26,33 @@ into one table in sample order.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
-from collections.abc import Mapping
+import os
+import re
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import CampaignError
-from ..files import atomic_write, inside, write_npz
+from ..errors import CampaignDataError, CampaignError
+from ..files import atomic_write, atomic_write_all, inside, write_npz
+from .integrity import campaign_key, check_manifest, chunk_record, record_bytes, verify_chunk
 
 __all__ = [
-    "FORMAT", "CampaignData", "chunk_path", "finished_chunks", "load_campaign", "read_manifest",
-    "remove_campaign", "remove_temporaries", "write_chunk", "write_manifest",
+    "FORMAT", "CampaignData", "chunk_files", "chunk_path", "finished_chunks", "load_campaign",
+    "read_chunk", "read_manifest", "record_path", "remove_campaign", "remove_chunk",
+    "remove_temporaries", "verified_chunks", "write_chunk", "write_manifest",
 ]  # fmt: skip
 
 #: The format tag of the manifest; a reader refuses other formats.
-FORMAT = "symdyn-montecarlo/1"
+FORMAT = "symdyn-montecarlo/2"
 MANIFEST = "manifest.json"
 CHUNKS = "chunks"
+_CHUNK_FILE = re.compile(r"chunk-(\d{6,})\.npz")
 
 
 def _chunk_name(i: int) -> str:
@@ -53,23 +64,46 @@ def chunk_path(out: Path, i: int) -> Path:
     return Path(out) / _chunk_name(i)
 
 
-def write_chunk(out: Path, i: int, columns: Mapping[str, np.ndarray]) -> Path:
-    """Write chunk ``i`` atomically; returns its path.
+def record_path(out: Path, i: int) -> Path:
+    """The record (size, rows, SHA-256) of chunk ``i``, beside its file."""
+    return chunk_path(out, i).with_suffix(".json")
+
+
+def write_chunk(
+    out: Path, i: int, columns: Mapping[str, np.ndarray], key: str | None = None
+) -> Path:
+    """Write chunk ``i`` and its record atomically; returns its path.
+
+    ``key`` is the manifest's (:func:`~symdyn.montecarlo.integrity.campaign_key`), read from
+    the folder's manifest when not given.
 
     Raises
     ------
     OutputError
         ``chunks/`` is a link pointing out of ``out``.
+    OSError
+        The write failed (disk full, no permission): neither file is left half-written.
     """
     path = inside(out, _chunk_name(i))
-    atomic_write(path, lambda fh: write_npz(fh, columns))
+    if key is None:
+        key = str(read_manifest(out).get("key", "")) if (Path(out) / MANIFEST).is_file() else ""
+    buffer = io.BytesIO()
+    write_npz(buffer, dict(columns))
+    data = buffer.getvalue()
+    record = chunk_record(i, data, np.asarray(columns["index"]), key)
+    # the chunk is renamed into place first, its record second: a chunk is finished once its
+    # record is there (a chunk left without one is recomputed by --resume)
+    atomic_write_all([(path, data), (inside(out, record_path(Path(""), i)), record_bytes(record))])
     return path
 
 
 def write_manifest(out: Path, manifest: Mapping[str, Any]) -> None:
-    """Write the manifest atomically (JSON, indented)."""
+    """Write the manifest atomically (JSON, indented), with its ``key``
+    (:func:`~symdyn.montecarlo.integrity.campaign_key`)."""
     # default=str: build options such as sympy numbers are recorded as text
-    text = json.dumps({"format": FORMAT, **manifest}, indent=2, default=str) + "\n"
+    body = {"format": FORMAT, **manifest}
+    body["key"] = campaign_key(body)
+    text = json.dumps(body, indent=2, default=str) + "\n"
     atomic_write(inside(out, MANIFEST), text.encode("utf-8"))
 
 
@@ -86,23 +120,97 @@ def read_manifest(out: Path) -> dict[str, Any]:
         data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise CampaignError(f"{out} is not a campaign folder: it has no {MANIFEST}") from None
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError and JSONDecodeError included
         raise CampaignError(f"cannot read {path}: {exc}") from None
+    if isinstance(data, dict) and data.get("format") == "symdyn-montecarlo/1":
+        raise CampaignError(
+            f"{path} was written by an older symdyn, without chunk checksums: run the "
+            "campaign again with --force (or read its chunk files with numpy.load)"
+        )
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CampaignError(f"{path} is not a {FORMAT} manifest")
     return data
 
 
+def chunk_files(out: Path) -> dict[int, Path]:
+    """Every chunk file in the folder, by number (listed once: no work per chunk of ``n``)."""
+    folder = Path(out) / CHUNKS
+    found: dict[int, Path] = {}
+    with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+        with os.scandir(folder) as entries:
+            for entry in entries:
+                match = _CHUNK_FILE.fullmatch(entry.name)
+                if match:
+                    found[int(match.group(1))] = folder / entry.name
+    return dict(sorted(found.items()))
+
+
 def finished_chunks(out: Path, n_chunks: int) -> list[int]:
-    """The chunks whose files exist (only whole chunks: writes are renamed into place)."""
-    return [i for i in range(n_chunks) if chunk_path(out, i).is_file()]
+    """The chunks ``< n_chunks`` whose files exist (only whole chunks: writes are renamed into
+    place), unverified: :func:`read_chunk` checks one."""
+    return [i for i in chunk_files(out) if i < n_chunks]
+
+
+def read_chunk(
+    out: Path, i: int, manifest: Mapping[str, Any], known: Mapping[str, int] | None = None
+) -> dict[str, np.ndarray]:
+    """Chunk ``i``'s columns, verified (:func:`~symdyn.montecarlo.integrity.verify_chunk`).
+
+    Raises
+    ------
+    CampaignDataError
+        The chunk is damaged or cannot be read.
+    """
+    path = chunk_path(out, i)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise CampaignDataError(f"cannot read {path}: {exc.strerror or exc}", str(path)) from None
+    try:
+        record: bytes | None = record_path(out, i).read_bytes()
+    except FileNotFoundError:
+        record = None
+    except OSError as exc:
+        raise CampaignDataError(f"cannot read {record_path(out, i)}: {exc}", str(path)) from None
+    return verify_chunk(i, data, record, manifest, path, known)
+
+
+def _known_checksums(out: Path, done: list[int]) -> dict[str, int]:
+    """The recorded SHA-256 of the chunks ``done`` -> their number (to name a copy's source)."""
+    known: dict[str, int] = {}
+    for i in done:
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError, AttributeError):
+            known.setdefault(str(json.loads(record_path(out, i).read_bytes())["sha256"]), i)
+    return known
+
+
+def verified_chunks(
+    out: Path, manifest: Mapping[str, Any]
+) -> Iterator[tuple[int, CampaignDataError | None]]:
+    """Each chunk file of the campaign, with None if it verifies, else the error saying why not."""
+    done = finished_chunks(out, int(manifest["n_chunks"]))
+    known = _known_checksums(out, done)
+    for i in done:
+        try:
+            read_chunk(out, i, manifest, known)
+        except CampaignDataError as exc:
+            yield i, exc
+        else:
+            yield i, None
+
+
+def remove_chunk(out: Path, i: int) -> None:
+    """Remove chunk ``i``'s file and record (a damaged chunk, before it is computed again)."""
+    chunk_path(out, i).unlink(missing_ok=True)
+    record_path(out, i).unlink(missing_ok=True)
 
 
 def remove_temporaries(out: Path) -> None:
     """Remove the temporary files of interrupted chunk writes (the writer's job, never a
     reader's: a reader could be looking at a campaign that is still being written)."""
     for stray in (Path(out) / CHUNKS).glob(".chunk-*.tmp"):
-        stray.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):  # a read-only folder keeps them; nothing reads them
+            stray.unlink(missing_ok=True)
 
 
 def remove_campaign(out: Path) -> None:
@@ -152,7 +260,7 @@ class CampaignData:
 
 
 def load_campaign(out: Path | str, *, allow_partial: bool = False) -> CampaignData:
-    """Read a campaign folder into one table, rows in sample order.
+    """Read a campaign folder into one table, rows in sample order, every file verified.
 
     Parameters
     ----------
@@ -163,13 +271,26 @@ def load_campaign(out: Path | str, *, allow_partial: bool = False) -> CampaignDa
     Raises
     ------
     CampaignError
-        Not a campaign folder, a missing chunk (unless ``allow_partial``), or a chunk whose
-        columns or rows differ from the manifest.
+        Not a campaign folder, or a missing chunk (unless ``allow_partial``).
+    CampaignDataError
+        A manifest edited by hand (``n``, ``chunk``, ``n_chunks`` inconsistent with each
+        other or with its key), a chunk file beyond ``n_chunks``, or a damaged chunk
+        (:mod:`~symdyn.montecarlo.integrity`), named with what is wrong; ``--resume``
+        recomputes a damaged chunk.
     """
     out = Path(out)
     manifest = read_manifest(out)
-    n_chunks = int(manifest["n_chunks"])
-    done = finished_chunks(out, n_chunks)
+    n, chunk, n_chunks = check_manifest(manifest, out / MANIFEST)
+    files = chunk_files(out)
+    beyond = [i for i in files if i >= n_chunks]
+    if beyond:
+        raise CampaignDataError(
+            f"{files[beyond[0]]} lies beyond the campaign's {n_chunks} chunks (n = {n}, chunk "
+            f"= {chunk}): the folder mixes two campaigns, or its manifest was edited; remove "
+            "the file, or run the campaign again with --force",
+            str(files[beyond[0]]),
+        )
+    done = list(files)
     complete = len(done) == n_chunks
     if not complete and not allow_partial:
         missing = n_chunks - len(done)
@@ -178,30 +299,17 @@ def load_campaign(out: Path | str, *, allow_partial: bool = False) -> CampaignDa
             "with `symdyn montecarlo run ... --resume`"
         )
     names = [c["name"] for c in manifest["columns"]]
-    chunk, n = int(manifest["chunk"]), int(manifest["n"])
     rows_of = {i: min(chunk, n - i * chunk) for i in done}
+    known = _known_checksums(out, done)
     # one array per column, filled chunk by chunk: the reader holds the table once, plus a chunk
     columns: dict[str, np.ndarray] = {}
     start = 0
     for i in done:
-        path = chunk_path(out, i)
         rows = rows_of[i]
-        try:
-            with np.load(path) as data:
-                found = sorted(data.files)
-                if found != sorted(names):
-                    raise CampaignError(f"{path} has columns {found}, the manifest {names}")
-                for name in names:
-                    column = data[name]
-                    if column.shape != (rows,):
-                        raise CampaignError(
-                            f"{path}: column {name!r} has shape {column.shape}, not ({rows},)"
-                        )
-                    if name not in columns:
-                        columns[name] = np.empty(sum(rows_of.values()), dtype=column.dtype)
-                    columns[name][start : start + rows] = column
-        except (OSError, ValueError) as exc:
-            raise CampaignError(f"cannot read {path}: {exc}") from None
+        for name, column in read_chunk(out, i, manifest, known).items():
+            if name not in columns:
+                columns[name] = np.empty(sum(rows_of.values()), dtype=column.dtype)
+            columns[name][start : start + rows] = column
         start += rows
     for name in names:
         columns.setdefault(name, np.empty(0))

@@ -10,7 +10,9 @@ division, ``x/3`` rather than ``x * 0.333...``, so it is rounded only once too.
 :func:`casadi_rhs` and :func:`casadi_jacobians` give a model's ``f(t, x, u[, p])`` and
 ``A = df/dx``, ``B = df/du`` as named CasADi Functions over ``SX`` symbols named like the
 model's states, inputs and parameters. CasADi cannot raise at a singularity (gimbal lock gives
-huge rates there); guard with ``Model.check_singularities`` or ``NumpyRHS.check``.
+huge rates there); guard with ``Model.check_singularities`` or ``NumpyRHS.check``, as symdyn's
+own CasADi routes do (``simulate``'s CasADi methods check the guards at the start point and on
+the output grid, :mod:`symdyn.model.path_guards`; ``CompiledModel`` at every call).
 
 CasADi is imported when a function here is first called, so importing symdyn does not pay
 for it.

@@ -20,6 +20,8 @@ from typing import Literal
 
 import sympy as sp
 
+from ..errors import ParameterError
+from ..model.constraints import Constraint
 from ..model.variables import Input
 from .rotations import R1, R2
 
@@ -102,6 +104,31 @@ class AbstractLoad(ABC):
     def wrench(self, kinematics: BodyKinematics) -> Wrench:
         """Force and moment this load applies, given the body's kinematics."""
 
+    def constraints(self) -> tuple[Constraint, ...]:
+        """Physical conditions on the parameters the load's numbers depend on (none here).
+
+        The equations of motion (:mod:`symdyn.physics.eom`) add them to the model's, so that
+        binding a value that breaks one is refused (:meth:`symdyn.Model.bind`).
+        """
+        return ()
+
+
+def _physical(what: str, value: sp.Expr | float | None, kind: str) -> Constraint | None:
+    """``value > 0`` (``kind="positive"``) or ``>= 0``: checked now for a number (a
+    :class:`ParameterError` naming ``what``), declared as a :class:`Constraint` for an
+    expression of parameters (checked when they are bound), None for None."""
+    if value is None:
+        return None
+    expr = sp.sympify(value)
+    constraint = Constraint(what, expr, kind)  # type: ignore[arg-type]
+    if expr.free_symbols:
+        return constraint
+    number = float(expr) if expr.is_number and expr.is_real else None
+    if number is None or not number > 0.0 and not (kind == "nonnegative" and number == 0.0):
+        need = "a positive number" if kind == "positive" else "a number >= 0"
+        raise ParameterError(f"{what} must be {need}, got {value!r}")
+    return None
+
 
 @dataclass(frozen=True)
 class Thruster(AbstractLoad):
@@ -131,6 +158,7 @@ class Thruster(AbstractLoad):
     def __post_init__(self) -> None:
         object.__setattr__(self, "direction", _unit(self.direction, f"{self.name} direction"))
         object.__setattr__(self, "position", _vec3(self.position, f"{self.name} position"))
+        _physical(f"thruster {self.name}: max_thrust", self.max_thrust, "positive")
         inp = Input(
             self.name,
             unit="N",
@@ -144,6 +172,11 @@ class Thruster(AbstractLoad):
     def wrench(self, kinematics: BodyKinematics) -> Wrench:
         force = sp.Symbol(self.name) * self.direction
         return Wrench(force, self.position.cross(force), "body")
+
+    def constraints(self) -> tuple[Constraint, ...]:
+        """``max_thrust > 0`` where it is an expression of parameters."""
+        found = _physical(f"thruster {self.name}: max_thrust", self.max_thrust, "positive")
+        return () if found is None else (found,)
 
 
 def rotor_orientation(tilt_roll: sp.Expr | float = 0, tilt_pitch: sp.Expr | float = 0) -> sp.Matrix:
@@ -200,6 +233,9 @@ class Rotor(AbstractLoad):
         if orientation.shape != (3, 3):
             raise ValueError(f"rotor {self.name}: orientation must be 3x3")
         object.__setattr__(self, "orientation", orientation)
+        _physical(f"rotor {self.name}: max_thrust", self.max_thrust, "positive")
+        _physical(f"rotor {self.name}: torque_coefficient", self.torque_coefficient,
+                  "nonnegative")  # fmt: skip
         inp = Input(
             self.name,
             unit="N",
@@ -220,6 +256,13 @@ class Rotor(AbstractLoad):
         force = -thrust * self.axis
         reaction = self.spin * self.torque_coefficient * thrust * self.axis
         return Wrench(force, reaction + self.position.cross(force), "body")
+
+    def constraints(self) -> tuple[Constraint, ...]:
+        """``max_thrust > 0`` where it is an expression of parameters (the torque
+        coefficient's sign is ``spin``'s: a number is checked ``>= 0`` when the rotor is made,
+        a symbol is the model's to declare, as a positive parameter)."""
+        found = _physical(f"rotor {self.name}: max_thrust", self.max_thrust, "positive")
+        return () if found is None else (found,)
 
 
 @dataclass(frozen=True)
@@ -274,6 +317,10 @@ class LinearDrag(AbstractLoad):
 
     coefficient: sp.Expr | float
 
+    def __post_init__(self) -> None:
+        if not sp.sympify(self.coefficient).free_symbols:  # a number: drag cannot push
+            _physical("LinearDrag coefficient", self.coefficient, "nonnegative")
+
     def wrench(self, kinematics: BodyKinematics) -> Wrench:
         velocity = sp.Matrix(kinematics.velocity)
         return Wrench(-self.coefficient * velocity, sp.zeros(3, 1), "inertial")
@@ -297,6 +344,8 @@ class Gravity(AbstractLoad):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "direction", _unit(self.direction, "gravity direction"))
+        if not sp.sympify(self.g).free_symbols:  # a number: its sign is the direction's
+            _physical("Gravity g", self.g, "nonnegative")
 
     def wrench(self, kinematics: BodyKinematics) -> Wrench:
         return Wrench(kinematics.mass * self.g * self.direction, sp.zeros(3, 1), "inertial")

@@ -68,7 +68,8 @@ class EquationsOfMotion:
         Collected from the loads, in the order the loads were given.
     f : sympy.Matrix, shape (n, 1)
     constraints : tuple of Constraint
-        Physical conditions on the parameters (mass, inertia).
+        Physical conditions on the parameters (mass, inertia, the loads' own such as a
+        symbolic ``max_thrust > 0``).
     singularities : tuple of Singularity
         Where ``f`` is singular (gimbal lock of the Euler-rate kinematics).
     """
@@ -90,6 +91,11 @@ def _collect_inputs(loads: Sequence[AbstractLoad]) -> tuple[Input, ...]:
             seen.add(inp.name)
             inputs.append(inp)
     return tuple(inputs)
+
+
+def _load_constraints(loads: Sequence[AbstractLoad]) -> tuple[Constraint, ...]:
+    """The physical conditions the loads declare on parameters (``max_thrust > 0``, ...)."""
+    return tuple(c for load in loads for c in load.constraints())
 
 
 def point_mass(
@@ -155,7 +161,7 @@ def point_mass(
         states=tuple(pos + vel),
         inputs=_collect_inputs(loads),
         f=f,
-        constraints=body.constraints(),
+        constraints=(*body.constraints(), *_load_constraints(loads)),
     )
 
 
@@ -221,6 +227,6 @@ def rigid_body_6dof(
         states=states,
         inputs=_collect_inputs(loads),
         f=f,
-        constraints=body.constraints(),
+        constraints=(*body.constraints(), *_load_constraints(loads)),
         singularities=singularities,
     )

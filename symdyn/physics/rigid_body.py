@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from ..errors import ModelError, ParameterError
 from ..model.constraints import Constraint
 
 __all__ = [
@@ -94,6 +95,15 @@ class RigidBody:
     inertia : sympy.Matrix, shape (3, 3), optional
         Symmetric inertia tensor about the centre of mass in body axes; omit for a point mass.
 
+    Raises
+    ------
+    ModelError
+        A non-symmetric inertia tensor, or one that is not 3x3.
+    ParameterError
+        A numeric mass that is not positive, or a numeric inertia tensor that is not positive
+        definite or violates the triangle inequality of its principal moments. The same
+        conditions on symbols are :meth:`constraints`, checked when values are bound.
+
     Examples
     --------
     >>> import sympy as sp
@@ -110,10 +120,18 @@ class RigidBody:
         if self.inertia is not None:
             inertia = sp.ImmutableMatrix(self.inertia)
             if inertia.shape != (3, 3):
-                raise ValueError(f"inertia must be 3x3, got shape {inertia.shape}")
+                raise ModelError(f"inertia must be 3x3, got shape {inertia.shape}")
             if sp.simplify(inertia - inertia.T) != sp.zeros(3, 3):
-                raise ValueError("inertia tensor must be symmetric")
+                raise ModelError(f"inertia tensor must be symmetric, got {inertia.tolist()}")
             object.__setattr__(self, "inertia", inertia)
+        # Numbers are checked now; conditions on symbols are declared (constraints()) and
+        # checked whenever parameter values are bound (Model.bind).
+        for constraint in self.constraints():
+            if not constraint.expr.free_symbols:
+                try:
+                    constraint.check({})
+                except ParameterError as exc:
+                    raise ParameterError(f"RigidBody: {exc}") from None
 
     def acceleration(self, force_inertial: sp.Matrix) -> sp.Matrix:
         """Translational acceleration ``dv/dt = F / m`` (inertial frame, constant mass)."""

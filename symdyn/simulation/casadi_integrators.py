@@ -23,12 +23,14 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from ..errors import ModelError
+from ..errors import DivergenceError, IntegratorError, ModelError
 from ..model.model import TIME, Model
 from ..model.params import BoundParams
+from ..model.path_guards import check_path_singularities
 from ..numeric.casadi import to_casadi
 from ..suggest import with_hint
 from .inputs import AbstractInput, Saturated, symbolic_law
+from .step_check import CASADI_RK_STEPS
 from .trajectory import Trajectory
 
 __all__ = ["PLUGINS", "simulate_casadi"]
@@ -44,7 +46,8 @@ PLUGINS: dict[str, str] = {
 
 def _options(method: str, tolerance: float) -> dict[str, Any]:
     if method == "casadi-rk":
-        return {"number_of_finite_elements": 1}  # one RK4 step per grid interval
+        # one RK4 step per grid interval: the step that step_check judges
+        return {"number_of_finite_elements": CASADI_RK_STEPS}
     if method == "collocation":
         return {"number_of_finite_elements": 1, "interpolation_order": 3,
                 "collocation_scheme": "radau"}  # fmt: skip
@@ -55,6 +58,37 @@ def _closed_loop_f(model: Model, law: AbstractInput, params: BoundParams):
     u_exprs = symbolic_law(model, law, params)
     f = model.f_with_params(params)
     return f.xreplace(dict(zip(model.u, u_exprs)))
+
+
+def _integrate(integrator: Any, row: np.ndarray, grid: np.ndarray, method: str) -> np.ndarray:
+    """CasADi's integrator from ``row`` on the grid; its failure as an :class:`IntegratorError`."""
+    try:
+        return integrator(x0=np.append(row, grid[0]))["xf"].full()
+    except RuntimeError as exc:  # e.g. cvodes' "too much work" near a singularity
+        raise IntegratorError(
+            f"{method}: CasADi's integrator failed on [{grid[0]:g}, {grid[-1]:g}] s from x0 = "
+            f"{row.tolist()}: {exc}; a singularity of the model between grid points or a "
+            "stiff system may be the cause: try a smaller dt, or a hand-written method "
+            "(which stops at declared singularities)"
+        ) from exc
+
+
+def _check_grid(
+    model: Model, grid: np.ndarray, X: np.ndarray, U: np.ndarray, p: np.ndarray, method: str
+) -> None:
+    """Refuse a path that reaches a declared singularity or a non-finite state on the grid."""
+    paths = [(X, U)] if X.ndim == 2 else [(X[:, i], U[:, i]) for i in range(X.shape[1])]
+    for Xi, Ui in paths:
+        bad = np.flatnonzero(~np.isfinite(Xi).all(axis=1))
+        end = int(bad[0]) if bad.size else len(grid)
+        check_path_singularities(model, grid[:end], Xi[:end], Ui[:end], p, method)
+        if bad.size:
+            raise DivergenceError(
+                f"{method}: the state became non-finite by t = {grid[end]:.9g} s (grid point "
+                f"{end}); reduce dt or check the model there",
+                step=end,
+                t=float(grid[end]),
+            )
 
 
 def simulate_casadi(
@@ -104,8 +138,11 @@ def simulate_casadi(
     start = time.perf_counter()
     runs = []
     n_evals = 0
+    p = model.bind(params).array
+    for row in batch:  # the start point of every row, before CasADi runs (symdyn.model.path_guards)
+        check_path_singularities(model, grid[:1], row[None], law(grid[0], row)[None], p, method)
     for row in batch:
-        out = integrator(x0=np.append(row, grid[0]))["xf"].full()
+        out = _integrate(integrator, row, grid, method)
         runs.append(np.vstack([row, out[:n, :].T]))
         stats = integrator.stats()
         if method == "casadi-rk":
@@ -115,6 +152,7 @@ def simulate_casadi(
     wall = time.perf_counter() - start
     X = np.stack(runs, axis=1) if x_start.ndim == 2 else runs[0]
     U = np.stack([law(t, x) for t, x in zip(grid, X)])
+    _check_grid(model, grid, X, U, p, method)
     if isinstance(law, Saturated):
         mask = np.stack([law.mask(t, x) for t, x in zip(grid, X)])
     else:

@@ -9,6 +9,14 @@ an operating point, for nonlinear ones: its error is the model error of the line
 as in the lecture's "linearised and analytical vs nonlinear and Euler" bicycle figure).
 Neither is added when the inputs saturate along the reference: the closed forms know no
 bounds.
+
+An explicit method whose step is outside its stability region at the start point
+(:func:`symdyn.simulation.step_check.check_step`) is not run: its row stays in the table, with
+no error (``inf``; ``None`` in JSON) and the reason in its note (``unstable at the start: use
+dt < ...``). A comparison is a sweep over methods and steps, and "this method cannot take
+this step" is one of its answers; refusing the whole table would hide the rows that do run.
+With ``allow_unstable=True`` the run is made, and its row shows the error it reached, or
+``diverged at t = ...`` when the growth guard stopped it.
 """
 
 from __future__ import annotations
@@ -26,7 +34,7 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from ..errors import SymdynError
+from ..errors import DivergenceError, SymdynError, UnstableStepError
 from ..linear.linearize import linearize_symbolic
 from ..linear.lti import lti_response_of
 from ..model.lowering import numeric_function
@@ -195,6 +203,16 @@ def _rewarn(caught: list[warnings.WarningMessage], saturated_runs: list[str], ru
                                    message.lineno)  # fmt: skip
 
 
+def _failure(exc: SymdynError) -> str:
+    """The note of a run that gave no trajectory."""
+    if isinstance(exc, UnstableStepError):
+        limit = f"use dt < {exc.dt_max:.6g}" if exc.dt_max else "no dt is stable"
+        return f"unstable at the start: {limit} (allow_unstable runs it)"
+    if isinstance(exc, DivergenceError) and exc.t is not None:
+        return f"diverged at t = {exc.t:.6g}"
+    return type(exc).__name__
+
+
 def _reference(model, x_start, law, grid, params) -> np.ndarray:
     f = numpy_rhs(model, params)
 
@@ -253,6 +271,7 @@ def compare(
     params: Mapping[str, Any] | BoundParams | None = None,
     at: str | None = None,
     linearized_at: str | None = None,
+    allow_unstable: bool = False,
 ) -> Comparison:
     """Run one scenario through several integrators and step sizes and tabulate the errors.
 
@@ -267,6 +286,9 @@ def compare(
     linearized_at : str, optional
         For a nonlinear model, also compare the exact solution of its linearisation at this
         operating point (the lecture's bicycle figure).
+    allow_unstable : bool
+        Also run the explicit methods whose ``dt`` is unstable at the start point (see the
+        module docstring); by default their rows only say so.
 
     Returns
     -------
@@ -307,11 +329,11 @@ def compare(
             try:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", SaturationWarning)
-                    traj = simulate(model, x_start, law, t_final=t_final, dt=step,
-                                    method=method, params=params)  # fmt: skip
+                    traj = simulate(model, x_start, law, t_final=t_final, dt=step, method=method,
+                                    params=params, allow_unstable=allow_unstable)  # fmt: skip
                 _rewarn(caught, saturated_runs, f"{method} at dt = {step:g}")
             except SymdynError as exc:
-                rows.append(ComparisonRow(method, step, math.inf, 0, 0.0, type(exc).__name__))
+                rows.append(ComparisonRow(method, step, math.inf, 0, 0.0, _failure(exc)))
                 continue
             trajectories[method, step] = traj.x
             error = float(np.max(np.abs(traj.x - reference)))

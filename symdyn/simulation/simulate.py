@@ -50,7 +50,8 @@ from ..suggest import with_hint
 from .driver import EVENT, GridRun, StepperAdvance, TerminalEvent, run_fixed_grid
 from .event_location import past_event
 from .inputs import AbstractInput, Saturated, as_input
-from .integrators import METHODS, get_stepper, stiffness_hint
+from .integrators import METHODS, get_stepper
+from .step_check import GROWTH_LIMIT, check_step, first_growth, growth_guard, method_stepper
 from .trajectory import Trajectory
 
 __all__ = [
@@ -117,18 +118,37 @@ def _warn_saturation(traj: Trajectory) -> None:
     )
 
 
+#: The most steps ``K`` of a time grid (:func:`time_grid`): 10^9, whose grid alone takes 8 GB.
+MAX_GRID_STEPS = 10**9
+
+
 def time_grid(t_final: float, dt: float) -> tuple[np.ndarray, int]:
     """The grid ``k dt``, ``k = 0..K``, and ``K``; ``t_final`` must be a whole number of steps.
+
+    ``K`` is at most :data:`MAX_GRID_STEPS` (10^9). The cap is a fixed number, not the memory
+    of the machine, so that the same arguments are refused (or not) everywhere; it is checked
+    before anything is allocated. At 10^9 steps the grid alone takes 8 GB and each state as
+    much again, more than a single run sensibly holds; a run within the cap that still does
+    not fit fails with ``MemoryError``.
 
     Raises
     ------
     TimeStepError
-        ``dt <= 0``, ``t_final <= 0``, either non-finite, or ``t_final / dt`` not an integer
-        (to 1e-9 relative): choose ``dt = t_final / K``.
+        ``dt <= 0``, ``t_final <= 0``, either non-finite, ``t_final / dt`` not an integer
+        (to 1e-9 relative): choose ``dt = t_final / K``; or ``t_final / dt`` above
+        :data:`MAX_GRID_STEPS` (the message says how many steps and bytes were asked).
     """
     dt = time_step(dt)
     t_final = positive_real(t_final, "t_final", error=TimeStepError)
-    steps = round(t_final / dt)
+    ratio = t_final / dt  # inf for t_final = 1e300, dt = 1e-300: refused here, not in round()
+    if not ratio <= MAX_GRID_STEPS + 0.5:
+        raise TimeStepError(
+            f"t_final / dt = {t_final!r} / {dt!r} = {ratio:.3g} steps is more than symdyn's "
+            f"limit of {MAX_GRID_STEPS:.0e} steps: the time grid alone would take "
+            f"{8 * (ratio + 1) / 2**30:.3g} GiB, and each state as much again; raise dt or lower "
+            f"t_final (dt >= {t_final / MAX_GRID_STEPS:.3g} for this t_final)"
+        )
+    steps = round(ratio)
     if steps < 1 or abs(steps * dt - t_final) > 1e-9 * t_final:
         raise TimeStepError(
             f"t_final = {t_final!r} is not a whole number of steps of dt = {dt!r} "
@@ -190,6 +210,7 @@ def simulate(
     post_step: Callable[[float, np.ndarray], np.ndarray] | None = None,
     tolerance: float = 1e-10,
     event: str | None = None,
+    allow_unstable: bool = False,
 ) -> Trajectory:
     """Simulate ``x' = f(t, x, u)`` on the grid ``0, dt, ..., t_final``, or to a terminal event.
 
@@ -228,6 +249,13 @@ def simulate(
         the fixed-grid driver :func:`symdyn.simulation.driver.run_fixed_grid`), and a note
         says so. Without a crossing the run goes to ``t_final`` (and a note says that too).
         Hand-written methods and single trajectories only.
+    allow_unstable : bool
+        Run an explicit method (``euler``, ``rk2``, ``rk4``, ``casadi-rk``) even where ``dt``
+        is outside its stability region at the start point. By default such a run is refused
+        before the first step (:func:`symdyn.simulation.step_check.check_step`: the closed
+        loop's Jacobian at the start, every row of a batch); allowed, it is stopped with
+        :class:`~symdyn.errors.DivergenceError` once the states grow past
+        :data:`~symdyn.simulation.step_check.GROWTH_LIMIT` times their initial scale.
 
     Returns
     -------
@@ -243,10 +271,14 @@ def simulate(
     ------
     TimeStepError
         Bad ``dt`` or ``t_final``.
+    UnstableStepError
+        An explicit method whose ``dt`` is unstable at the start point (a ``TimeStepError``):
+        the message names the fastest offending mode and the largest stable ``dt``.
     UnknownMethodError
         An unknown method.
     DivergenceError
-        The states became non-finite (with the stability limit for explicit methods).
+        The states became non-finite (with the stability limit for explicit methods), or,
+        with ``allow_unstable``, grew past the growth limit.
     SingularityError
         The trajectory reached a declared singularity (gimbal lock).
     EventError
@@ -269,13 +301,12 @@ def simulate(
         lower, upper = model.input_bounds(params)
         law = Saturated(law, lower, upper)
     if method in CASADI_METHODS:
-        from .casadi_integrators import simulate_casadi
-
         if post_step is not None:
             raise ModelError("post_step hooks run only with the hand-written methods")
         if event is not None:
             raise EventError("events stop the hand-written methods only, not CasADi's")
-        traj = simulate_casadi(model, x_start, law, grid, method, params, tolerance)
+        traj = _simulate_casadi(model, x_start, law, grid, method, params, tolerance,
+                                allow_unstable)  # fmt: skip
         _warn_saturation(traj)
         return traj
     stepper = get_stepper(method)
@@ -293,8 +324,10 @@ def simulate(
         jac = _closed_loop_jacobian(f, law)
 
     # numpy_rhs checks the declared singularities (gimbal lock) on every evaluation
-    hint = _stiffness(stepper, f, law, x_start, dt)
-    hook = post_step if hint is None else _growth_guard(hint, stepper, x_start, post_step)
+    hint = _unstable_start(method, f, law, x_start, dt, allow_unstable)
+    hook = post_step
+    if hint is not None:  # allowed to run: stop it once it has visibly diverged
+        hook = growth_guard(hint, stepper.name, x_start, post_step, stepper.stability_limit)
     single = x_start.ndim == 1
     advance = StepperAdvance(stepper, rhs, float(dt), jac=jac, post_step=hook, single=single)
     start = time.perf_counter()
@@ -403,38 +436,57 @@ def _record_inputs(law: AbstractInput, grid: np.ndarray, X: np.ndarray):
     return U, mask
 
 
-def _stiffness(stepper: Any, f: Any, law: AbstractInput, x0: np.ndarray, dt: float) -> str | None:
-    """The stepper's stability problem at the start (explicit methods), or None."""
-    if stepper.implicit:
+def _unstable_start(
+    method: str, f: Any, law: AbstractInput, x0: np.ndarray, dt: float, allow_unstable: bool
+) -> str | None:
+    """:func:`~symdyn.simulation.step_check.check_step` at the start point (every row).
+
+    The Jacobian is the closed loop's, ``f_x + f_u du/dx``; for a closed-loop law without
+    ``du/dx`` only the open-loop part ``f_x`` is judged. Implicit and adaptive methods: None.
+    """
+    found = method_stepper(method)
+    if found is None:
         return None
-    x = x0 if x0.ndim == 1 else x0[0]
+    stepper, substeps = found
     try:
-        J = _closed_loop_jacobian(f, law)(0.0, x)
+        J = _closed_loop_jacobian(f, law)(0.0, x0)
     except ModelError:  # a closed-loop law without du/dx: judge the open-loop part
-        J = f.jacobian_x(0.0, x, law(0.0, x))
-    if not np.all(np.isfinite(J)):
-        return None
-    return stiffness_hint(stepper, np.linalg.eigvals(J), dt)
+        J = f.jacobian_x(0.0, x0, law(0.0, x0))
+
+    def where(row: int | None) -> str:
+        place = "at the start point"
+        return place if row is None else f"{place} of batch row {row} of {len(x0)}"
+
+    return check_step(stepper, J, dt, method=method, substeps=substeps,
+                      allow_unstable=allow_unstable, where=where)  # fmt: skip
 
 
-#: With a known instability, growth past this factor of the initial size is divergence.
-GROWTH_LIMIT = 1e8
+def _simulate_casadi(
+    model: Model,
+    x_start: np.ndarray,
+    law: AbstractInput,
+    grid: np.ndarray,
+    method: str,
+    params: BoundParams,
+    tolerance: float,
+    allow_unstable: bool,
+) -> Trajectory:
+    """CasADi's integrator on ``grid``, with casadi-rk's stability check before and the
+    divergence check after (non-finite states; with an allowed instability, also growth)."""
+    from .casadi_integrators import simulate_casadi
 
-
-def _growth_guard(
-    hint: str, stepper: Any, x0: np.ndarray, post_step: Callable[..., np.ndarray] | None
-) -> Callable[[float, np.ndarray], np.ndarray]:
-    # An explicit method outside its stability region grows geometrically but may take many
-    # steps to overflow; stop at a huge amplification and say why, instead of returning 1e95.
-    scale = GROWTH_LIMIT * (1.0 + float(np.max(np.abs(x0))))
-
-    def guard(t: float, x: np.ndarray) -> np.ndarray:
-        if float(np.max(np.abs(x))) > scale:
-            raise DivergenceError(
-                f"{stepper.name} diverged by t = {t:.6g} s (states grew past {scale:.3g}): {hint}",
-                stability_limit=stepper.stability_limit,
-                t=t,
-            )
-        return x if post_step is None else post_step(t, x)
-
-    return guard
+    hint = None
+    if method_stepper(method) is not None:  # numpy_rhs checks singularities at the start too
+        dt = float(grid[1] - grid[0])
+        hint = _unstable_start(method, numpy_rhs(model, params), law, x_start, dt,
+                               allow_unstable)  # fmt: skip
+    traj = simulate_casadi(model, x_start, law, grid, method, params, tolerance)
+    t_bad = first_growth(traj.t, traj.x, x_start if hint is not None else None)
+    why = (
+        ": the solution itself blows up here, or f met an invalid operation"
+        if hint is None
+        else f" (the states grew past {GROWTH_LIMIT:.0e} times their initial scale): {hint}"
+    )
+    if t_bad is not None:
+        raise DivergenceError(f"{method} diverged by t = {t_bad:.6g} s{why}", t=t_bad)
+    return traj

@@ -231,8 +231,9 @@ def test_a_failed_write_leaves_nothing_behind(
     monkeypatch.setattr(os, "replace", full_disk)
     result = run("generate", "double_integrator", "--target", "python", "--out", tmp_path,
                  "--force")  # fmt: skip
-    assert result.exit_code == 1
-    assert "cannot write into" in result.output and "No space left" in result.output
+    assert result.exit_code == 1  # the disk, not the user (symdyn's error boundary)
+    assert f"error: cannot write {path}: No space left on device" in result.stderr
+    assert "disk is full" in result.stderr and "Traceback" not in result.output
     assert path.read_text() == old
     assert leftovers(tmp_path) == []
 

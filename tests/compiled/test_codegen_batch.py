@@ -39,6 +39,7 @@ from symdyn.errors import (
     ParameterError,
     ShapeError,
     TimeStepError,
+    UnstableStepError,
 )
 from symdyn.numeric.numpy import numpy_rhs
 from symdyn.simulation.integrators import get_stepper
@@ -165,9 +166,18 @@ def quad_feedback(quad, hover, dispersion, fast_quad):
 
 # ---------------------------------------------------------------------------- rendering
 def test_rendered_kernel_calls_sin_and_cos_once_per_angle(quad):
-    """Reference: the quadrotor's f has sin/cos of phi, theta, psi and tan(theta)."""
+    """Reference: the quadrotor's f has sin/cos of phi, theta, psi and tan(theta).
+
+    The gimbal-lock guard adds one cos(theta) of its own, once per step (not per stage).
+    """
     source = next(f.text for f in render_files(quad, "batch-c") if f.name.endswith(".c"))
-    calls = re.findall(r"\b(sin|cos)\((x_\w+)\)", source)
+    rhs = source[source.index("static inline void rhs_block") :]
+    rhs = rhs[: rhs.index("\n}\n")]
+    calls = re.findall(r"\b(sin|cos)\((x_\w+)\)", rhs)
+    guard = source[source.index("static void guard_block") :]
+    assert re.findall(r"\b(sin|cos)\((x_\w+)\)", guard[: guard.index("\n}\n")]) == [
+        ("cos", "x_theta")
+    ]
     assert not re.search(r"\b(tan|sincos|pow)\(", source)
     assert sorted(calls) == sorted(
         (fn, f"x_{angle}") for fn in ("sin", "cos") for angle in ("phi", "theta", "psi")
@@ -335,8 +345,10 @@ def test_diverging_trajectory_is_flagged_and_the_others_are_unaffected(
     K = np.repeat(hover.K[None], N, axis=0)
     K[bad] *= 300.0  # closed-loop modes far outside RK4's stability region at dt = 1 ms
     feedback = (np.tile(hover.u0, (N, 1)), K, np.tile(hover.x0, (N, 1)))
+    with pytest.raises(UnstableStepError, match=f"batch row {bad} of {N}"):  # checked first
+        fast_quad.run(x0, params, dt=DT, n_steps=STEPS, feedback=feedback)
     result = fast_quad.run(x0, params, dt=DT, n_steps=STEPS, feedback=feedback, every=25,
-                           reduce=True)  # fmt: skip
+                           reduce=True, allow_unstable=True)  # fmt: skip
     assert np.flatnonzero(result.diverged).tolist() == [bad]
     assert np.isnan(result.final[bad]).all()
     assert np.isnan(result.x_min[bad]).all() and np.isnan(result.x_max[bad]).all()
@@ -344,7 +356,7 @@ def test_diverging_trajectory_is_flagged_and_the_others_are_unaffected(
     law = symdyn.LinearFeedback(hover.u0, K[bad], hover.x0)
     with pytest.raises(DivergenceError):
         symdyn.simulate(quad, x0[bad], law, t_final=STEPS * DT, dt=DT, method="rk4",
-                        params=rows(params, bad))  # fmt: skip
+                        params=rows(params, bad), allow_unstable=True)  # fmt: skip
     _, references = quad_feedback
     good = [i for i in range(N) if i != bad]
     reference = np.array([references[i].x_final for i in good])
@@ -490,3 +502,23 @@ def test_views_give_the_same_numbers_without_copies(tmp_path):
     assert np.array_equal(copied.samples, viewed.samples)
     assert copied.samples.flags.c_contiguous and not viewed.samples.flags.c_contiguous
     assert viewed.samples.base is not None and viewed.final.base is not None
+
+
+# ---------------------------------------------------------------------------- flags
+@needs_compiler
+@pytest.mark.parametrize("build", ["fast_quad", "strict_quad"])
+def test_singular_and_clipped_flags(build, request):
+    """Row 1 starts at gimbal lock (cos(theta) = 6e-17 < 1e-6): singular, frozen at NaN from
+    t = 0, not diverged; with feedback asking for T1 = -1 N on rows 2 and 3 (a rotor cannot
+    pull), those two are flagged clipped, the others not."""
+    kernel = request.getfixturevalue(build)
+    x0 = np.zeros((4, 12))
+    x0[1, 7] = np.pi / 2
+    u0 = np.full((4, 4), 9.81 / 4)
+    u0[2:, 0] = -1.0
+    result = kernel.run(x0, dt=0.01, n_steps=5, feedback=(u0, np.zeros((4, 12)), np.zeros(12)),
+                        every=1)  # fmt: skip
+    assert result.singular.tolist() == [False, True, False, False]
+    assert not result.diverged.any()
+    assert result.clipped.tolist() == [False, False, True, True]
+    assert np.isnan(result.samples[:, 1]).all() and np.isfinite(result.samples[:, [0, 2, 3]]).all()

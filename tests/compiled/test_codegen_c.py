@@ -135,6 +135,8 @@ def random_points(model: symdyn.Model, count: int, seed: int):
 # ------------------------------------------------------------------------ f and Jacobians
 
 
+# random points leave the input bounds (a steering angle past pi/2): the math is compared there
+@pytest.mark.filterwarnings("ignore::symdyn.model.bounds.InputBoundsWarning")
 @pytest.mark.parametrize("name", MODELS)
 def test_f_and_jacobians_match_interpreted_casadi(compiled, name):
     """Reference: casadi_rhs / casadi_jacobians(params="symbolic"), interpreted, at random
@@ -150,6 +152,8 @@ def test_f_and_jacobians_match_interpreted_casadi(compiled, name):
         assert_close(B, B_ref.reshape(B.shape), 1e-12)
 
 
+# random points leave the input bounds (a steering angle past pi/2): the math is compared there
+@pytest.mark.filterwarnings("ignore::symdyn.model.bounds.InputBoundsWarning")
 @pytest.mark.parametrize("name", MODELS)
 def test_f_and_jacobians_match_numpy_backend(compiled, name):
     """Reference: numpy_rhs (lambdified sympy) at the default parameters, and once more at
@@ -179,6 +183,8 @@ def handwritten_rk4(model: symdyn.Model, t: float, x, u, dt: float, params=None)
     return x_next
 
 
+# random points leave the input bounds (a steering angle past pi/2): the math is compared there
+@pytest.mark.filterwarnings("ignore::symdyn.model.bounds.InputBoundsWarning")
 @pytest.mark.parametrize("name", MODELS)
 def test_rk4_step_matches_symdyn_rk4(compiled, name):
     """Reference: get_stepper("rk4").step of numpy_rhs with u held constant."""

@@ -66,8 +66,19 @@ def _report_png(folder: Path) -> Path:
 
 def _simulate_plot(folder: Path) -> Path:
     path = folder / "states.png"
-    args = ["simulate", "double_integrator", "--x0", "v=1", "--t-final", "0.2", "--dt", "0.1",
-            "--plot", str(path)]  # fmt: skip
+    args = [
+        "simulate",
+        "double_integrator",
+        "--x0",
+        "v=1",
+        "--t-final",
+        "0.2",
+        "--dt",
+        "0.1",
+        "--plot",
+        str(path),
+        "--force",
+    ]  # fmt: skip  (the test writes it twice)
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
     return path

@@ -151,7 +151,7 @@ def test_evaluating_the_exact_hover_zoh_and_its_generic_singularity():
     assert numeric.dt == 0.02
     with pytest.raises(NonFiniteError, match="singular at these values"):
         d.evaluate({**model.defaults, "D": 0.0, "dt": 0.02})
-    with pytest.raises(ShapeError, match="no value for D, g, m"):
+    with pytest.raises(ShapeError, match="no value for D, Ix, Iy, Iz, g, k, l, m$"):
         d.evaluate({"dt": 0.02})
     # the drag-free case done the right way round: substitute D = 0 first
     no_drag = linearize_symbolic(model, "hover")

@@ -36,6 +36,10 @@ from symdyn.model.code_printer import CorePrinter
 from symdyn.model.lowering import lower, numeric_function
 from symdyn.numeric.numpy import numpy_rhs, parametric_rhs
 
+# the random points below leave the inputs' bounds on purpose (the paths must agree on the
+# formula everywhere); tests/project/test_bad_inputs_routes.py tests that such a point warns
+pytestmark = pytest.mark.filterwarnings("ignore::symdyn.InputBoundsWarning")
+
 try:
     find_compiler()
     NO_COMPILER = ""
@@ -242,3 +246,14 @@ def test_lambdify_is_used_in_the_allowed_places_only():
     }
     extra = {k: v for k, v in found.items() if k not in LAMBDIFY_ALLOWED}
     assert not extra, f"lambdify outside {sorted(LAMBDIFY_ALLOWED)}: {extra}"
+
+
+# ---------------------------------------------------------------------------- one point
+def test_a_point_where_math_refuses_is_computed_by_numpy_from_python_floats():
+    """``math`` raises at 1/0; the NumPy fallback must then give inf, as the batched call does,
+    also when the values are Python floats (whose own 1/0 is a ZeroDivisionError)."""
+    x = sp.Symbol("x")
+    model = symdyn.Model("inv", [symdyn.State("x")], [], [], [1 / x])
+    lowered = lower(model)
+    assert lowered.point(lowered.f, "txup", [0.0, 0.0]) == [math.inf]
+    assert lowered.point(lowered.f, "txup", [0.0, 2.0]) == [0.5]  # the math path: exact

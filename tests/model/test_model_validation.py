@@ -275,7 +275,8 @@ def test_input_bounds_must_be_numbers_or_expressions(bound):
 
 @pytest.mark.parametrize("max_thrust", [0.0, -1.0])
 def test_upper_bound_below_lower_bound(max_thrust):
-    with pytest.raises(ModelError, match="lower bound 0.0 >= upper bound"):
+    # the thruster refuses it when it is made (symdyn.physics.actuators), before the model
+    with pytest.raises(ModelError, match="max_thrust must be a positive number"):
         load_model("point_mass_spacecraft", max_thrust=max_thrust)
 
 

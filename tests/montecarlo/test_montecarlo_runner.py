@@ -201,7 +201,9 @@ def test_interrupted_run_resumes_to_the_same_bits(model, spec, tmp_path):
         _run(model, spec, out, 30, chunk=6, backend="numpy", on_chunk=stop_after_two)
     assert (info.value.done, info.value.total) == (2, 5)
     files = sorted(p.name for p in (out / "chunks").iterdir())
-    assert files == ["chunk-000000.npz", "chunk-000001.npz"]  # whole chunks, no temporaries
+    # whole chunks with their records (size, rows, SHA-256), no temporaries
+    assert files == ["chunk-000000.json", "chunk-000000.npz", "chunk-000001.json",
+                     "chunk-000001.npz"]  # fmt: skip
     with pytest.raises(CampaignError, match="missing"):
         load_campaign(out)
     assert load_campaign(out, allow_partial=True).columns["index"].tolist() == list(range(12))
@@ -256,8 +258,10 @@ def test_sigint_stops_the_cli_and_resume_finishes(model, spec_file, spec, tmp_pa
         pytest.fail("the CLI was still running 60 s after SIGINT")
     assert proc.returncode == 130, err
     assert "--resume" in err
-    names = [p.name for p in (out / "chunks").iterdir()]
-    assert names and all(n.startswith("chunk-") and n.endswith(".npz") for n in names)
+    names = [p.name for p in (out / "chunks").iterdir() if p.suffix == ".npz"]
+    records = [p.name for p in (out / "chunks").iterdir() if p.suffix == ".json"]
+    assert sorted(n.replace(".npz", ".json") for n in names) == sorted(records)
+    assert names and all(n.startswith("chunk-") for n in names)
     assert len(names) < 60  # it stopped early
     for name in names:  # every file left is a whole chunk
         with np.load(out / "chunks" / name) as f:

@@ -38,6 +38,10 @@ VARIANTS = [(info.name, ()) for info in symdyn.list_models()] + [
 ]
 IDS = [name + "".join(f"-{k}={v}" for k, v in opts) for name, opts in VARIANTS]
 
+# The backends are compared at random points, whose inputs may leave the bounds (negative
+# thrust): Model.evaluate warns there and evaluates as given (symdyn.model.bounds).
+pytestmark = pytest.mark.filterwarnings("ignore::symdyn.model.bounds.InputBoundsWarning")
+
 
 @cache
 def model(name: str, options: tuple = ()) -> symdyn.Model:

@@ -33,6 +33,7 @@ from symdyn import (
     lqr,
     simulate,
 )
+from symdyn.errors import UnstableStepError
 from symdyn.numeric.numpy import numpy_rhs
 from symdyn.simulation.inputs import as_input
 
@@ -247,10 +248,18 @@ def stiff_model() -> Model:
     return Model("stiff", [State("x")], [], [Parameter("k", 1000.0, positive=True)], [-k * x])
 
 
-def test_explicit_divergence_is_reported_with_the_stability_limit():
-    with pytest.raises(DivergenceError, match="exceeds the stability limit of euler") as info:
+def test_explicit_instability_is_refused_before_running_or_stopped_when_allowed():
+    # reference: |1 - k dt| = 9 for k = 1000, dt = 0.01; Euler's limit is dt < 2 / k = 0.002
+    with pytest.raises(UnstableStepError, match="exceeds the stability limit of euler") as info:
         simulate(stiff_model(), {"x": 1.0}, None, t_final=1.0, dt=0.01, method="euler")
-    assert "backward-euler" in str(info.value) and info.value.stability_limit == pytest.approx(2)
+    assert isinstance(info.value, TimeStepError)
+    assert "backward-euler" in str(info.value) and "allow_unstable" in str(info.value)
+    assert info.value.dt_max == pytest.approx(0.002, rel=1e-12) and info.value.method == "euler"
+    # allowed: 9^k passes 1e8 times the initial scale 1 at step 9 (9^9 = 3.9e8), t = 0.09
+    with pytest.raises(DivergenceError, match="exceeds the stability limit of euler") as info:
+        simulate(stiff_model(), {"x": 1.0}, None, t_final=1.0, dt=0.01, method="euler",
+                 allow_unstable=True)  # fmt: skip
+    assert info.value.stability_limit == pytest.approx(2) and info.value.t == pytest.approx(0.09)
     decayed = simulate(stiff_model(), {"x": 1.0}, None, t_final=1.0, dt=0.01,
                        method="backward-euler")  # fmt: skip
     assert decayed.x_final[0] == pytest.approx(11.0**-100, rel=1e-10)

@@ -13,7 +13,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import sympy as sp
 
-from ...errors import InputSpecError, ModelError, UndeclaredSymbolError
+from ...errors import (
+    ExpressionError,
+    InputSpecError,
+    ModelError,
+    NonFiniteError,
+    UndeclaredSymbolError,
+)
 from ...model.expressions import parse_expression
 from ...model.lowering import numeric_function
 from ...model.model import TIME
@@ -48,6 +54,20 @@ def _real_derivative(expr: sp.Expr, wrt: Sequence[sp.Symbol]) -> list[sp.Expr]:
         d = d.replace(lambda e: isinstance(e, (sp.DiracDelta, sp.Derivative)), lambda e: 0)
         out.append(d.xreplace(back))
     return out
+
+
+def _real(expr: sp.Expr, name: str, spec: Any) -> sp.Expr:
+    """``expr``, refused where it is complex: ``log(-1)`` is ``I*pi``, ``asin(2)`` too."""
+    imaginary = expr.has(sp.I)
+    if not imaginary and expr.is_number:
+        imaginary = complex(expr.evalf()).imag != 0
+    if imaginary:
+        raise ExpressionError(
+            f"input law for {name!r} = {spec!r} is complex ({expr}), an input must be real: "
+            "check for a log or a square root of a negative number, or an asin or acos "
+            "outside [-1, 1]"
+        )
+    return expr
 
 
 class Expression(AbstractInput):
@@ -121,7 +141,7 @@ class Expression(AbstractInput):
                     f"not {spec!r}"
                 )
             used |= expr.free_symbols & set(to_number)
-            exprs[name] = expr.xreplace(to_number)
+            exprs[name] = _real(expr.xreplace(to_number), name, spec)
         self.model_name = model.name
         self.expressions = exprs
         #: The parameter values the laws were built with, of the parameters they use.
@@ -142,7 +162,16 @@ class Expression(AbstractInput):
         parts = [
             np.broadcast_to(np.asarray(v, dtype=float), batch) for v in fn(finite_time(t), *xa.T)
         ]
-        return np.stack(parts, axis=-1) if parts else np.zeros((*batch, 0))
+        out = np.stack(parts, axis=-1) if parts else np.zeros((*batch, 0))
+        # sqrt(y) at y < 0 gives NaN from a finite state: an error, not an input. A state
+        # already non-finite is the integrator's to report; a batch's rows are flagged there.
+        if xa.ndim == 1 and not np.all(np.isfinite(out)) and np.all(np.isfinite(xa)):
+            what = "input law" if fn is self._u else "Jacobian of the input law"
+            raise NonFiniteError(
+                f"the {what} is not finite at t = {t!r}, x = {xa.tolist()} ({out.tolist()}); "
+                "check its expressions for a log, a square root or a division outside its domain"
+            )
+        return out
 
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         return self._evaluate(self._u, t, x)

@@ -52,7 +52,7 @@ from symdyn.model.params import BoundParams
 from symdyn.simulation.integrators.explicit import RK4
 from symdyn.simulation.integrators.tableau import ButcherTableau
 
-from .printer import RhsCode, rhs_code
+from .printer import RhsCode, guard_code, rhs_code
 
 __all__ = [
     "TARGET", "BLOCK", "STRICT_FLAGS", "fast_flags", "build", "file_names", "prefix", "symbol",
@@ -184,6 +184,7 @@ def build(
     """
     values = model.bind(params).values  # bound by render_files: not checked again
     rhs = rhs_code(model)
+    guards = guard_code(model)
     reads, term_reads = _reads(rhs)
     arrays_read = {array for _, array, _ in reads}
     unused = [name for name in ("u", "p", "q") if name not in arrays_read]
@@ -198,6 +199,8 @@ def build(
         "n_params": len(model.params),
         "block": BLOCK,
         "rhs": rhs,
+        "guards": guards,
+        "guard_unused": [a for a in ("x", "u", "p") if a not in {r[1] for r in guards.reads}],
         "reads": reads,
         "term_reads": term_reads,
         "unused_args": (["t"] if not rhs.uses_time else []) + unused,

@@ -21,6 +21,9 @@ Each expression is printed by :class:`BatchCPrinter`, the printer core of
 ``x*x``, not ``pow(x, 2)``) over sympy's C99 printer, with the C identifiers of
 :func:`c_names` (``x_phi``, ``u_T1``, ``p_m``), which no C keyword, macro or argument of the
 kernel can shadow.
+
+:func:`guard_code` prints the lowering's singularity guards (``cos(theta)`` for gimbal lock)
+the same way, for the kernel's per-step test of each trajectory.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from __future__ import annotations
 import keyword
 import re
 from dataclasses import dataclass
+from typing import Any
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
@@ -39,8 +43,8 @@ from symdyn.model.lowering import lower
 from symdyn.model.model import TIME, Model
 
 __all__ = [
-    "BatchCPrinter", "MAX_PRODUCT_POWER", "RhsCode", "UnsupportedExpressionError", "c_names",
-    "rhs_code",
+    "BatchCPrinter", "GuardCode", "MAX_PRODUCT_POWER", "RhsCode", "UnsupportedExpressionError",
+    "c_names", "guard_code", "rhs_code",
 ]  # fmt: skip
 
 #: The C math functions a printed expression may call (sympy name -> C name is the identity).
@@ -147,6 +151,89 @@ class RhsCode:
         return out
 
 
+@dataclass(frozen=True)
+class GuardCode:
+    """A model's singularity guards as C99 for one lane: ``fabs(g_k) < tolerance_k`` is hit.
+
+    The guards of the one lowering (:attr:`symdyn.model.lowering.Lowered.guards`), the
+    expressions ``Model.check_singularities`` evaluates; a lane computes its own parameter
+    terms (a guard is a cosine or two: nothing is worth keeping per trajectory).
+
+    Attributes
+    ----------
+    reads : tuple of (C name, array, row)
+        The states (``"x"``), inputs (``"u"``) and parameters (``"p"``) the guards read.
+    locals : tuple of (C name, C expression)
+        Parameter terms, then common subexpressions, in order.
+    outputs : tuple of str
+        The C expression of each guard, in the order of ``model.singularities``.
+    tolerances : tuple of str
+        Each guard's tolerance, as a round-tripping double.
+    descriptions : tuple of str
+        What each guard is (the singularity's description), for a comment.
+    """
+
+    reads: tuple[tuple[str, str, int], ...]
+    locals: tuple[tuple[str, str], ...]
+    outputs: tuple[str, ...]
+    tolerances: tuple[str, ...]
+    descriptions: tuple[str, ...]
+
+
+def _printer(model: Model) -> tuple[Any, dict[sp.Symbol, sp.Symbol]]:
+    """The expression printer of the kernel for ``model`` and the safe -> C names."""
+    lowered = lower(model)
+    names = {lowered.names[s]: c for s, c in c_names(model).items()}
+    printer = BatchCPrinter({s: str(c) for s, c in names.items()})
+
+    def c(expr: sp.Expr) -> str:
+        try:
+            return printer.expression(expr)
+        except PrintMethodNotImplementedError as exc:
+            reason = str(exc).splitlines()[0].rpartition(": ")[2]
+            raise UnsupportedExpressionError(
+                f"model {model.name!r}: the batch-c target cannot print {reason}: C99 has no "
+                "such function"
+            ) from None
+
+    return c, names
+
+
+def guard_code(model: Model) -> GuardCode:
+    """The C99 code of the model's singularity guards for the batch kernel (may be empty).
+
+    Examples
+    --------
+    >>> from symdyn import load_model
+    >>> code = guard_code(load_model("quadrotor"))
+    >>> code.outputs, code.tolerances, code.reads
+    (('cos(x_theta)',), ('1e-06',), (('x_theta', 'x', 7),))
+    """
+    lowered = lower(model)
+    if not model.singularities:
+        return GuardCode((), (), (), (), ())
+    block = lowered.guards
+    c, names = _printer(model)
+    local = tuple((str(s), c(e)) for s, e in (*block.terms, *block.temporaries))
+    outputs = tuple(c(e) for e in block.outputs)
+    read = set().union(*(e.free_symbols for _, e in (*block.terms, *block.temporaries)),
+                       *(e.free_symbols for e in block.outputs))  # fmt: skip
+    used = {str(names[s]) for s in read if s in names}
+    reads = tuple(
+        (str(names[lowered.names[s]]), array, row)
+        for array, symbols in (("x", model.x), ("u", model.u), ("p", model.p))
+        for row, s in enumerate(symbols)
+        if str(names[lowered.names[s]]) in used
+    )
+    return GuardCode(
+        reads=reads,
+        locals=local,
+        outputs=outputs,
+        tolerances=tuple(repr(float(s.tolerance)) for s in model.singularities),
+        descriptions=tuple(s.description for s in model.singularities),
+    )
+
+
 def rhs_code(model: Model) -> RhsCode:
     """The C99 code of ``f(t, x, u, p)`` for the batch kernel (see the module docstring).
 
@@ -161,19 +248,7 @@ def rhs_code(model: Model) -> RhsCode:
     """
     lowered = lower(model)
     block = lowered.f
-    names = {lowered.names[s]: c for s, c in c_names(model).items()}
-    printer = BatchCPrinter({s: str(c) for s, c in names.items()})
-
-    def c(expr: sp.Expr) -> str:
-        try:
-            return printer.expression(expr)
-        except PrintMethodNotImplementedError as exc:
-            reason = str(exc).splitlines()[0].rpartition(": ")[2]
-            raise UnsupportedExpressionError(
-                f"model {model.name!r}: the batch-c target cannot print {reason}: C99 has no "
-                "such function"
-            ) from None
-
+    c, names = _printer(model)
     per_trajectory = tuple((str(q), c(e)) for q, e in block.terms)
     temporaries = tuple((str(w), c(e)) for w, e in block.temporaries)
     outputs = tuple(c(e) for e in block.outputs)
