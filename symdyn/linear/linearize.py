@@ -274,7 +274,9 @@ def _numeric_jacobians(model: Model) -> Callable[..., Any]:
     n, m = model.n_states, model.n_inputs
 
     def fn(t: float, x: Sequence[float], u: Sequence[float], p: Sequence[float]) -> Any:
-        values = [float(t), *x, *u, *p]
+        # Python floats: where math refuses (1/0), point() falls back to NumPy quietly;
+        # NumPy scalars would divide by zero with a RuntimeWarning the caller did not ask for
+        values = [float(v) for v in (t, *x, *u, *p)]
         AB = lowered.point(lowered.jacobians, "txup", values)
         return AB[: n * n], AB[n * n : n * n + n * m], lowered.point(lowered.f, "txup", values)
 

@@ -17,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+import psutil
 import pytest
 from click.testing import CliRunner
 
@@ -26,8 +27,6 @@ from symdyn.montecarlo import load_campaign, run_campaign
 from symdyn.montecarlo import storage as storage_module
 from symdyn.montecarlo.lock import LOCK
 from symdyn.montecarlo.storage import chunk_path, record_path
-
-psutil = pytest.importorskip("psutil")
 
 N = 16  # eight chunks of 2 samples, ~0.2 s each with the full decay spec (1500 steps)
 
