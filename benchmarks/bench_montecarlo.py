@@ -5,6 +5,7 @@ Run from the repository root (after ``pip install -e '.[test]'``)::
     python benchmarks/bench_montecarlo.py            # full sizes (several minutes)
     python benchmarks/bench_montecarlo.py --quick    # small sizes, a smoke run (< 1 min)
     python benchmarks/bench_montecarlo.py --profile  # cProfile of one in-process run
+    python benchmarks/bench_montecarlo.py --events   # the event inside the kernel, one process
 
 Every measured run is ``run_campaign(load_model("mars_entry"),
 load_spec("models/mars_entry_edl.toml"), n, folder, chunk=4096, backend=..., workers=...,
@@ -21,6 +22,15 @@ and worker start-up, cancel out), the peak RSS and its ratio across N (flat if m
 independent of N), the output folder's bytes per sample, the kernel/NumPy ratio, whether two
 workers write the same bits as one, and ``load_campaign`` + ``campaign_summary`` of the
 largest folder (the reader, which holds all rows in memory, in its own process).
+
+``--events`` measures, side by side in one process, the chunks of the EDL campaign (chunk
+4096, the batch kernel, ``compute_chunk``: sampling and propagation, no files) on today's path
+(``KernelEngine(events_in_kernel=False)``: 32-step segments, the event located in NumPy)
+and on the kernel that locates the event itself (one call per chunk), checks that both give
+every sample the same status and times to 1e-9, and compares the new path's throughput in
+trajectory steps per second (the steps each sample needs to its event) with the kernel's own
+fixed-step throughput (``BatchKernel.run`` of the same samples for their mean number of
+steps, the same input mode).
 
 Results are written, with the machine they ran on, to
 ``benchmarks/results/<date>-montecarlo-<host>.json`` (not with ``--quick``).
@@ -347,12 +357,86 @@ def profile(n: int) -> None:
     stats.sort_stats("cumulative").print_stats(20)
 
 
+# ----------------------------------------------------------------------------- events
+def events(n: int, repeats: int) -> dict:
+    """Today's engine, the in-kernel events and the fixed-step kernel, side by side."""
+    import numpy as np
+
+    from symdyn import load_model
+    from symdyn.montecarlo import load_spec
+    from symdyn.montecarlo.chunk import ChunkContext, ChunkTask, bounds_check, compute_chunk
+    from symdyn.montecarlo.engines import KernelEngine
+
+    model, spec = load_model(MODEL), load_spec(SPEC)
+    params = model.bind()
+    x0, u0 = spec.nominal(model, params)
+    engines = {"segments": KernelEngine(model, events_in_kernel=False),
+               "in_kernel": KernelEngine(model)}  # fmt: skip
+    contexts = {k: ChunkContext(model, spec, e, x0, u0, params.array.copy(),
+                                bounds_check(model, spec)) for k, e in engines.items()}  # fmt: skip
+    starts = range(0, n, CHUNK)
+    tasks = [ChunkTask(model.source, {}, spec.to_dict(), "batch-c", i, start,
+                       min(n, start + CHUNK)) for i, start in enumerate(starts)]  # fmt: skip
+    # the fixed-step kernel on the first chunk's samples, for their mean number of steps
+    first = compute_chunk(contexts["in_kernel"], tasks[0])
+    X, U, P = (np.tile(v, (len(first["index"]), 1)) for v in (x0, u0, params.array))
+    places = {"x0": (X, model.state_names), "inputs": (U, model.input_names),
+              "params": (P, model.param_names)}  # fmt: skip
+    for target, values in first.items():
+        section, _, name = target.partition(".")
+        if section in places:
+            places[section][0][:, places[section][1].index(name)] = values
+    mean_steps = int(round(float(np.mean(first["t_end"] / spec.dt))))
+    kernel = engines["in_kernel"].kernel
+    best = {k: float("inf") for k in ("segments", "in_kernel", "chunk0", "fixed0")}
+    tables: dict[str, list[dict]] = {}
+    for _ in range(repeats):  # interleaved, so that a change of load hits every case alike
+        for key, ctx in contexts.items():
+            t0 = time.perf_counter()
+            tables[key] = [compute_chunk(ctx, task) for task in tasks]
+            best[key] = min(best[key], time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        compute_chunk(contexts["in_kernel"], tasks[0])
+        best["chunk0"] = min(best["chunk0"], time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        kernel.run(X, P, dt=spec.dt, n_steps=mean_steps, feedback=(U, np.zeros((1, 4)),
+                   np.zeros(4)), bounds=False, n_threads=1, allow_unstable=True)  # fmt: skip
+        best["fixed0"] = min(best["fixed0"], time.perf_counter() - t0)
+    old, new = (
+        {c: np.concatenate([t[c] for t in tables[k]]) for c in tables[k][0]}
+        for k in ("segments", "in_kernel")
+    )
+    steps0 = float(np.ceil(first["t_end"][first["status"] == 0] / spec.dt).sum())
+    new_rate = steps0 / best["chunk0"]
+    fixed_rate = X.shape[0] * mean_steps / best["fixed0"]
+    return {
+        "n": n,
+        "chunk": CHUNK,
+        "repeats": repeats,
+        "segments_s": best["segments"],
+        "in_kernel_s": best["in_kernel"],
+        "speedup_in_kernel_over_segments": best["segments"] / best["in_kernel"],
+        "status_equal": bool(np.array_equal(old["status"], new["status"])),
+        "max_abs_t_end_diff_s": float(np.nanmax(np.abs(old["t_end"] - new["t_end"]))),
+        "chunk0_mean_steps": mean_steps,
+        "steps_per_s_in_kernel_whole_chunk": new_rate,
+        "steps_per_s_fixed_step_kernel": fixed_rate,
+        "in_kernel_over_fixed_step": new_rate / fixed_rate,
+        "loadavg_1min": os.getloadavg()[0],
+    }
+
+
 # ----------------------------------------------------------------------------- main
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes (smoke run)")
     parser.add_argument("--profile", action="store_true",
                         help="cProfile one in-process run of 10^4 samples and stop")  # fmt: skip
+    parser.add_argument(
+        "--events",
+        action="store_true",
+        help="the event inside the kernel against today's engine, and stop",
+    )
     parser.add_argument("--out", type=Path, default=HERE / "results")
     parser.add_argument("--child", choices=("run", "read"), help=argparse.SUPPRESS)
     parser.add_argument("--dir", type=Path, help=argparse.SUPPRESS)
@@ -367,6 +451,17 @@ def main() -> None:
         return
     if args.profile:
         profile(2_000 if args.quick else 10_000)
+        return
+    if args.events:
+        load = os.getloadavg()[0]
+        result = {"machine": machine(), "loadavg_1min_before": load,
+                  "events": events(*((8_192, 1) if args.quick else (32_768, 3)))}  # fmt: skip
+        text = json.dumps(result, indent=2)
+        print(text)
+        if not args.quick:
+            name = f"{time.strftime('%Y-%m-%d')}-montecarlo-events-{platform.node()}.json"
+            args.out.mkdir(parents=True, exist_ok=True)
+            (args.out / name).write_text(text + "\n")
         return
     cases = QUICK if args.quick else FULL
     n_max = max(n for _, n, _, _ in cases)

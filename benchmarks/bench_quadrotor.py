@@ -102,6 +102,7 @@ def case_single(model, lib, steps: int, dt: float, repeats: int) -> list[dict]:
 
     reference = hand()
     rows.append(("hand-written C RK4 loop", best_of(hand, repeats), reference))
+    rows.extend(_sim_c_rows(model, x0, u, steps, dt, repeats))
 
     try:
         from symdyn.compiled.casadi_c import CompiledModel
@@ -164,6 +165,33 @@ def case_single(model, lib, steps: int, dt: float, repeats: int) -> list[dict]:
     sol = lambda: solve_ivp(lambda t, x: rhs(t, x, u), (0, steps * dt), x0, rtol=1e-8)  # noqa: E731
     rows.append(("scipy solve_ivp (RK45, rtol 1e-8)", best_of(sol, 1), sol().y[:, -1]))
     return _table(rows, reference)
+
+
+def _sim_c_rows(model, x0, u, steps: int, dt: float, repeats: int) -> list[tuple]:
+    """symdyn's single-trajectory C simulator: the whole simulate() call (cached build) and
+    its C loop alone (CSimResult.wall_time: the ctypes call, no Python around it)."""
+    try:
+        from symdyn.compiled.simulator import simulator_for
+
+        def whole() -> np.ndarray:
+            return symdyn.simulate(model, x0, u, t_final=steps * dt, dt=dt, method="rk4",
+                                   backend="c").x_final  # fmt: skip
+
+        result = whole()  # builds (or loads from the cache) once, outside the timing
+        sim = simulator_for(model)
+        table = np.ascontiguousarray(u, dtype=float)
+        p = np.array(list(model.defaults.values()))
+
+        def loop() -> float:
+            return sim.call("rk4", x0, dt, steps, p, table=table, strides=(0, 0),
+                            feedback=None, bounds=(None, None), every=1).wall_time  # fmt: skip
+
+        loop_s = min(loop() for _ in range(max(repeats, 20)))
+        return [("symdyn simulate(backend='c'), whole call (sim-c, cached build)",
+                 best_of(whole, max(repeats, 20)), result),
+                ("symdyn sim-c C loop alone (ctypes call)", loop_s, result)]  # fmt: skip
+    except Exception as exc:  # report, don't hide: the row says why it is missing
+        return [(f"symdyn simulate(backend='c'): unavailable ({exc})", float("nan"), None)]
 
 
 def case_batch(model, lib, n: int, steps: int, dt: float, repeats: int) -> list[dict]:

@@ -28,6 +28,7 @@
 // -fno-math-errno, vector sin/cos from glibc's libmvec with -DSYMDYN_BATCH_VECTOR_MATH).
 #include "double_integrator_batch.h"
 
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -64,6 +65,9 @@ struct batch {
     double lower[NU > 0 ? NU : 1], upper[NU > 0 ? NU : 1];
     double *samples, *x_min, *x_max;
     uint8_t *flags;
+    int event; /* the terminal event watched for, or -1: none */
+    double *t_end;
+    uint8_t *status;
 };
 
 /* The subexpressions of the parameters alone, once per trajectory. */
@@ -158,7 +162,7 @@ static void store_block(double (*restrict src)[BLOCK], int rows, int64_t stride,
             dst[j * stride + i] = src[j][i];
 }
 
-/* Advance trajectories b*BLOCK ... (those below N) all n_steps. */
+/* Advance trajectories b*BLOCK ... (those below N) all n_steps, or to their ends (event). */
 static void advance_block(const struct batch *a, int64_t b)
 {
     const int64_t i0 = b * BLOCK;
@@ -192,6 +196,7 @@ static void advance_block(const struct batch *a, int64_t b)
                 u[j][i] = clip(0.0, a->lower[j], a->upper[j]);
             }
     }
+    const int hold = 0;
     if (a->x_min || a->x_max)
         for (int j = 0; j < NX; ++j)
             for (int i = 0; i < BLOCK; ++i)
@@ -266,7 +271,7 @@ static void advance_block(const struct batch *a, int64_t b)
         for (int j = 0; j < NX; ++j) {
             SYMDYN_SIMD
             for (int i = 0; i < BLOCK; ++i)
-                x[j][i] = live[i] ? xs[j][i] : (double)NAN;
+                x[j][i] = live[i] ? xs[j][i] : hold ? x[j][i] : (double)NAN;
         }
         if (a->x_min || a->x_max)
             for (int j = 0; j < NX; ++j) {
@@ -324,10 +329,12 @@ int double_integrator_batch_f(int64_t N, double t, const double *x, const double
     return 0;
 }
 
-int double_integrator_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const double *p,
-    int u_mode, const double *u_table, const double *u0, const double *K, const double *x_ref,
+/* Check the arguments and advance every block (event: -1, or the event watched for). */
+static int run_batch(int64_t N, int64_t n_steps, double dt, double *x, const double *p, int u_mode,
+    const double *u_table, const double *u0, const double *K, const double *x_ref,
     const double *u_lower, const double *u_upper, int64_t out_stride, double *samples,
-    double *x_min, double *x_max, uint8_t *flags, int n_threads)
+    double *x_min, double *x_max, uint8_t *flags, int event, double *t_end, uint8_t *status,
+    int n_threads)
 {
     const int mode = u_mode & ~SYMDYN_BATCH_INPUT_SHARED;
     if (N < 0 || n_steps < 0 || !(dt > 0.0) || !isfinite(dt) || (N > 0 && (!x || !flags)))
@@ -346,6 +353,7 @@ int double_integrator_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x
         .mode = mode, .shared = (u_mode & SYMDYN_BATCH_INPUT_SHARED) != 0,
         .u_table = u_table, .u0 = u0, .K = K, .x_ref = x_ref,
         .samples = samples, .x_min = x_min, .x_max = x_max, .flags = flags,
+        .event = event, .t_end = t_end, .status = status,
     };
     for (int j = 0; j < NU; ++j) {
         a.lower[j] = u_lower ? u_lower[j] : -INFINITY;
@@ -360,4 +368,13 @@ int double_integrator_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x
     for (int64_t b = 0; b < n_blocks; ++b)
         advance_block(&a, b);
     return 0;
+}
+
+int double_integrator_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const double *p,
+    int u_mode, const double *u_table, const double *u0, const double *K, const double *x_ref,
+    const double *u_lower, const double *u_upper, int64_t out_stride, double *samples,
+    double *x_min, double *x_max, uint8_t *flags, int n_threads)
+{
+    return run_batch(N, n_steps, dt, x, p, u_mode, u_table, u0, K, x_ref, u_lower, u_upper,
+                     out_stride, samples, x_min, x_max, flags, -1, NULL, NULL, n_threads);
 }

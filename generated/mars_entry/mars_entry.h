@@ -48,8 +48,10 @@
  *       The point is not an equilibrium (f(x0, u0) != 0); offset is its discrete image,
  *       so nothing of the affine model is dropped.
  *       No closed form is used: the block of states h, V, gamma, s has a cycle of
- *       couplings (it is neither nilpotent nor triangular under any permutation), so a
- *       closed form would need the eigenvalues of a symbolic matrix.
+ *       couplings (it is neither nilpotent nor triangular under any permutation) and
+ *       entries that depend on the parameters H, LD, R, beta, k_rho, mu, rho0, so a
+ *       closed form would need the roots of its characteristic polynomial as functions
+ *       of them (the spectral closed form needs rational entries).
  *       Every entry comes from a Taylor series with scaling and squaring of Van Loan's
  *       exponential e^{M dt}, M = [[A(p), B(p)], [0, 0]], evaluated at the runtime p; it is
  *       NaN only where that would need more than 40 squarings (|M dt|_1 > 2^39).

@@ -27,10 +27,18 @@
 // feedback, the input at that state); a trajectory at one (|g| < tolerance) is flagged (bit 2,
 // SINGULAR, not DIVERGED) and frozen at NaN from that grid point on, like a diverged one.
 //
+// Terminal events (mars_entry_batch_rk4_events): each trajectory's event function g
+// (deploy) is evaluated at
+// every new grid state; the first step across which it crosses zero in the event's direction
+// stops the trajectory, the crossing located on the step's cubic Hermite interpolant by the
+// Illinois method with bisection safeguards, as symdyn.simulation.event_location does (the
+// same interpolant, iterations and tolerance). A block stops once all its trajectories have.
+//
 // Build: see symdyn.codegen.targets.batch_c (strict: IEEE, scalar, one thread; fast: OpenMP,
 // -fno-math-errno, vector sin/cos from glibc's libmvec with -DSYMDYN_BATCH_VECTOR_MATH).
 #include "mars_entry_batch.h"
 
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -87,6 +95,9 @@ struct batch {
     double lower[NU > 0 ? NU : 1], upper[NU > 0 ? NU : 1];
     double *samples, *x_min, *x_max;
     uint8_t *flags;
+    int event; /* the terminal event watched for, or -1: none */
+    double *t_end;
+    uint8_t *status;
 };
 
 /* The subexpressions of the parameters alone, once per trajectory. */
@@ -209,6 +220,138 @@ static void freeze_block(double (*restrict x)[BLOCK], const unsigned char *restr
     }
 }
 
+#define N_EVENTS 1
+/* The end of a trajectory (symdyn.montecarlo.propagate.STATUS); RUNNING: not ended yet. */
+#define END_EVENT 0
+#define END_DIVERGED 1
+#define END_NO_EVENT 2
+#define END_STARTED_PAST_EVENT 3
+#define END_SINGULAR 5
+#define RUNNING 255
+/* The root finder's final bracket in theta and its iterations at most (event_location.py). */
+#define THETA_TOL (4.0 * DBL_EPSILON)
+#define MAX_ITER 200
+
+/* Each event's direction: -1 falling, +1 rising, 0 either. */
+static const int event_direction[N_EVENTS] = {-1};
+
+/* g = event `which` at (x, u, p) for every trajectory of a block. */
+static void event_block(int which, double (*restrict x)[BLOCK], double (*restrict u)[BLOCK],
+                        double (*restrict p)[BLOCK], double *restrict g)
+{
+    (void)x;
+    (void)u;
+    (void)p;
+    switch (which) {
+    case 0: /* deploy */
+        SYMDYN_SIMD
+        for (int i = 0; i < BLOCK; ++i) {
+            const double x_h = x[0][i];
+            const double p_h_deploy = p[7][i];
+            const double q0 = -p_h_deploy;
+            g[i] = x_h + q0;
+        }
+        return;
+    default:
+        for (int i = 0; i < BLOCK; ++i)
+            g[i] = (double)NAN;
+    }
+}
+
+/* g = event `which` at (x, u, p) of trajectory i of a block. */
+static double event_lane(int which, double (*restrict x)[BLOCK], double (*restrict u)[BLOCK],
+                         double (*restrict p)[BLOCK], int i)
+{
+    (void)x;
+    (void)u;
+    (void)p;
+    switch (which) {
+    case 0: { /* deploy */
+        const double x_h = x[0][i];
+        const double p_h_deploy = p[7][i];
+        const double q0 = -p_h_deploy;
+        return x_h + q0;
+    }
+    default:
+        return (double)NAN;
+    }
+}
+
+/* Whether g crosses zero from g0 to g1 in the direction (a NaN on either side: no). */
+static inline unsigned char crosses(double g0, double g1, int direction)
+{
+    const int falling = (g0 > 0.0) & (g1 <= 0.0), rising = (g0 < 0.0) & (g1 >= 0.0);
+    return (unsigned char)(direction < 0 ? falling : direction > 0 ? rising : falling | rising);
+}
+
+/* Whether an event of the direction can no longer happen from g at the start. */
+static inline unsigned char past_event(double g, int direction)
+{
+    return (unsigned char)(direction < 0 ? !(g > 0.0) : direction > 0 ? !(g < 0.0) : g == 0.0);
+}
+
+/* The cubic Hermite interpolant of step (x0, f0) -> (x1, f1) of trajectory i at the step
+ * fraction theta, into column i of xh (the basis that gives x0 at 0 and x1 at 1). */
+static void hermite(double theta, double dt, int i, double (*restrict x0)[BLOCK],
+                    double (*restrict f0)[BLOCK], double (*restrict x1)[BLOCK],
+                    double (*restrict f1)[BLOCK], double (*restrict xh)[BLOCK])
+{
+    const double one = 1.0 - theta;
+    const double h01 = theta * theta * (3.0 - 2.0 * theta);
+    const double h10 = theta * (one * one);
+    const double h11 = theta * theta * (theta - 1.0);
+    for (int j = 0; j < NX; ++j)
+        xh[j][i] = x0[j][i] + h01 * (x1[j][i] - x0[j][i]) + dt * (h10 * f0[j][i] + h11 * f1[j][i]);
+}
+
+/* The crossing of event `which` within the step of trajectory i, whose g at the step's start
+ * is g0: the Illinois method on the Hermite interpolant, with bisection where the secant
+ * leaves the bracket or two iterations did not halve it, to a bracket of THETA_TOL; the far
+ * end of the bracket is returned (NaN: the step holds no valid bracket) and the state there
+ * left in column i of xh. */
+static double locate(int which, double dt, int i, double g0, double (*restrict x0)[BLOCK],
+                     double (*restrict f0)[BLOCK], double (*restrict x1)[BLOCK],
+                     double (*restrict f1)[BLOCK], double (*restrict u)[BLOCK],
+                     double (*restrict p)[BLOCK], double (*restrict xh)[BLOCK])
+{
+    const int direction = event_direction[which];
+    const double sign = direction == 0 ? (g0 < 0.0 ? 1.0 : -1.0) : (double)direction;
+    double lo = 0.0, hi = 1.0, q_lo = sign * g0;
+    hermite(hi, dt, i, x0, f0, x1, f1, xh);
+    double q_hi = sign * event_lane(which, xh, u, p, i);
+    if (!((q_lo < 0.0) & (q_hi >= 0.0)))
+        return (double)NAN;
+    /* the end kept twice in a row has its value halved (kept: +1 lo, -1 hi, 0 neither) */
+    double w_lo = q_lo, w_hi = q_hi, width_2 = INFINITY, width_1 = INFINITY;
+    int kept = 0;
+    for (int iter = 0; iter < MAX_ITER; ++iter) {
+        const double width = hi - lo;
+        if (!(width > THETA_TOL) || q_hi == 0.0)
+            break;
+        const double secant = hi - w_hi * width / (w_hi - w_lo);
+        const int bisect = !((secant > lo) & (secant < hi)) | (width > 0.5 * width_2);
+        const double theta = bisect ? 0.5 * (lo + hi) : secant;
+        hermite(theta, dt, i, x0, f0, x1, f1, xh);
+        const double q = sign * event_lane(which, xh, u, p, i);
+        if (q < 0.0) {
+            lo = theta;
+            q_lo = w_lo = q;
+            w_hi = kept == -1 ? 0.5 * w_hi : w_hi;
+            kept = -1;
+        } else { /* NaN inside the step shrinks the bracket from above */
+            hi = theta;
+            q_hi = w_hi = q;
+            w_lo = kept == 1 ? 0.5 * w_lo : w_lo;
+            kept = 1;
+        }
+        width_2 = width_1;
+        width_1 = width;
+    }
+    (void)q_lo;
+    hermite(hi, dt, i, x0, f0, x1, f1, xh);
+    return hi;
+}
+
 /* rows x N values (or `rows` values shared by every trajectory) into a block. */
 static void load_block(const double *restrict src, int rows, int64_t N, int shared,
                        const int64_t *restrict lane, double (*restrict dst)[BLOCK])
@@ -227,7 +370,119 @@ static void store_block(double (*restrict src)[BLOCK], int rows, int64_t stride,
             dst[j * stride + i] = src[j][i];
 }
 
-/* Advance trajectories b*BLOCK ... (those below N) all n_steps. */
+/* How the trajectories of a block ended so far (a run that watches for an event). */
+struct ends {
+    unsigned char state[BLOCK]; /* RUNNING or END_* */
+    double g[BLOCK];            /* g at the last grid state */
+    double t[BLOCK];            /* the end time */
+    double x[NX][BLOCK];        /* the end state (event, started past it) */
+};
+
+/* The inputs at state x for the event (the step's table row or zero; feedback at x). */
+static void event_inputs(const struct batch *a, double (*restrict x)[BLOCK],
+                         double (*restrict u)[BLOCK], double (*restrict u0)[BLOCK],
+                         double (*restrict K)[BLOCK], double (*restrict x_ref)[BLOCK],
+                         double (*restrict out)[BLOCK])
+{
+    unsigned char ignored[BLOCK] = {0}; /* the step itself reports clipping */
+    if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
+        feedback_block(a, x, u0, K, x_ref, out, ignored);
+    else
+        for (int j = 0; j < NU; ++j)
+            for (int i = 0; i < BLOCK; ++i)
+                out[j][i] = u[j][i];
+}
+
+/* Before the first step: g at the initial states; those past the event end there. */
+static void start_ends(const struct batch *a, double (*restrict x)[BLOCK],
+                       double (*restrict u)[BLOCK], double (*restrict u0)[BLOCK],
+                       double (*restrict K)[BLOCK], double (*restrict x_ref)[BLOCK],
+                       double (*restrict p)[BLOCK], unsigned char *restrict live,
+                       struct ends *restrict e)
+{
+    double ua[NU > 0 ? NU : 1][BLOCK];
+    event_inputs(a, x, u, u0, K, x_ref, ua);
+    event_block(a->event, x, ua, p, e->g);
+    for (int i = 0; i < BLOCK; ++i) {
+        const unsigned char past = past_event(e->g[i], event_direction[a->event]);
+        e->state[i] = past ? END_STARTED_PAST_EVENT : RUNNING;
+        e->t[i] = past ? 0.0 : (double)a->n_steps * a->dt;
+        for (int j = 0; j < NX; ++j)
+            e->x[j][i] = x[j][i];
+        live[i] &= (unsigned char)!past;
+    }
+}
+
+/* After step `step` (x -> xs, live updated): end the trajectories that became non-finite or
+ * singular, and those whose g crossed zero, at the located crossing. Returns whether any of
+ * the block's first len trajectories still runs. */
+static int watch_step(const struct batch *a, int64_t step, double (*restrict x)[BLOCK],
+                      double (*restrict xs)[BLOCK], double (*restrict u)[BLOCK],
+                      double (*restrict u0)[BLOCK], double (*restrict K)[BLOCK],
+                      double (*restrict x_ref)[BLOCK], double (*restrict p)[BLOCK],
+                      double (*restrict q)[BLOCK], unsigned char *restrict live,
+                      const unsigned char *restrict singular, struct ends *restrict e, int len)
+{
+    const double dt = a->dt, t = (double)step * dt;
+    double g[BLOCK], ub[NU > 0 ? NU : 1][BLOCK];
+    unsigned char hit[BLOCK];
+    int any_hit = 0, running = 0;
+    event_inputs(a, xs, u, u0, K, x_ref, ub);
+    event_block(a->event, xs, ub, p, g);
+    for (int i = 0; i < BLOCK; ++i) {
+        hit[i] = 0;
+        if (e->state[i] != RUNNING)
+            continue;
+        if (!live[i]) {
+            e->state[i] = singular[i] ? END_SINGULAR : END_DIVERGED;
+            e->t[i] = (double)(step + 1) * dt;
+            continue;
+        }
+        hit[i] = crosses(e->g[i], g[i], event_direction[a->event]);
+        any_hit |= hit[i];
+    }
+    if (any_hit) { /* f at both ends of the step, for the interpolant */
+        double fa[NX][BLOCK], fb[NX][BLOCK], xh[NX][BLOCK], ua[NU > 0 ? NU : 1][BLOCK];
+        event_inputs(a, x, u, u0, K, x_ref, ua);
+        rhs_block(t, x, ua, p, q, fa);
+        rhs_block(t + dt, xs, ub, p, q, fb);
+        for (int i = 0; i < BLOCK; ++i) {
+            if (!hit[i])
+                continue;
+            const double theta = locate(a->event, dt, i, e->g[i], x, fa, xs, fb, ua, p, xh);
+            e->state[i] = END_EVENT;
+            e->t[i] = t + theta * dt;
+            for (int j = 0; j < NX; ++j)
+                e->x[j][i] = isnan(theta) ? (double)NAN : xh[j][i];
+            live[i] = 0;
+        }
+    }
+    for (int i = 0; i < BLOCK; ++i) {
+        e->g[i] = g[i];
+        running |= (i < len) & (e->state[i] == RUNNING);
+    }
+    return running;
+}
+
+/* The ends of a block's first len trajectories into the outputs. */
+static void store_ends(const struct batch *a, int64_t i0, int len, double (*restrict x)[BLOCK],
+                       const unsigned char *restrict clipped, const struct ends *restrict e)
+{
+    for (int i = 0; i < len; ++i) {
+        const unsigned char state = e->state[i];
+        const int lost = state == END_DIVERGED || state == END_SINGULAR;
+        for (int j = 0; j < NX; ++j)
+            a->x[j * a->N + i0 + i] = state == RUNNING ? x[j][i] : lost ? (double)NAN : e->x[j][i];
+        a->t_end[i0 + i] = e->t[i];
+        a->status[i0 + i] = state == RUNNING ? END_NO_EVENT : state;
+        a->flags[i0 + i] = (uint8_t)((state == END_DIVERGED   ? SYMDYN_BATCH_DIVERGED
+                                      : state == END_SINGULAR ? SYMDYN_BATCH_SINGULAR
+                                                              : 0) |
+                                     (clipped[i] ? SYMDYN_BATCH_CLIPPED : 0));
+    }
+}
+
+/* Advance trajectories b*BLOCK ... (those below N) all n_steps, or to their ends (event). */
 static void advance_block(const struct batch *a, int64_t b)
 {
     const int64_t i0 = b * BLOCK;
@@ -261,6 +516,14 @@ static void advance_block(const struct batch *a, int64_t b)
                 u[j][i] = clip(0.0, a->lower[j], a->upper[j]);
             }
     }
+    struct ends e;
+    const int watch = a->event >= 0;
+    int running = 1;
+    if (watch) {
+        if (NU > 0 && a->n_steps > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
+            table_block(a, 0, lane, u, clipped);
+        start_ends(a, x, u, u0, K, x_ref, p, live, &e);
+    }
     /* the initial state, with the inputs of step 0 */
     if (NU > 0 && a->n_steps > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
         table_block(a, 0, lane, u, clipped);
@@ -268,6 +531,24 @@ static void advance_block(const struct batch *a, int64_t b)
         feedback_block(a, x, u0, K, x_ref, u, clipped);
     guard_block(x, u, p, live, singular);
     freeze_block(x, live);
+    if (watch)
+        for (int i = 0; i < BLOCK; ++i)
+            if (e.state[i] == RUNNING && !live[i]) { /* singular at the start */
+                e.state[i] = END_SINGULAR;
+                e.t[i] = 0.0;
+            }
+    if (watch) {
+        running = 0;
+        for (int i = 0; i < len; ++i)
+            running |= e.state[i] == RUNNING;
+        for (int j = 0; j < NX; ++j) /* the ended hold a finite state (see `hold` below) */
+            for (int i = 0; i < BLOCK; ++i)
+                x[j][i] = live[i] ? x[j][i] : e.x[j][i];
+    }
+    /* An ended trajectory of such a run keeps its last finite state instead of NaN: its end is
+     * recorded already, and NaN would send libmvec's sin, cos and exp down their slow path
+     * for the whole vector at every later step of the block. */
+    const int hold = watch;
     if (a->x_min || a->x_max)
         for (int j = 0; j < NX; ++j)
             for (int i = 0; i < BLOCK; ++i)
@@ -277,6 +558,8 @@ static void advance_block(const struct batch *a, int64_t b)
 
     const double dt = a->dt;
     for (int64_t step = 0; step < a->n_steps; ++step) {
+        if (!running) /* every trajectory of the block has ended: the block is done */
+            break;
         const double t = (double)step * dt;
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
             table_block(a, step, lane, u, clipped);
@@ -343,10 +626,12 @@ static void advance_block(const struct batch *a, int64_t b)
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
             feedback_block(a, xs, u0, K, x_ref, u, clipped);
         guard_block(xs, u, p, live, singular);
+        if (watch)
+            running = watch_step(a, step, x, xs, u, u0, K, x_ref, p, q, live, singular, &e, len);
         for (int j = 0; j < NX; ++j) {
             SYMDYN_SIMD
             for (int i = 0; i < BLOCK; ++i)
-                x[j][i] = live[i] ? xs[j][i] : (double)NAN;
+                x[j][i] = live[i] ? xs[j][i] : hold ? x[j][i] : (double)NAN;
         }
         if (a->x_min || a->x_max)
             for (int j = 0; j < NX; ++j) {
@@ -360,6 +645,10 @@ static void advance_block(const struct batch *a, int64_t b)
         if (a->samples && (step + 1) % a->out_stride == 0)
             store_block(x, NX, a->n_samples * a->N, len,
                         a->samples + (step + 1) / a->out_stride * a->N + i0);
+    }
+    if (watch) {
+        store_ends(a, i0, len, x, clipped, &e);
+        return;
     }
 
     store_block(x, NX, a->N, len, a->x + i0);
@@ -404,10 +693,12 @@ int mars_entry_batch_f(int64_t N, double t, const double *x, const double *u, co
     return 0;
 }
 
-int mars_entry_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const double *p,
-    int u_mode, const double *u_table, const double *u0, const double *K, const double *x_ref,
+/* Check the arguments and advance every block (event: -1, or the event watched for). */
+static int run_batch(int64_t N, int64_t n_steps, double dt, double *x, const double *p, int u_mode,
+    const double *u_table, const double *u0, const double *K, const double *x_ref,
     const double *u_lower, const double *u_upper, int64_t out_stride, double *samples,
-    double *x_min, double *x_max, uint8_t *flags, int n_threads)
+    double *x_min, double *x_max, uint8_t *flags, int event, double *t_end, uint8_t *status,
+    int n_threads)
 {
     const int mode = u_mode & ~SYMDYN_BATCH_INPUT_SHARED;
     if (N < 0 || n_steps < 0 || !(dt > 0.0) || !isfinite(dt) || (N > 0 && (!x || !flags)))
@@ -426,6 +717,7 @@ int mars_entry_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const
         .mode = mode, .shared = (u_mode & SYMDYN_BATCH_INPUT_SHARED) != 0,
         .u_table = u_table, .u0 = u0, .K = K, .x_ref = x_ref,
         .samples = samples, .x_min = x_min, .x_max = x_max, .flags = flags,
+        .event = event, .t_end = t_end, .status = status,
     };
     for (int j = 0; j < NU; ++j) {
         a.lower[j] = u_lower ? u_lower[j] : -INFINITY;
@@ -440,4 +732,24 @@ int mars_entry_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const
     for (int64_t b = 0; b < n_blocks; ++b)
         advance_block(&a, b);
     return 0;
+}
+
+int mars_entry_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const double *p,
+    int u_mode, const double *u_table, const double *u0, const double *K, const double *x_ref,
+    const double *u_lower, const double *u_upper, int64_t out_stride, double *samples,
+    double *x_min, double *x_max, uint8_t *flags, int n_threads)
+{
+    return run_batch(N, n_steps, dt, x, p, u_mode, u_table, u0, K, x_ref, u_lower, u_upper,
+                     out_stride, samples, x_min, x_max, flags, -1, NULL, NULL, n_threads);
+}
+
+int mars_entry_batch_rk4_events(int64_t N, int64_t n_steps, double dt, double *x,
+    const double *p, int u_mode, const double *u_table, const double *u0, const double *K,
+    const double *x_ref, const double *u_lower, const double *u_upper, int event,
+    double *t_end, uint8_t *status, uint8_t *flags, int n_threads)
+{
+    if (event < 0 || event >= N_EVENTS || (N > 0 && (!t_end || !status)))
+        return SYMDYN_BATCH_EINVAL;
+    return run_batch(N, n_steps, dt, x, p, u_mode, u_table, u0, K, x_ref, u_lower, u_upper, 1,
+                     NULL, NULL, NULL, flags, event, t_end, status, n_threads);
 }

@@ -62,6 +62,33 @@ int mars_entry_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const
     const double *u_lower, const double *u_upper, int64_t out_stride, double *samples,
     double *x_min, double *x_max, uint8_t *flags, int n_threads);
 
+/* The events of the model, by number (the `event` argument of _batch_rk4_events). */
+#define MARS_ENTRY_BATCH_EVENT_DEPLOY 0
+
+#ifndef SYMDYN_BATCH_ENDS
+#define SYMDYN_BATCH_ENDS
+/* status[i] of a run to an event (symdyn.montecarlo.propagate.STATUS): the event happened
+ * (t_end and x its crossing), the state became non-finite (t_end the first grid time it was,
+ * x NaN), t_final came first (x the state there), the initial state is past the event (x the
+ * initial state, t_end 0), or a declared singularity was reached (like DIVERGED). */
+#define SYMDYN_BATCH_END_EVENT 0
+#define SYMDYN_BATCH_END_DIVERGED 1
+#define SYMDYN_BATCH_END_NO_EVENT 2
+#define SYMDYN_BATCH_END_STARTED_PAST_EVENT 3
+#define SYMDYN_BATCH_END_SINGULAR 5
+#endif
+
+/* As _batch_rk4, each trajectory stopping at its first crossing of event `event`,
+ * located on the step's cubic Hermite interpolant; returns 0, or SYMDYN_BATCH_EINVAL.
+ * x        n x N, in: x0, out: the end states
+ * t_end    N: the end times
+ * status   N: SYMDYN_BATCH_END_*
+ * flags    N: as for _batch_rk4 (DIVERGED, SINGULAR, CLIPPED) */
+int mars_entry_batch_rk4_events(int64_t N, int64_t n_steps, double dt, double *x,
+    const double *p, int u_mode, const double *u_table, const double *u0, const double *K,
+    const double *x_ref, const double *u_lower, const double *u_upper, int event,
+    double *t_end, uint8_t *status, uint8_t *flags, int n_threads);
+
 /* dx = f(t, x, u, p) for N trajectories (x n x N, u m x N, p np x N, dx n x N): the right-hand
  * side the step evaluates, the same code; returns 0, or SYMDYN_BATCH_EINVAL. */
 int mars_entry_batch_f(int64_t N, double t, const double *x, const double *u, const double *p,

@@ -10,15 +10,12 @@ import functools
 import json
 import math
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 from click.core import ParameterSource
 
 from ..errors import SymdynError, UnknownModelError
-from ..linear.linearize import Linearization, linearize, linearize_symbolic
-from ..model.model import Model
-from ..model.operating_point import resolve_point
 from ..model.registry import load_model
 from ..suggest import with_hint
 from ._boundary import debugging, usage_errors
@@ -40,6 +37,10 @@ from ._vocabulary import (
     vocabulary_markdown,
     vocabulary_text,
 )
+
+if TYPE_CHECKING:  # the model and the linear stage (sympy, scipy): imported where used
+    from ..linear.linearize import Linearization
+    from ..model.model import Model
 
 __all__ = [
     "FIGURE_SUFFIXES",
@@ -356,6 +357,8 @@ def point(
     exact: bool = False,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Every state's and input's value: those given, else --at's, else 0 (as simulate)."""
+    from ..model.operating_point import resolve_point
+
     return resolve_point(model, at, x_values, u_values, default=0, exact=exact)
 
 
@@ -372,6 +375,8 @@ def linearization(
     States and inputs not given take --at's values, or 0; only ``--symbolic`` with no point
     at all (no --at, --x0 or --u) linearises at the general point, A(x, u, p).
     """
+    from ..linear.linearize import linearize, linearize_symbolic
+
     if symbolic:
         if params:
             raise click.UsageError("--param and --symbolic exclude each other")

@@ -33,6 +33,9 @@ __all__ = ["envelope_command"]
 @param_option()
 @build_option()
 @format_option("text", "json")
+@click.option("--progress/--no-progress", default=None,
+              help="Show a progress bar once it takes over a second (default: on a terminal "
+              "only).")  # fmt: skip
 def envelope_command(
     model_name: str,
     at: str | None,
@@ -42,6 +45,7 @@ def envelope_command(
     params: dict[str, float],
     options: dict[str, Any],
     fmt: str,
+    progress: bool | None,
 ) -> None:
     """Validity envelope and error scaling of MODEL's linearisation, per direction.
 
@@ -59,5 +63,5 @@ def envelope_command(
         if at is None:  # no operating point to start from: what is not given is 0
             x_values, u_values = point(model, None, x_values, u_values)
         report = linearization_accuracy(model, at, x=x_values, u=u_values, threshold=threshold,
-                                        params=params)  # fmt: skip
+                                        params=params, progress=progress)  # fmt: skip
     echo_formatted(report, fmt)

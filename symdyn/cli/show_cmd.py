@@ -7,7 +7,6 @@ from typing import Any
 
 import click
 
-from ..model.printing import model_to_dict, model_to_latex, model_to_text
 from ._common import build_option, format_option, load
 
 __all__ = ["show"]
@@ -23,6 +22,8 @@ def show(model_name: str, fmt: str, options: dict[str, Any]) -> None:
     \b
     symdyn show quadrotor -o layout=x -o tilt=[0,0.1] --format latex
     """
+    from ..model.printing import model_to_dict, model_to_latex, model_to_text  # sympy
+
     model = load(model_name, options)
     if fmt == "json":
         click.echo(json.dumps(model_to_dict(model), indent=2, allow_nan=False))

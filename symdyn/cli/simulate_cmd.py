@@ -17,6 +17,7 @@ from ..simulation.simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
 from ..suggest import with_hint
 from ._boundary import debugging
 from ._common import (
+    Choice,
     at_option,
     build_option,
     deprecated_list,
@@ -91,11 +92,19 @@ def _law(model: Any, laws: dict[str, str], at: str | None, params: BoundParams) 
     help="Stop at this terminal event of the model (e.g. deploy of mars_entry).",
 )
 @allow_unstable_option
+@click.option(
+    "--backend",
+    type=Choice(["numpy", "c"]),
+    default="numpy",
+    show_default=True,
+    help="Where the fixed-step loop runs: NumPy, or the whole loop in generated C (euler, rk2, "
+    "rk4; constant, sampled or linear-feedback inputs; needs a C compiler, cached builds).",
+)
 def simulate_command(
     model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,
     t_final: float, params: dict[str, float], options: dict[str, Any], dt: float,
     method: str, out: Path | None, plot: Path | None, force: bool, fmt: str, event: str | None,
-    allow_unstable: bool,
+    allow_unstable: bool, backend: str,
 ) -> None:  # fmt: skip
     """Simulate MODEL from --x0 under the input laws --u on the grid 0, dt, ..., t_final.
 
@@ -114,7 +123,8 @@ def simulate_command(
         bound = model.bind(params)  # checked once, for the law and the run
         law = _law(model, laws, at, bound)
         traj = simulate(model, x0, law, t_final=t_final, dt=dt, method=method, params=bound,
-                        at=at, event=event, allow_unstable=allow_unstable)  # fmt: skip
+                        at=at, event=event, allow_unstable=allow_unstable,
+                        backend=backend)  # fmt: skip
     if out is not None:
         traj.to_npz(out) if out.suffix.lower() == ".npz" else traj.to_csv(out)
     if plot is not None:

@@ -56,7 +56,7 @@ from .batch_args import kernel_bounds, kernel_inputs, kernel_params, kernel_stat
 from .batch_step_check import check_batch_step
 from .library_cache import cached_library, compile_library
 
-__all__ = ["BatchError", "BatchKernel", "BatchResult"]
+__all__ = ["BatchError", "BatchKernel", "BatchResult", "EventResult"]
 
 #: The bits of the kernel's flags (SYMDYN_BATCH_DIVERGED, _SINGULAR, _CLIPPED in its header).
 DIVERGED, SINGULAR, CLIPPED = 1, 2, 4
@@ -69,6 +69,12 @@ _ARGTYPES = [
     _DOUBLE_P, _DOUBLE_P,  # u_lower, u_upper
     ctypes.c_int64, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P,  # out_stride, samples, x_min, x_max
     ctypes.POINTER(ctypes.c_uint8), ctypes.c_int,  # flags, n_threads
+]  # fmt: skip
+_UINT8_P = ctypes.POINTER(ctypes.c_uint8)
+_EVENT_ARGTYPES = [
+    *_ARGTYPES[:12],  # N .. u_upper, as the kernel's
+    ctypes.c_int, _DOUBLE_P, _UINT8_P,  # event, t_end, status
+    _UINT8_P, ctypes.c_int,  # flags, n_threads
 ]  # fmt: skip
 
 
@@ -106,6 +112,34 @@ class BatchResult:
     wall_time: float
     singular: np.ndarray
     clipped: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class EventResult:
+    """What :meth:`BatchKernel.run_to_event` returns: each trajectory's end.
+
+    Attributes
+    ----------
+    t_end : ndarray, shape (N,)
+        The located crossing (event), the first non-finite grid time (diverged, singular),
+        ``n_steps dt`` (no event) or 0.0 (started past the event).
+    x_end : ndarray, shape (N, n)
+        The state there; NaN rows for diverged and singular trajectories.
+    status : ndarray of int8, shape (N,)
+        The codes of :data:`symdyn.simulation.driver` (``EVENT`` 0, ``DIVERGED`` 1,
+        ``NO_EVENT`` 2, ``STARTED_PAST_EVENT`` 3) and 5 for a declared singularity (the codes
+        of :data:`symdyn.montecarlo.propagate.STATUS`).
+    clipped : ndarray of bool, shape (N,)
+        Which trajectories had an input clipped to the bounds at some stage.
+    wall_time : float
+        Seconds in the kernel.
+    """
+
+    t_end: np.ndarray
+    x_end: np.ndarray
+    status: np.ndarray
+    clipped: np.ndarray
+    wall_time: float
 
 
 def _pointer(array: np.ndarray | None) -> Any:
@@ -166,6 +200,11 @@ class BatchKernel:
         self._fn = getattr(self._lib, batch_c.symbol(model))
         self._fn.argtypes = _ARGTYPES
         self._fn.restype = ctypes.c_int
+        self._events_fn = None
+        if model.events:  # the kernel that stops each trajectory at its event
+            self._events_fn = getattr(self._lib, f"{batch_c.symbol(model)}_events")
+            self._events_fn.argtypes = _EVENT_ARGTYPES
+            self._events_fn.restype = ctypes.c_int
 
     @classmethod
     def build(
@@ -244,6 +283,24 @@ class BatchKernel:
                 )
 
     # ------------------------------------------------------------------ run
+    def _arguments(
+        self, x0: Any, params: Any, dt: float, n_steps: int, u_table: Any, feedback: Any,
+        bounds: Any, allow_unstable: bool,
+    ) -> tuple[np.ndarray, np.ndarray, int, dict[str, Any], Any, Any]:  # fmt: skip
+        """The checked arguments in the kernel's layout: X (n, N), P, mode, inputs, bounds."""
+        model = self.model
+        x = kernel_states(model, x0)
+        N = x.shape[0]
+        P = kernel_params(model, self.defaults, params, N)
+        mode, inputs = kernel_inputs(model, N, n_steps, u_table, feedback)
+        lower, upper = kernel_bounds(model, self.defaults, bounds, P)
+        if not allow_unstable:  # every row's start point (symdyn.compiled.batch_step_check)
+            check_batch_step(model, x, P, mode, inputs, (lower, upper), dt)
+        # always a copy: the kernel writes the final states into X, and x.T of a single row is
+        # already contiguous (ascontiguousarray would hand the caller's x0 to the kernel)
+        X = np.array(x.T, order="C")
+        return X, P, mode, inputs, lower, upper
+
     def run(
         self,
         x0: Any,
@@ -316,23 +373,15 @@ class BatchKernel:
         InputSpecError
             Both ``u_table`` and ``feedback``, or an input of another kind.
         """
-        model = self.model
-        n = model.n_states
+        n = self.model.n_states
         dt = time_step(dt)
         n_steps = count(n_steps, "n_steps", error=TimeStepError)
         stride = None if every is None else count(every, "every", error=TimeStepError)
         n_threads = count(n_threads, "n_threads", error=BatchError)
-        x = kernel_states(model, x0)
-        N = x.shape[0]
-        P = kernel_params(model, self.defaults, params, N)
-        mode, inputs = kernel_inputs(model, N, n_steps, u_table, feedback)
-        lower, upper = kernel_bounds(model, self.defaults, bounds, P)
-        if not allow_unstable:  # every row's start point (symdyn.compiled.batch_step_check)
-            check_batch_step(model, x, P, mode, inputs, (lower, upper), dt)
-
-        # always a copy: the kernel writes the final states into X, and x.T of a single row is
-        # already contiguous (ascontiguousarray would hand the caller's x0 to the kernel)
-        X = np.array(x.T, order="C")
+        X, P, mode, inputs, lower, upper = self._arguments(
+            x0, params, dt, n_steps, u_table, feedback, bounds, allow_unstable
+        )
+        N = X.shape[1]
         flags = np.zeros(N, dtype=np.uint8)
         samples = None if stride is None else np.empty((n, n_steps // stride + 1, N))
         x_min = np.empty((n, N)) if reduce else None
@@ -363,3 +412,78 @@ class BatchKernel:
             x_max=None if x_max is None else x_max.T.copy(),
             wall_time=wall,
         )
+
+    def run_to_event(
+        self,
+        x0: Any,
+        params: Any = None,
+        *,
+        event: str,
+        dt: float,
+        n_steps: int,
+        u_table: Any = None,
+        feedback: Any = None,
+        bounds: bool | tuple[Any, Any] = True,
+        n_threads: int = 2,
+        allow_unstable: bool = False,
+    ) -> EventResult:
+        """Advance N trajectories by RK4 to their first crossing of ``event``, or ``n_steps``.
+
+        The steps are those of :meth:`run`. After every step each trajectory's event function
+        is evaluated at its new grid state; the first step across which it crosses zero in the
+        event's direction (:func:`~symdyn.simulation.event_location.crossing_steps`) stops the
+        trajectory, its crossing located in C on the step's cubic Hermite interpolant by the
+        method of :func:`~symdyn.simulation.event_location.locate_crossings` (the same
+        interpolant, root finder and tolerance). A trajectory whose initial state is past the
+        event ends there (``started_past_event``). A block of trajectories stops once all of
+        its trajectories have ended.
+
+        Parameters
+        ----------
+        x0, params, dt, n_steps, u_table, feedback, bounds, n_threads, allow_unstable
+            As for :meth:`run`.
+        event : str
+            The name of one of the model's events.
+
+        Returns
+        -------
+        EventResult
+
+        Raises
+        ------
+        EventError
+            ``event`` names no event of the model.
+        BatchError
+            The model has no events, or the kernel refused its arguments.
+        ShapeError, NonFiniteError, ParameterError, TimeStepError, UnstableStepError, InputSpecError
+            As for :meth:`run`.
+        """
+        model = self.model
+        if self._events_fn is None:
+            raise BatchError(f"model {model.name!r} declares no events to run to")
+        index = [e.name for e in model.events].index(model.event(event).name)
+        dt = time_step(dt)
+        n_steps = count(n_steps, "n_steps", error=TimeStepError)
+        n_threads = count(n_threads, "n_threads", error=BatchError)
+        X, P, mode, inputs, lower, upper = self._arguments(
+            x0, params, dt, n_steps, u_table, feedback, bounds, allow_unstable
+        )
+        N = X.shape[1]
+        flags = np.zeros(N, dtype=np.uint8)
+        status = np.zeros(N, dtype=np.uint8)
+        t_end = np.empty(N)
+        start = time.perf_counter()
+        code = self._events_fn(
+            N, n_steps, dt, _pointer(X), _pointer(P),
+            mode, _pointer(inputs["u_table"]), _pointer(inputs["u0"]), _pointer(inputs["K"]),
+            _pointer(inputs["x_ref"]), _pointer(lower), _pointer(upper), index,
+            _pointer(t_end), status.ctypes.data_as(_UINT8_P), flags.ctypes.data_as(_UINT8_P),
+            int(n_threads),
+        )  # fmt: skip
+        wall = time.perf_counter() - start
+        if code != 0:
+            raise BatchError(f"the batch kernel refused its arguments (status {code})")
+        return EventResult(
+            t_end=t_end, x_end=X.T.copy(), status=status.astype(np.int8),
+            clipped=(flags & CLIPPED) != 0, wall_time=wall,
+        )  # fmt: skip

@@ -27,19 +27,20 @@ re-exported here.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+import sys
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import sympy as sp
-from scipy.integrate import solve_ivp
-from scipy.linalg import expm
 
-from ..errors import SingularityError
 from ..model.model import TIME, Model
 from ..model.params import BoundParams
+from ..numeric.numpy import numpy_rhs
 from .accuracy_report import REFERENCE_EPS as REFERENCE_EPS
 from .accuracy_report import AccuracyReport, DirectionAccuracy
+from .accuracy_response import Responses
+from .accuracy_sweep import Sweep, envelope
 from .golden import ENVELOPE_RTOL as ENVELOPE_RTOL
 from .golden import HEADROOM as HEADROOM
 from .golden import REMAINDER_NOISE_ULPS, RESPONSE_NOISE, TOLERANCES, compare_to_golden
@@ -59,6 +60,8 @@ SLOPE_EPS: tuple[float, ...] = tuple(float(e) for e in np.logspace(-4, -2, 5))
 MAX_ORDER = 5
 #: Horizon (s) of the response comparison.
 HORIZON = 1.0
+#: Seconds before the progress bar appears (a quick report prints none).
+PROGRESS_DELAY = 1.0
 
 
 def _taylor_order(
@@ -84,17 +87,6 @@ def _taylor_order(
     return None
 
 
-def _remainder(model, lin, index, kind, eps, params) -> np.ndarray:
-    x, u = lin.x0.copy(), lin.u0.copy()
-    if kind == "state":
-        x[index] += eps
-        linear = lin.f0 + eps * lin.A[:, index]
-    else:
-        u[index] += eps
-        linear = lin.f0 + eps * lin.B[:, index]
-    return model.evaluate(x, u, params, t=lin.t0), linear
-
-
 def _remainder_noise(nonlinear: np.ndarray, lin: Linearization, index, kind, eps) -> float:
     """The rounding noise floor of ``max |f(x0 + eps d) - (f0 + eps A d)|``."""
     column = lin.A[:, index] if kind == "state" else lin.B[:, index]
@@ -108,97 +100,6 @@ def _response_noise(size: float, lin: Linearization) -> float:
     return RESPONSE_NOISE * (1.0 + size + float(np.max(np.abs(lin.x0), initial=0.0)))
 
 
-def _relative_error(model, lin, index, kind, eps, params, judged) -> tuple[float, int | None]:
-    try:
-        nonlinear, linear = _remainder(model, lin, index, kind, eps, params)
-    except SingularityError:
-        return math.inf, None
-    worst, where = 0.0, None
-    for i in np.flatnonzero(judged):
-        err = abs(nonlinear[i] - linear[i])
-        ref = abs(nonlinear[i])
-        rel = err / ref if ref > 0 else (0.0 if err == 0 else math.inf)
-        if rel > worst:
-            worst, where = rel, int(i)
-    return worst, where
-
-
-def _envelope(model, lin, index, kind, params, threshold, sides, eps_max):
-    column = lin.A[:, index] if kind == "state" else lin.B[:, index]
-    moves = (column != 0) | (lin.f0 != 0)
-    grid = np.geomspace(1e-6, eps_max, 80)
-    uncaptured: set[int] = set()
-    for eps in grid[::8]:
-        for sign in sides:
-            try:
-                nonlinear, _ = _remainder(model, lin, index, kind, sign * eps, params)
-            except SingularityError:
-                continue
-            uncaptured |= {int(i) for i in np.flatnonzero(~moves & (nonlinear != 0))}
-
-    def rel(eps: float) -> tuple[float, int | None]:
-        worst: tuple[float, int | None] = (0.0, None)
-        for sign in sides:
-            value = _relative_error(model, lin, index, kind, sign * eps, params, moves)
-            worst = max(worst, value, key=lambda v: v[0])
-        return worst
-
-    previous = 0.0
-    for eps in grid:
-        value, where = rel(eps)
-        if value > threshold:
-            lo, hi = previous, eps
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                if rel(mid)[0] > threshold:
-                    hi = mid
-                else:
-                    lo = mid
-            return float(lo), where, uncaptured
-        previous = eps
-    return math.inf, None, uncaptured
-
-
-def _response_error(model, lin, index, kind, eps, params, horizon) -> tuple[float, float]:
-    """Max-norm gap between nonlinear and linear responses, and the linear deviation's size.
-
-    Each response is taken relative to its own unperturbed response from the operating point,
-    so that away from an equilibrium the curvature of the nominal trajectory itself (which the
-    affine model does not follow beyond first order) is not counted as a linearisation error;
-    at an equilibrium both nominal responses stay at the point and this is the plain gap.
-    """
-    n = len(lin.x0)
-    dx0 = np.zeros(n)
-    du = np.zeros(len(lin.u0))
-    (dx0 if kind == "state" else du)[index] = eps
-    times = np.linspace(0.0, horizon, 21)
-
-    def nonlinear(x0: np.ndarray, u: np.ndarray) -> Any:
-        def rhs(t: float, x: np.ndarray) -> np.ndarray:
-            return model.evaluate(x, u, params, t=lin.t0)
-
-        return solve_ivp(rhs, (0.0, horizon), x0, method="DOP853", t_eval=times,
-                         rtol=1e-12, atol=1e-14)  # fmt: skip
-
-    sol = nonlinear(lin.x0 + dx0, lin.u0 + du)
-    nominal = nonlinear(lin.x0, lin.u0)
-    if not (sol.success and nominal.success):
-        return math.inf, 1.0
-
-    def affine(z0: np.ndarray, offset: np.ndarray) -> np.ndarray:
-        # z = [dx; 1], z' = [[A, offset], [0, 0]] z
-        aug = np.zeros((n + 1, n + 1))
-        aug[:n, :n] = lin.A
-        aug[:n, n] = offset
-        return np.array([lin.x0 + (expm(aug * t) @ z0)[:n] for t in times]).T
-
-    linear = affine(np.append(dx0, 1.0), lin.f0 + lin.B @ du)
-    linear_nominal = affine(np.append(np.zeros(n), 1.0), lin.f0)
-    gap = float(np.max(np.abs((sol.y - nominal.y) - (linear - linear_nominal))))
-    deviation = float(np.max(np.abs(linear - linear[:, :1] + dx0[:, None]), initial=0.0))
-    return gap, deviation
-
-
 def linearization_accuracy(
     model: Model,
     at: str | None,
@@ -209,8 +110,13 @@ def linearization_accuracy(
     params: Mapping[str, Any] | BoundParams | None = None,
     directions: Sequence[str] | None = None,
     horizon: float = HORIZON,
+    progress: bool | None = None,
 ) -> AccuracyReport:
     """Error scaling and validity envelope of the linearisation at an operating point.
+
+    The model is evaluated at the perturbations of each direction in a few batched calls of
+    its NumPy code (:mod:`symdyn.linear.accuracy_sweep`); the responses share the nominal one
+    and the matrix exponentials (:mod:`symdyn.linear.accuracy_response`).
 
     Parameters
     ----------
@@ -229,6 +135,9 @@ def linearization_accuracy(
         State and input names to examine; all by default.
     horizon : float
         Duration (s) of the response comparison.
+    progress : bool, optional
+        Show a progress bar over the directions on stderr once the report takes longer than
+        :data:`PROGRESS_DELAY` seconds; default: only when stderr is a terminal.
 
     Returns
     -------
@@ -245,68 +154,89 @@ def linearization_accuracy(
         raise ValueError(f"threshold must be between 0 and 1 (a relative error), got {threshold}")
     bound = model.bind(params)  # checked once: every evaluation below takes the bound values
     lin = linearize(model, at, x=x, u=u, params=bound, warn=False)
-    values = dict(bound.values)
-    lower, upper = model.input_bounds(bound)
     wanted = list(model.state_names + model.input_names) if directions is None else directions
     unknown = [n for n in wanted if n not in model.state_names + model.input_names]
     if unknown:
         raise ValueError(f"unknown directions {unknown}; states and inputs are "
                          f"{list(model.state_names + model.input_names)}")  # fmt: skip
+    rhs = numpy_rhs(model, bound)
+    bounds = model.input_bounds(bound)
+    responses = Responses(model, lin, rhs, bound, horizon)
     results = []
-    for name in wanted:
+    for name in _progress(wanted, f"{model.name} envelope", progress):
         kind = "state" if name in model.state_names else "input"
         index = (model.state_names if kind == "state" else model.input_names).index(name)
-        order = _taylor_order(model, lin, index, kind, values)
-        remainders = []
-        for eps in (*SLOPE_EPS, REFERENCE_EPS):
-            nonlinear, linear = _remainder(model, lin, index, kind, eps, bound)
-            remainders.append(float(np.max(np.abs(nonlinear - linear))))
-        error_noise = _remainder_noise(nonlinear, lin, index, kind, REFERENCE_EPS)
-        slope = None
-        if order is not None:
-            slope = float(np.polyfit(np.log(SLOPE_EPS), np.log(remainders[:-1]), 1)[0])
-        gaps = [
-            _response_error(model, lin, index, kind, eps, bound, horizon)
-            for eps in (*SLOPE_EPS, REFERENCE_EPS)
-        ]
-        response_slope = None
-        # exact when the gap at the largest perturbation is at the integration tolerance
-        biggest, size = gaps[len(SLOPE_EPS) - 1]
-        if biggest > _response_noise(size, lin):
-            logs = np.log([g for g, _ in gaps[:-1]])
-            response_slope = float(np.polyfit(np.log(SLOPE_EPS), logs, 1)[0])
-        sides: list[float] = [1.0, -1.0]
-        base = lin.x0[index] if kind == "state" else lin.u0[index]
-        eps_max = 10.0 * (1.0 + abs(float(base)))
-        if kind == "input":
-            room_up, room_down = upper[index] - base, base - lower[index]
-            sides = [s for s, room in ((1.0, room_up), (-1.0, room_down)) if room > 0]
-            eps_max = min(eps_max, *(r for r in (room_up, room_down) if r > 0))
-        envelope, where, uncaptured = (math.inf, None, set())
-        if order is not None and sides:
-            envelope, where, uncaptured = _envelope(
-                model, lin, index, kind, bound, threshold, sides, eps_max
-            )
-        results.append(
-            DirectionAccuracy(
-                name,
-                kind,
-                order,
-                slope,
-                remainders[-1],
-                envelope,
-                None if where is None else model.state_names[where],
-                tuple(model.state_names[i] for i in sorted(uncaptured)),
-                response_slope,
-                gaps[-1][0],
-                error_noise,
-                _response_noise(gaps[-1][1], lin),
-            )  # fmt: skip
-        )
+        sweep = Sweep(model, lin, rhs, bound, index, kind, bounds)
+        results.append(_direction(sweep, name, threshold, responses))
     # a point that moves (f0 != 0 beyond rounding) linearises a time-varying system
     equilibrium = bool(
         np.max(np.abs(lin.f0), initial=0.0) <= 1e-12 * (1.0 + np.max(np.abs(lin.x0), initial=0.0))
     )
     given = [f"{k}={float(v):.12g}" for k, v in {**(x or {}), **(u or {})}.items()]
     point = ", ".join(([at] if at else []) + given)  # e.g. "straight, theta=0.1"
-    return AccuracyReport(model.name, point, threshold, values, tuple(results), equilibrium)
+    return AccuracyReport(model.name, point, threshold, dict(bound.values), tuple(results),
+                          equilibrium)  # fmt: skip
+
+
+def _progress(items: Sequence[str], desc: str, progress: bool | None) -> Iterable[str]:
+    """``items``, with a tqdm bar on stderr after :data:`PROGRESS_DELAY` seconds (``None``:
+    only on a terminal, where tqdm is not even imported otherwise)."""
+    if progress is False or (progress is None and not sys.stderr.isatty()):
+        return items
+    from tqdm import tqdm  # the text bar on stderr (tqdm.auto wants ipywidgets in Jupyter)
+
+    def bar() -> Iterator[str]:
+        with tqdm(items, desc=desc, unit="direction", delay=PROGRESS_DELAY, file=sys.stderr,
+                  disable=False, dynamic_ncols=True, leave=False) as shown:  # fmt: skip
+            yield from shown
+
+    return bar()
+
+
+def _direction(
+    sweep: Sweep, name: str, threshold: float, responses: Responses
+) -> DirectionAccuracy:
+    """The accuracy along one direction: Taylor order, error scaling, envelope, responses."""
+    model, lin, index, kind = sweep.model, sweep.lin, sweep.index, sweep.kind
+    order = _taylor_order(model, lin, index, kind, dict(sweep.params.values))
+    at = sweep.evaluate(np.array((*SLOPE_EPS, REFERENCE_EPS)))
+    for k in np.flatnonzero(at.singular | at.bad)[:1]:  # the scalar algorithm raised here
+        x, u = sweep.points(at.eps[k : k + 1])
+        sweep.raise_at(x[0], u[0])
+    remainders = [float(r) for r in np.max(np.abs(at.nonlinear - at.linear), axis=1)]
+    error_noise = _remainder_noise(at.nonlinear[-1], lin, index, kind, REFERENCE_EPS)
+    slope = None
+    if order is not None:
+        slope = float(np.polyfit(np.log(SLOPE_EPS), np.log(remainders[:-1]), 1)[0])
+    gaps = [responses.error(index, kind, eps) for eps in (*SLOPE_EPS, REFERENCE_EPS)]
+    response_slope = None
+    # exact when the gap at the largest perturbation is at the integration tolerance
+    biggest, size = gaps[len(SLOPE_EPS) - 1]
+    if biggest > _response_noise(size, lin):
+        logs = np.log([g for g, _ in gaps[:-1]])
+        response_slope = float(np.polyfit(np.log(SLOPE_EPS), logs, 1)[0])
+    sides: list[float] = [1.0, -1.0]
+    base = lin.x0[index] if kind == "state" else lin.u0[index]
+    eps_max = 10.0 * (1.0 + abs(float(base)))
+    if kind == "input":
+        lower, upper = sweep.bounds
+        room_up, room_down = upper[index] - base, base - lower[index]
+        sides = [s for s, room in ((1.0, room_up), (-1.0, room_down)) if room > 0]
+        eps_max = min(eps_max, *(r for r in (room_up, room_down) if r > 0))
+    limit, where, uncaptured = (math.inf, None, set())
+    if order is not None and sides:
+        limit, where, uncaptured = envelope(sweep, threshold, sides, eps_max)
+    return DirectionAccuracy(
+        name,
+        kind,
+        order,
+        slope,
+        remainders[-1],
+        limit,
+        None if where is None else model.state_names[where],
+        tuple(model.state_names[i] for i in sorted(uncaptured)),
+        response_slope,
+        gaps[-1][0],
+        error_noise,
+        _response_noise(gaps[-1][1], lin),
+    )  # fmt: skip

@@ -44,6 +44,8 @@ from ..errors import (
 from ..suggest import with_hint
 from .discretization import Discretization, read_only
 from .expm import exact_expm
+from .expm_closed_form import collect_exponentials
+from .expm_structured import expm_structured
 from .linearize import Linearization
 from .matrix_checks import finite_result, numeric_array, numeric_square, symbolic_square
 
@@ -87,7 +89,7 @@ def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> _Numeric:
     n, m = B.shape
     augmented = np.zeros((n + m, n + m), dtype=np.result_type(A, B))
     augmented[:n, :n], augmented[:n, n:] = A, B
-    exponential = scipy.linalg.expm(augmented * dt)
+    exponential = expm_structured(augmented * dt)
     return exponential[:n, :n], exponential[:n, n:], None
 
 
@@ -97,7 +99,7 @@ def _foh(A: np.ndarray, B: np.ndarray, dt: float) -> _Numeric:
     augmented = np.zeros((n + 2 * m, n + 2 * m), dtype=np.result_type(A, B))
     augmented[:n, :n], augmented[:n, n : n + m] = A * dt, B * dt
     augmented[n : n + m, n + m :] = np.eye(m)
-    exponential = scipy.linalg.expm(augmented)
+    exponential = expm_structured(augmented)
     phi, gamma1, gamma2 = (
         exponential[:n, :n],
         exponential[:n, n : n + m],
@@ -151,17 +153,21 @@ def _zoh_symbolic(A: sp.Matrix, B: sp.Matrix, dt: sp.Expr) -> _Symbolic:
 
 def _foh_symbolic(A: sp.Matrix, B: sp.Matrix, dt: sp.Expr) -> _Symbolic:
     n, m = B.shape
-    # e^{N dt} with N = [[A, B, 0], [0, 0, I/dt], [0, 0, 0]] is scipy's augmented exponential
+    # scipy's augmented exponential is e^{N dt}, N = [[A, B, 0], [0, 0, I/dt], [0, 0, 0]].
+    # N = S N1 S^-1 with N1 = N at dt = 1 in its I/dt block and S = diag(I, I, dt I), so
+    # e^{N dt} = S e^{N1 dt} S^-1: the same blocks, the last divided by dt. N1 is free of dt
+    # (rational where A and B are: the spectral closed form applies, see expm_plan).
     augmented = sp.zeros(n + 2 * m, n + 2 * m)
     augmented[:n, :n], augmented[:n, n : n + m] = A, B
-    augmented[n : n + m, n + m :] = sp.eye(m) / dt
+    augmented[n : n + m, n + m :] = sp.eye(m)
     exponential = exact_expm(augmented, dt)
     phi, gamma1, gamma2 = (
         exponential[:n, :n],
         exponential[:n, n : n + m],
-        exponential[:n, n + m :],
+        (exponential[:n, n + m :] / dt).applyfunc(lambda e: _tidy_exponential(e, dt)),
     )
-    return phi, (gamma1 - gamma2 + phi * gamma2).applyfunc(_tidy), gamma2
+    Bd = (gamma1 - gamma2 + phi * gamma2).applyfunc(lambda e: _tidy_exponential(e, dt))
+    return phi, Bd, gamma2
 
 
 def _implicit_symbolic(
@@ -193,6 +199,14 @@ def _euler_symbolic(A: sp.Matrix, B: sp.Matrix, dt: sp.Expr) -> _Symbolic:
 def _tidy(entry: sp.Expr) -> sp.Expr:
     # rational entries have a canonical factored form, far cheaper than sympy.simplify
     return sp.factor(entry) if entry.is_rational_function() else sp.simplify(entry)
+
+
+def _tidy_exponential(entry: sp.Expr, dt: sp.Expr) -> sp.Expr:
+    # Where dt is the only symbol, the entry is a sum of dt^k e^{a dt} (cos, sin)(b dt) terms:
+    # collected by those functions, far cheaper than sympy.simplify (minutes on a 2x2 FOH)
+    if entry.free_symbols <= dt.free_symbols:
+        return collect_exponentials(entry)
+    return _tidy(entry)
 
 
 _TUSTIN = DiscretizationMethod(

@@ -4,7 +4,7 @@ The solution of ``x' = A x`` is ``x(t) = e^{At} x(0)`` with the *matrix* exponen
 ``e^{At} = I + A t + (A t)^2 / 2! + ...``. The lecture's pitfall: MATLAB's ``exp`` is
 elementwise, so ``exp([0 1; 0 0]) = [1 e; 1 1]``, while ``expm([0 1; 0 0]) = [1 1; 0 1]``.
 ``numpy.exp`` is elementwise too (and so is ``sympy.exp`` applied entry by entry). symdyn's
-names say which is which: :func:`expm_numeric` (floats, ``scipy.linalg.expm``) and
+names say which is which: :func:`expm_numeric` (floats, scaling and squaring) and
 :func:`expm_symbolic` (exact, sympy). Each refuses the other's kind of matrix with a message
 naming the right function, rather than silently doing something else.
 
@@ -12,10 +12,14 @@ naming the right function, rather than silently doing something else.
 sparsity graph) and exponentiates each by the cheapest exact method that applies, in this
 order: ``"nilpotent"`` (``A^k = 0``: the series stops), ``"triangular"`` (triangular after a
 permutation: the resolvent ``(sI - A)^{-1}`` by back substitution, inverted term by term
-after partial fractions), ``"sympy"`` (``Matrix.exp``: the diagonalisable and Jordan cases).
+after partial fractions), ``"spectral"`` (rational entries whose characteristic polynomial
+factors over the rationals into linear and quadratic factors: the real closed form from the
+eigen-structure, :mod:`symdyn.linear.expm_closed_form`), ``"sympy"`` (``Matrix.exp``: the
+remaining diagonalisable and Jordan cases, symbolic ones included).
 :func:`expm_plan` says which method each block gets. The whole computation runs under a
 wall-clock budget, see :func:`expm_symbolic`: a guard that raises, naming the limit and how
-to lift it; it never changes a result.
+to lift it; it never changes a result. The structural methods cost polynomial time; what a
+budget can stop is sympy's path on blocks with symbols (a dense symbolic 5x5 runs for hours).
 
 :func:`exact_expm` (no checks, no budget) is shared with :mod:`symdyn.linear.discretize`; it is
 not in ``__all__`` and not public API. The checks of matrix arguments are in
@@ -30,7 +34,6 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import numpy as np
-import scipy.linalg
 import sympy as sp
 from numpy.typing import ArrayLike
 from sympy.matrices.exceptions import MatrixError
@@ -47,6 +50,8 @@ from ..errors import (
     UnknownMethodError,
 )
 from ..suggest import with_hint
+from .expm_closed_form import expm_spectral, spectral_factors
+from .expm_structured import expm_structured
 from .matrix_checks import finite_result, free_symbols, numeric_square, symbolic_square
 
 __all__ = [
@@ -63,7 +68,7 @@ __all__ = [
 ]
 
 #: The names ``method=`` accepts in :func:`expm_symbolic`, in the order ``"auto"`` tries them.
-EXPM_METHODS: tuple[str, ...] = ("auto", "nilpotent", "triangular", "sympy")
+EXPM_METHODS: tuple[str, ...] = ("auto", "nilpotent", "triangular", "spectral", "sympy")
 
 _T = TypeVar("_T")
 
@@ -84,7 +89,14 @@ class ExpmBlock:
 
 
 def expm_numeric(A: ArrayLike, t: float = 1.0) -> np.ndarray:
-    """Numeric matrix exponential ``e^{A t}`` (``scipy.linalg.expm``), not elementwise ``exp``.
+    """Numeric matrix exponential ``e^{A t}``, not elementwise ``exp``.
+
+    Scaling and squaring (Al-Mohy and Higham 2009) on ``A t`` permuted to block triangular
+    form, with the 1x1 and 2x2 diagonal blocks and the superdiagonal between 1x1 blocks
+    recomputed exactly after every squaring (:mod:`symdyn.linear.expm_structured`). Never
+    less accurate than ``scipy.linalg.expm`` beyond rounding at the conditioning of ``e^A``,
+    and to 1e-16 on triangular matrices where scipy loses digits (``[[1, 1e8],
+    [0, 1 + 1e-8]]``: scipy 1.35e-9; see tests/linear/test_expm_numeric.py).
 
     Parameters
     ----------
@@ -118,7 +130,7 @@ def expm_numeric(A: ArrayLike, t: float = 1.0) -> np.ndarray:
     matrix = numeric_square(A, "A", "use expm_symbolic, or substitute numbers first")
     time_ = _numeric_time(t)
     return finite_result(
-        lambda: scipy.linalg.expm(matrix * time_), lambda e: {"e^(A t)": e},
+        lambda: expm_structured(matrix * time_), lambda e: {"e^(A t)": e},
         "the exponential e^(A t)", matrix, ("t", time_),
     )  # fmt: skip
 
@@ -160,7 +172,7 @@ def expm_symbolic(
         Wall-clock limit in seconds for the whole computation (``None``: no limit). Enforced
         with ``SIGALRM`` only when called from the main thread on POSIX; from another thread
         (or on Windows) it cannot be enforced and the computation runs to the end.
-    method : {"auto", "nilpotent", "triangular", "sympy"}
+    method : {"auto", "nilpotent", "triangular", "spectral", "sympy"}
         ``"auto"`` picks per independent block, in that order (see :func:`expm_plan`); a name
         forces that method on every block, and raises if it does not apply.
 
@@ -214,7 +226,7 @@ def expm_plan(
     Parameters
     ----------
     A : sympy.Matrix, shape (n, n)
-    method : {"auto", "nilpotent", "triangular", "sympy"}
+    method : {"auto", "nilpotent", "triangular", "spectral", "sympy"}
         As in :func:`expm_symbolic`.
     budget : float or None
         Wall-clock limit in seconds (the nilpotency test multiplies matrices).
@@ -253,6 +265,9 @@ def exact_expm(A: sp.Matrix, t: sp.Expr, method: str = "auto") -> sp.Matrix:
                 if method == "triangular":
                     raise NoClosedFormError("the triangular method found no closed form")
                 sub_exp = _expm_sympy(sub, t)
+        elif block.method == "spectral":
+            sub_exp = expm_spectral(sub, t)
+            assert sub_exp is not None  # _plan chose this method because its test passed
         else:
             sub_exp = _expm_sympy(sub, t)
         for i, row in enumerate(idx):
@@ -333,6 +348,15 @@ def _plan_block(A: sp.Matrix, comp: tuple[int, ...], method: str) -> ExpmBlock:
         if method == "triangular":
             raise NoClosedFormError(
                 f"A[{list(comp)}] is not triangular under any permutation; use method='auto'"
+            )
+    if method in ("auto", "spectral"):
+        if spectral_factors(sub) is not None:
+            return ExpmBlock(comp, "spectral")
+        if method == "spectral":
+            raise NoClosedFormError(
+                f"A[{list(comp)}] holds symbols or non-rational numbers, or its characteristic "
+                "polynomial has an irreducible factor of degree 3 or more over the rationals; "
+                "use method='auto'"
             )
     return ExpmBlock(comp, "sympy")
 

@@ -409,10 +409,12 @@ class Model:
         self, params: Mapping[str, Any] | BoundParams | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Numeric lower and upper input bounds (``-inf``/``inf`` where unbounded)."""
-        subs = {sp.Symbol(k): v for k, v in self.bind(params).values.items()}
+        values = self.bind(params).values
 
         def num(bound: float | sp.Expr | None, default: float) -> float:
-            return default if bound is None else float(sp.sympify(bound).xreplace(subs))
+            if bound is None or isinstance(bound, (int, float)):  # no sympy for plain numbers
+                return default if bound is None else float(bound)
+            return float(sp.sympify(bound).xreplace({sp.Symbol(k): v for k, v in values.items()}))
 
         lower = np.array([num(i.lower, -np.inf) for i in self.inputs])
         upper = np.array([num(i.upper, np.inf) for i in self.inputs])

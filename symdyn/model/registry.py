@@ -19,11 +19,13 @@ import traceback
 from dataclasses import dataclass, replace
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import ModelError, ModelFileNotFoundError, SymdynError, UnknownModelError
 from ..suggest import close_matches, with_hint
-from .model import Model
+
+if TYPE_CHECKING:  # listing the models needs no sympy: the model is imported to load one
+    from .model import Model
 
 __all__ = ["ModelInfo", "builtin_models_dir", "list_models", "load_model", "model_path"]
 
@@ -205,11 +207,15 @@ def load_model(name_or_path: str | Path, **options: Any) -> Model:
             f"its options are: {', '.join(accepted) or 'none'}"
         )
         raise ModelError(with_hint(message, unknown, accepted))
+    from .model import Model
+
     model = _build(build, path, options)
     if not isinstance(model, Model):
         raise ModelError(f"build() in {path} returned {type(model).__name__}, not a Model")
+    # one replace: each one builds the model again, and its checks cost a tenth of a second
+    found: dict[str, str] = {}
     if model.source is None:
-        model = replace(model, source=str(path))
+        found["source"] = str(path)
     if not model.description:
-        model = replace(model, description=_description(path))
-    return model
+        found["description"] = _description(path)
+    return replace(model, **found) if found else model

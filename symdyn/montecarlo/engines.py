@@ -10,6 +10,12 @@ only on its own data, never on the other rows of the batch (the kernel computes 
 the same vector code; NumPy's ufuncs give the same bits for every array length on contiguous
 rows), so a sample's result is the same whatever chunk it is run in.
 
+The batch kernel also runs a whole chunk to a terminal event in one call
+(:meth:`KernelEngine.run_to_event`: the event located in C, see
+:meth:`symdyn.compiled.batch.BatchKernel.run_to_event`); :func:`symdyn.montecarlo.propagate`
+uses it where the engine's ``events_in_kernel`` is true (the default), the segments of the
+fixed-grid driver otherwise (NumPy, or ``events_in_kernel=False``).
+
 :func:`select_engine` picks the fastest available: the batch kernel where a C compiler exists
 and the model does not depend on ``t`` (the kernel's clock restarts with each call), NumPy
 otherwise, and says why.
@@ -28,6 +34,7 @@ from typing import Literal
 import numpy as np
 
 from ..errors import CampaignError
+from ..model.events import Event
 from ..model.lowering import lower
 from ..model.model import TIME, Model
 from ..model.params import BoundParams
@@ -74,6 +81,18 @@ class AbstractEngine(ABC):
     description: str
     model: Model
     rhs: ParametricRHS
+    #: Whether :meth:`run_to_event` runs a batch to a terminal event in one call.
+    events_in_kernel: bool = False
+
+    def run_to_event(
+        self, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, n_steps: int, event: Event
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(t_end, x_end, status)`` of every trajectory run to ``event`` (``events_in_kernel``).
+
+        The statuses are those of :data:`symdyn.montecarlo.propagate.STATUS`, ``rejected``
+        excepted (the caller leaves such rows out).
+        """
+        raise CampaignError(f"the {self.name} engine does not run to events in one call")
 
     @abstractmethod
     def advance(
@@ -157,7 +176,13 @@ class KernelEngine(AbstractEngine):
 
     name = "batch-c"
 
-    def __init__(self, model: Model, n_threads: int = 1, params: BoundParams | None = None) -> None:
+    def __init__(
+        self,
+        model: Model,
+        n_threads: int = 1,
+        params: BoundParams | None = None,
+        events_in_kernel: bool = True,
+    ) -> None:
         from ..compiled.batch import BatchKernel
 
         if TIME in model.f.free_symbols:
@@ -170,7 +195,26 @@ class KernelEngine(AbstractEngine):
         # params (the caller's bound defaults) are the kernel's recorded defaults
         self.kernel = BatchKernel.build(model, params, cache=kernel_cache())
         self.n_threads = n_threads
+        # False: the events are located between 32-step segments, in NumPy (the old path)
+        self.events_in_kernel = bool(events_in_kernel) and bool(model.events)
         self.description = f"C batch kernel, RK4 ({' '.join(self.kernel.flags)})"
+
+    def run_to_event(
+        self, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, n_steps: int, event: Event
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One call of the kernel to ``event``: ``(t_end, x_end, status)`` (see the base class).
+
+        The constant inputs are the kernel's feedback with zero gain, ``u = u0 - 0 (x - x)``:
+        exactly ``u0`` at every stage, without a table of ``n_steps`` rows per trajectory.
+        """
+        N, m = u.shape
+        n = self.model.n_states
+        feedback = (u, np.zeros((m, n)), np.zeros(n)) if m else None
+        result = self.kernel.run_to_event(
+            x, p, event=event.name, dt=dt, n_steps=n_steps, feedback=feedback, bounds=False,
+            n_threads=self.n_threads, allow_unstable=True,
+        )  # fmt: skip
+        return result.t_end, result.x_end, result.status
 
     def advance(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, t0: float, dt: float, steps: int,

@@ -10,6 +10,11 @@ trajectory still running; a trajectory whose event function crosses zero between
 (:func:`symdyn.simulation.event_location.locate_crossings`, errors of the order of RK4's), and
 leaves the batch.
 
+Where the engine runs to events itself (the C batch kernel, ``engine.events_in_kernel``), the
+whole batch is one call instead: the kernel tests the event after every step and locates the
+crossing in C by the same method on the same interpolant (the results agree with the segments'
+to rounding: the tests demand 1e-9 s), each sample's numbers still its own.
+
 Each sample ends with one status (:data:`STATUS`):
 
 - ``event`` (0): the terminal event happened; ``t_end`` and the end state are the crossing;
@@ -118,6 +123,8 @@ def propagate(
     -------
     Outcome
     """
+    if event is not None and engine.events_in_kernel and event in engine.model.events:
+        return _in_kernel(engine, x0, u, p, dt, n_steps, event, rejected)
     terminal = None
     if event is not None:
         g = event_function(engine.model, event)
@@ -135,6 +142,29 @@ def propagate(
     status = run.status.copy()
     status[singular & (status == DIVERGED)] = SINGULAR
     return Outcome(t_end=run.t_end, x_end=run.x_end, status=status)
+
+
+def _in_kernel(
+    engine: AbstractEngine, x0: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float,
+    n_steps: int, event: Event, rejected: np.ndarray | None,
+) -> Outcome:  # fmt: skip
+    """The batch to ``event`` in one call of the engine, rejected samples left out."""
+    N, n = x0.shape
+    status = np.full(N, REJECTED, dtype=np.int8)
+    t_end = np.full(N, np.nan)
+    x_end = np.full((N, n), np.nan)
+    rows = np.arange(N) if rejected is None else np.flatnonzero(~np.asarray(rejected, dtype=bool))
+    if rows.size:
+        # alike samples side by side: a block of the kernel runs until its last sample ends,
+        # so blocks of similar end times waste fewer steps (each sample's numbers are its own:
+        # the order changes no bit of them)
+        keys = np.hstack([u[rows], p[rows]]).T[::-1]
+        if keys.shape[0]:  # a model with neither inputs nor parameters has nothing to sort by
+            rows = rows[np.lexsort(keys)]
+        t_end[rows], x_end[rows], status[rows] = engine.run_to_event(
+            x0[rows], u[rows], p[rows], dt, n_steps, event
+        )
+    return Outcome(t_end=t_end, x_end=x_end, status=status)
 
 
 def _engine_advance(

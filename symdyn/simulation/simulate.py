@@ -4,7 +4,8 @@
 ``backward-euler``, see :mod:`symdyn.simulation.integrators`) on the NumPy backend, or CasADi's
 integrators (``casadi-rk``, ``cvodes``, ``idas``, ``collocation``, see
 :mod:`symdyn.simulation.casadi_integrators`), on the same grid and returning the same
-:class:`~symdyn.simulation.trajectory.Trajectory`.
+:class:`~symdyn.simulation.trajectory.Trajectory`. ``backend="c"`` hands the checked run to a
+backend of :mod:`symdyn.simulation.backends` (the whole loop in generated C).
 
 Conventions:
 
@@ -47,10 +48,12 @@ from ..model.operating_point import resolve_point
 from ..model.params import BoundParams
 from ..numeric.numpy import numpy_rhs
 from ..suggest import with_hint
+from .backends import BackendRun, run_backend
 from .driver import EVENT, GridRun, StepperAdvance, TerminalEvent, run_fixed_grid
 from .event_location import past_event
 from .inputs import AbstractInput, Saturated, as_input
 from .integrators import METHODS, get_stepper
+from .recording import record_inputs
 from .step_check import GROWTH_LIMIT, check_step, first_growth, growth_guard, method_stepper
 from .trajectory import Trajectory
 
@@ -211,6 +214,7 @@ def simulate(
     tolerance: float = 1e-10,
     event: str | None = None,
     allow_unstable: bool = False,
+    backend: str = "numpy",
 ) -> Trajectory:
     """Simulate ``x' = f(t, x, u)`` on the grid ``0, dt, ..., t_final``, or to a terminal event.
 
@@ -256,6 +260,9 @@ def simulate(
         loop's Jacobian at the start, every row of a batch); allowed, it is stopped with
         :class:`~symdyn.errors.DivergenceError` once the states grow past
         :data:`~symdyn.simulation.step_check.GROWTH_LIMIT` times their initial scale.
+    backend : str
+        ``"numpy"``, or ``"c"``: the whole loop in generated C (:mod:`symdyn.compiled.simulator`,
+        euler, rk2, rk4; constant, sampled and linear-feedback inputs; events; no post_step).
 
     Returns
     -------
@@ -300,6 +307,12 @@ def simulate(
     if saturate:
         lower, upper = model.input_bounds(params)
         law = Saturated(law, lower, upper)
+    if backend != "numpy":  # symdyn.simulation.backends (which checks dt's stability too)
+        request = BackendRun(model, x_start, law, float(dt), steps, method, params, event,
+                             post_step, allow_unstable)  # fmt: skip
+        traj = run_backend(backend, request)
+        _warn_saturation(traj)
+        return traj
     if method in CASADI_METHODS:
         if post_step is not None:
             raise ModelError("post_step hooks run only with the hand-written methods")
@@ -343,7 +356,7 @@ def simulate(
     grid, X, notes = _path(run, grid, single, event)
     n_evals = advance.n_evals
     wall = time.perf_counter() - start
-    U, mask = _record_inputs(law, grid, X)
+    U, mask = record_inputs(law, grid, X)
     traj = Trajectory(
         t=grid, x=X, u=U,
         state_names=model.state_names, input_names=model.input_names,
@@ -425,15 +438,6 @@ def _closed_loop_jacobian(f: Any, law: AbstractInput) -> Callable[[float, np.nda
         return fx + f.jacobian_u(t, x, u) @ du
 
     return jac
-
-
-def _record_inputs(law: AbstractInput, grid: np.ndarray, X: np.ndarray):
-    U = np.stack([law(t, x) for t, x in zip(grid, X)])
-    if isinstance(law, Saturated):
-        mask = np.stack([law.mask(t, x) for t, x in zip(grid, X)])
-    else:
-        mask = np.zeros(U.shape, dtype=bool)
-    return U, mask
 
 
 def _unstable_start(

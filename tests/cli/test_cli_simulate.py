@@ -400,3 +400,43 @@ def test_an_unwritable_output_folder_exits_2_before_the_run(tmp_path, monkeypatc
         assert result.exit_code == 2, result.output
         assert f"output folder {locked} is not writable" in result.output
     assert list(locked.iterdir()) == []
+
+
+def test_backend_c_writes_the_trajectory_of_the_numpy_path(tmp_path, monkeypatch):
+    """--backend c: the same trajectory file as NumPy, to 1e-12 relative (the C loop sums in
+    the order of the NumPy stepper; what differs is rounding in the fast build, a few ulp a
+    step, over 200 steps). The reference is the NumPy backend run through the same command."""
+    from symdyn.compiled import CompilerNotFoundError, find_compiler
+
+    try:
+        find_compiler()
+    except CompilerNotFoundError:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("SYMDYN_CACHE", str(tmp_path / "cache"))  # not the user's cache
+    files = {}
+    for backend in ("numpy", "c"):
+        files[backend] = tmp_path / f"{backend}.npz"
+        out = str(files[backend])
+        result = run("quadrotor", "--at", "hover", "--x0", "phi=0.1", "--t-final", "0.2",
+                     "--dt", "0.001", "--backend", backend, "--out", out)  # fmt: skip
+        assert result.exit_code == 0, result.output
+    a, b = (Trajectory.from_npz(files[k]) for k in ("numpy", "c"))
+    np.testing.assert_array_equal(a.t, b.t)
+    # per state, floored by the largest state: a state that is 0 in exact arithmetic (the
+    # rates p, q, r at hover) holds rounding of the others' size, not relative noise of its own
+    scale = np.maximum(np.max(np.abs(a.x), axis=0), np.max(np.abs(a.x)))
+    assert np.max(np.abs(a.x - b.x) / scale) <= 1e-12
+
+
+def test_backend_c_refuses_an_expression_law_with_exit_2(tmp_path, monkeypatch):
+    from symdyn.compiled import CompilerNotFoundError, find_compiler
+
+    try:
+        find_compiler()
+    except CompilerNotFoundError:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("SYMDYN_CACHE", str(tmp_path / "cache"))
+    result = run("quadrotor", "--at", "hover", "--t-final", "0.01", "--dt", "0.001",
+                 "--backend", "c", "--u", "T1=0.1*y")  # fmt: skip
+    assert result.exit_code == 2
+    assert "backend 'c' takes constants" in result.output and "Traceback" not in result.output

@@ -173,7 +173,7 @@ def test_forced_methods_agree_or_refuse():
         expm_symbolic(rotation, t, method="nilpotent")
     with pytest.raises(NoClosedFormError, match="not triangular"):
         expm_symbolic(rotation, t, method="triangular")
-    with pytest.raises(UnknownMethodError, match="auto, nilpotent, triangular, sympy"):
+    with pytest.raises(UnknownMethodError, match="auto, nilpotent, triangular, spectral, sympy"):
         expm_symbolic(rotation, t, method="pade")
 
 

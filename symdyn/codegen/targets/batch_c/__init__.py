@@ -5,9 +5,12 @@ Two rendered files, ``<model>_batch.c`` and ``<model>_batch.h``, hold the functi
 ``x' = f(t, x, u, p)`` by the classical fixed-step RK4 of :mod:`symdyn.simulation.integrators`
 (the same tableau, the same order of operations), every parameter a per-trajectory runtime
 value, and ``<model>_batch_f``, the right-hand side its stages evaluate (the same code), for N
-trajectories at one time. The layout is structure of arrays (component ``j`` of trajectory
-``i`` at ``[j*N + i]``); blocks of :data:`BLOCK` trajectories are the unit of vectorisation
-and of work per thread.
+trajectories at one time, and, for a model with events, ``<model>_batch_rk4_events``, the same
+steps with each trajectory stopped at its first crossing of a terminal event, located in C on
+the step's cubic Hermite interpolant by the method of
+:func:`symdyn.simulation.event_location.locate_crossings`. The layout is structure of arrays
+(component ``j`` of trajectory ``i`` at ``[j*N + i]``); blocks of :data:`BLOCK` trajectories
+are the unit of vectorisation and of work per thread.
 :mod:`symdyn.compiled.batch` compiles and runs it from NumPy.
 
 Build flags (both sets are passed after :data:`symdyn.codegen.build_flags.WARNING_FLAGS`):
@@ -52,7 +55,7 @@ from symdyn.model.params import BoundParams
 from symdyn.simulation.integrators.explicit import RK4
 from symdyn.simulation.integrators.tableau import ButcherTableau
 
-from .printer import RhsCode, guard_code, rhs_code
+from .printer import event_code, guard_code, rhs_code, rhs_reads
 
 __all__ = [
     "TARGET", "BLOCK", "STRICT_FLAGS", "fast_flags", "build", "file_names", "prefix", "symbol",
@@ -161,19 +164,6 @@ def _stages(tableau: ButcherTableau) -> list[dict[str, object]]:
     return out
 
 
-def _reads(rhs: RhsCode) -> tuple[list[tuple[str, str, int]], list[tuple[str, int]]]:
-    """The values one lane of ``rhs_block`` reads (name, array, row), and the parameter terms'."""
-    reads = [
-        (c, array, row)
-        for array, names in (("x", rhs.states), ("u", rhs.inputs), ("p", rhs.params))
-        for row, (c, _) in enumerate(names)
-        if c in rhs.used
-    ]
-    reads += [(q, "q", row) for row, (q, _) in enumerate(rhs.per_trajectory) if q in rhs.used]
-    term_reads = [(c, row) for row, (c, _) in enumerate(rhs.params) if c in rhs.used_by_terms]
-    return reads, term_reads
-
-
 def build(
     model: Model, params: BoundParams | Mapping[str, float] | None, header: list[str]
 ) -> list[GeneratedFile]:
@@ -185,7 +175,7 @@ def build(
     values = model.bind(params).values  # bound by render_files: not checked again
     rhs = rhs_code(model)
     guards = guard_code(model)
-    reads, term_reads = _reads(rhs)
+    reads, term_reads = rhs_reads(rhs)
     arrays_read = {array for _, array, _ in reads}
     unused = [name for name in ("u", "p", "q") if name not in arrays_read]
     calls = ", ".join(f"{fn} {len(rhs.calls(fn))}" for fn in sorted(rhs.functions))
@@ -200,6 +190,7 @@ def build(
         "block": BLOCK,
         "rhs": rhs,
         "guards": guards,
+        "events": event_code(model),
         "guard_unused": [a for a in ("x", "u", "p") if a not in {r[1] for r in guards.reads}],
         "reads": reads,
         "term_reads": term_reads,

@@ -23,7 +23,9 @@ Each expression is printed by :class:`BatchCPrinter`, the printer core of
 kernel can shadow.
 
 :func:`guard_code` prints the lowering's singularity guards (``cos(theta)`` for gimbal lock)
-the same way, for the kernel's per-step test of each trajectory.
+the same way, for the kernel's per-step test of each trajectory, and :func:`event_code` the
+event functions ``g(x, u, p)`` of the model's events, for the kernel that stops each
+trajectory at its terminal event.
 """
 
 from __future__ import annotations
@@ -43,8 +45,8 @@ from symdyn.model.lowering import lower
 from symdyn.model.model import TIME, Model
 
 __all__ = [
-    "BatchCPrinter", "GuardCode", "MAX_PRODUCT_POWER", "RhsCode", "UnsupportedExpressionError",
-    "c_names", "guard_code", "rhs_code",
+    "BatchCPrinter", "EventCode", "GuardCode", "MAX_PRODUCT_POWER", "RhsCode",
+    "UnsupportedExpressionError", "c_names", "event_code", "guard_code", "rhs_code", "rhs_reads",
 ]  # fmt: skip
 
 #: The C math functions a printed expression may call (sympy name -> C name is the identity).
@@ -199,6 +201,69 @@ def _printer(model: Model) -> tuple[Any, dict[sp.Symbol, sp.Symbol]]:
     return c, names
 
 
+@dataclass(frozen=True)
+class EventCode:
+    """One event function ``g(x, u, p)`` of the model as C99 for one lane.
+
+    Attributes
+    ----------
+    name : str
+        The event's name.
+    direction : int
+        -1 (falling), 0 (either) or +1 (rising).
+    reads : tuple of (C name, array, row)
+        The states, inputs and parameters ``g`` reads, as in :class:`GuardCode`.
+    locals : tuple of (C name, C expression)
+        Parameter terms, then common subexpressions, in order.
+    output : str
+        The C expression of ``g``.
+    """
+
+    name: str
+    direction: int
+    reads: tuple[tuple[str, str, int], ...]
+    locals: tuple[tuple[str, str], ...]
+    output: str
+
+
+def _lane_code(
+    model: Model, block: Any
+) -> tuple[tuple[tuple[str, str, int], ...], tuple[tuple[str, str], ...], tuple[str, ...]]:
+    """A block of the lowering as one lane's C: (reads, locals, outputs)."""
+    lowered = lower(model)
+    c, names = _printer(model)
+    local = tuple((str(s), c(e)) for s, e in (*block.terms, *block.temporaries))
+    outputs = tuple(c(e) for e in block.outputs)
+    read = set().union(*(e.free_symbols for _, e in (*block.terms, *block.temporaries)),
+                       *(e.free_symbols for e in block.outputs))  # fmt: skip
+    used = {str(names[s]) for s in read if s in names}
+    reads = tuple(
+        (str(names[lowered.names[s]]), array, row)
+        for array, symbols in (("x", model.x), ("u", model.u), ("p", model.p))
+        for row, s in enumerate(symbols)
+        if str(names[lowered.names[s]]) in used
+    )
+    return reads, local, outputs
+
+
+def event_code(model: Model) -> tuple[EventCode, ...]:
+    """The C99 code of each event function of the model, in the order of ``model.events``.
+
+    Examples
+    --------
+    >>> from symdyn import load_model
+    >>> (deploy,) = event_code(load_model("mars_entry"))
+    >>> deploy.name, deploy.direction, deploy.output, deploy.locals
+    ('deploy', -1, 'x_h + q0', (('q0', '-p_h_deploy'),))
+    """
+    lowered = lower(model)
+    out = []
+    for event in model.events:
+        reads, local, (output,) = _lane_code(model, lowered.expression("event", event.expr))
+        out.append(EventCode(event.name, event.direction, reads, local, output))
+    return tuple(out)
+
+
 def guard_code(model: Model) -> GuardCode:
     """The C99 code of the model's singularity guards for the batch kernel (may be empty).
 
@@ -212,19 +277,7 @@ def guard_code(model: Model) -> GuardCode:
     lowered = lower(model)
     if not model.singularities:
         return GuardCode((), (), (), (), ())
-    block = lowered.guards
-    c, names = _printer(model)
-    local = tuple((str(s), c(e)) for s, e in (*block.terms, *block.temporaries))
-    outputs = tuple(c(e) for e in block.outputs)
-    read = set().union(*(e.free_symbols for _, e in (*block.terms, *block.temporaries)),
-                       *(e.free_symbols for e in block.outputs))  # fmt: skip
-    used = {str(names[s]) for s in read if s in names}
-    reads = tuple(
-        (str(names[lowered.names[s]]), array, row)
-        for array, symbols in (("x", model.x), ("u", model.u), ("p", model.p))
-        for row, s in enumerate(symbols)
-        if str(names[lowered.names[s]]) in used
-    )
+    reads, local, outputs = _lane_code(model, lowered.guards)
     return GuardCode(
         reads=reads,
         locals=local,
@@ -280,3 +333,16 @@ def rhs_code(model: Model) -> RhsCode:
         functions=functions,
         operations=block.operations,
     )
+
+
+def rhs_reads(rhs: RhsCode) -> tuple[list[tuple[str, str, int]], list[tuple[str, int]]]:
+    """The values ``rhs`` reads (C name, array, row), and those of its parameter terms."""
+    reads = [
+        (c, array, row)
+        for array, names in (("x", rhs.states), ("u", rhs.inputs), ("p", rhs.params))
+        for row, (c, _) in enumerate(names)
+        if c in rhs.used
+    ]
+    reads += [(q, "q", row) for row, (q, _) in enumerate(rhs.per_trajectory) if q in rhs.used]
+    term_reads = [(c, row) for row, (c, _) in enumerate(rhs.params) if c in rhs.used_by_terms]
+    return reads, term_reads

@@ -14,10 +14,14 @@ squaring (the same ``A(p)``, ``B(p)``, at runtime). Both parts are computed in e
 
 Whether a closed form is attempted at all is decided by the structure of ``M`` alone, never by
 how long sympy takes (a wall-clock limit would make the generated file depend on the machine
-that generated it): only when every independent block of ``M`` is nilpotent or triangular
-under a permutation (:func:`~symdyn.linear.expm.expm_plan`), whose exponentials sympy forms in
-polynomial time. A block with a cycle (``mars_entry``'s coupled ``h, V, gamma``) would need the
-eigenvalues of a symbolic matrix; there every entry comes from the series.
+that generated it): only when every independent block of ``M`` is nilpotent, triangular
+under a permutation, or rational with a characteristic polynomial that factors over the
+rationals into linear and quadratic factors (:func:`~symdyn.linear.expm.expm_plan`'s
+``"spectral"``), whose exponentials are formed in polynomial time. A block with a cycle whose
+entries depend on the parameters (``mars_entry``'s coupled ``h, V, gamma``: a cubic
+characteristic polynomial with coefficients in ``p``) would need the roots of that polynomial
+as functions of ``p``; there every entry comes from the series, and the header says which rule
+excluded the closed form.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ import sympy as sp
 
 from symdyn.errors import NoClosedFormError, UntranslatableError
 from symdyn.linear.discretize import Discretization, discretize_linearization
-from symdyn.linear.expm import expm_plan
+from symdyn.linear.expm import ExpmBlock, expm_plan
 from symdyn.linear.linearize import Linearization, linearize_symbolic
 from symdyn.model.model import Model, OperatingPoint
 from symdyn.numeric.casadi import CasadiSymbols, to_casadi
@@ -47,7 +51,7 @@ TAYLOR_DEGREE = 16
 MAX_SQUARINGS = 40
 
 #: The exact methods of :func:`~symdyn.linear.expm.expm_plan` with which a closed form is attempted.
-CLOSED_FORM_METHODS = frozenset({"nilpotent", "triangular"})
+CLOSED_FORM_METHODS = frozenset({"nilpotent", "triangular", "spectral"})
 
 #: The time step of the symbolic ZOH.
 DT = sp.Symbol("dt", positive=True)
@@ -92,23 +96,41 @@ def symbolic_zoh(model: Model) -> SymbolicZoh | str:
     # a point that is not an equilibrium keeps its offset here: nothing to warn about
     lin = linearize_symbolic(model, point.name, warn=False)
     offset = any(sp.simplify(e) != 0 for e in sp.Matrix(lin.f0))
-    blocks = expm_plan(_augmented(lin, offset), budget=None)
+    M = _augmented(lin, offset)
+    blocks = expm_plan(M, budget=None)
     coupled = [b for b in blocks if b.method not in CLOSED_FORM_METHODS]
     if coupled:
-        names = ", ".join(
-            model.state_names[i] for b in coupled for i in b.indices if i < model.n_states
-        )
-        reason = (
-            f"the block of states {names} has a cycle of couplings (it is neither nilpotent "
-            "nor triangular under any permutation), so a closed form would need the "
-            "eigenvalues of a symbolic matrix"
-        )
-        return SymbolicZoh(point, lin, None, offset, reason)
+        return SymbolicZoh(point, lin, None, offset, _why_no_closed_form(model, M, coupled))
     try:
         zoh = discretize_linearization(lin, DT, budget=None)
     except NoClosedFormError as exc:
         return SymbolicZoh(point, lin, None, offset, f"sympy found no closed form ({exc})")
     return SymbolicZoh(point, lin, zoh, offset)
+
+
+def _why_no_closed_form(model: Model, M: sp.Matrix, coupled: list[ExpmBlock]) -> str:
+    """The structural rule that excludes the closed form of ``coupled``'s blocks (a sentence)."""
+    indices = [i for b in coupled for i in b.indices]
+    names = ", ".join(model.state_names[i] for i in indices if i < model.n_states)
+    block = M.extract(indices, indices)
+    parameters = sorted(str(s) for s in block.free_symbols)
+    if parameters:
+        entries = f"entries that depend on the parameters {', '.join(parameters)}"
+    else:
+        entries = "entries that are not all rational numbers"
+    if not parameters and all(isinstance(e, sp.Rational) for e in block):
+        return (
+            f"the block of states {names} has a cycle of couplings (it is neither nilpotent "
+            "nor triangular under any permutation) and a characteristic polynomial with an "
+            "irreducible factor of degree 3 or more over the rationals, whose roots have no "
+            "useful closed form"
+        )
+    return (
+        f"the block of states {names} has a cycle of couplings (it is neither nilpotent nor "
+        f"triangular under any permutation) and {entries}, so a closed form would need the "
+        "roots of its characteristic polynomial as functions of them (the spectral closed "
+        "form needs rational entries)"
+    )
 
 
 def _unit_roundoff_bounds(expr: sp.Basic, table: dict[sp.Symbol, Any], memo: dict) -> Any:

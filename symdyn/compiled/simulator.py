@@ -1,0 +1,327 @@
+"""One trajectory at C speed: the ``sim-c`` target compiled, loaded and run from NumPy.
+
+:meth:`CSimulator.build` renders :mod:`symdyn.codegen.targets.sim_c` for a model, compiles it
+(the fast scalar build, or the strict IEEE reference) into a cache on disk keyed by the hash of
+the source, the flags and the compiler (:func:`symdyn.compiled.library_cache.cached_library`:
+a second process pays no compilation), and loads it with :mod:`ctypes`; a process keeps the
+simulators it built (:func:`simulator_for`). :meth:`CSimulator.run` checks the arguments like
+:meth:`BatchKernel.run <symdyn.compiled.batch.BatchKernel.run>` and runs the whole loop in C,
+writing every ``every``-th state into a NumPy array it owns: no per-step Python.
+
+Conventions (those of :class:`~symdyn.compiled.batch.BatchKernel`, for one trajectory): the
+grid is ``t_k = k dt``; ``u_table[k]`` is held over step ``k`` (all stages); ``feedback`` is
+evaluated on the state of every stage; inputs are clipped to the model's bounds unless
+``bounds=False``. :mod:`symdyn.compiled.simulate_c` is ``simulate(..., backend="c")``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import tempfile
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..checks import count, time_step
+from ..codegen.header import header_lines
+from ..codegen.targets import sim_c
+from ..errors import ModelError, TimeStepError, UnknownMethodError
+from ..model.model import Model
+from ..model.params import BoundParams
+from ..suggest import with_hint
+from .batch_args import finite_array, kernel_bounds, kernel_inputs, kernel_params
+from .library_cache import cached_library
+
+__all__ = ["CSimResult", "CSimulator", "default_cache", "simulator_for"]
+
+#: The loop's return values (SYMDYN_SIM_* in the generated C).
+OK, DIVERGED, SINGULAR, EVENT = 0, 1, 2, 3
+_STATUS = {OK: "ok", DIVERGED: "diverged", SINGULAR: "singular", EVENT: "event"}
+#: Its input modes.
+TABLE, FEEDBACK = 1, 2
+
+#: Arrays go by address (``ndarray.ctypes.data``, a plain int): ``data_as(POINTER(c_double))``
+#: costs about 10 us per array, a tenth of a 1000-step run's C loop for a dozen arrays.
+_DOUBLE_P = ctypes.c_void_p
+_ARGTYPES = [
+    ctypes.c_int64, ctypes.c_double, _DOUBLE_P, _DOUBLE_P,  # n_steps, dt, x0, p
+    ctypes.c_int, _DOUBLE_P, ctypes.c_int64, ctypes.c_int64,  # u_mode, u_table, strides
+    _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P,  # u0, K, x_ref, u_lower, u_upper
+    ctypes.c_int64, _DOUBLE_P, ctypes.POINTER(ctypes.c_int64),  # every, samples, steps_done
+    _DOUBLE_P, _DOUBLE_P,  # x_bad, u_bad
+    ctypes.c_int, ctypes.c_int, _DOUBLE_P, ctypes.c_int64,  # event, direction, u_grid, stride
+]  # fmt: skip
+
+
+def default_cache() -> Path:
+    """Where compiled simulators are kept: ``$SYMDYN_CACHE``, else ``$XDG_CACHE_HOME/symdyn``
+    or ``~/.cache/symdyn``, folder ``sim-c``."""
+    root = os.environ.get("SYMDYN_CACHE")
+    if not root:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        root = os.path.join(base, "symdyn")
+    return Path(root) / "sim-c"
+
+
+@dataclass(frozen=True, eq=False)
+class CSimResult:
+    """What a run of the C simulator returns.
+
+    Attributes
+    ----------
+    t : ndarray, shape (S,)
+        The times of the samples, ``k dt`` for ``k = 0, every, 2 every, ...`` (up to the stop).
+    x : ndarray, shape (S, n)
+        The states at those times.
+    status : {"ok", "diverged", "singular", "event"}
+        How the loop ended: at ``n_steps``, at a non-finite new state, at a stage point at
+        a declared singularity of the model, or after the step across which the terminal
+        event's function crossed zero (the last sample is that step's end).
+    steps_done : int
+        The steps completed before the stop.
+    x_bad, u_bad : ndarray, shape (n,) and (m,)
+        The offending state (and stage input) of a stop; NaN otherwise.
+    wall_time : float
+        Seconds in the C loop.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    status: str
+    steps_done: int
+    x_bad: np.ndarray
+    u_bad: np.ndarray
+    wall_time: float
+
+
+def _pointer(array: np.ndarray | None) -> int | None:
+    return None if array is None else array.ctypes.data
+
+
+class CSimulator:
+    """A model's single-trajectory C simulator (euler, rk2, rk4), compiled and loaded.
+
+    Attributes
+    ----------
+    model : Model
+    fast : bool
+    flags : tuple of str
+    library : pathlib.Path
+    source : str
+        The generated C.
+    defaults : ndarray, shape (np,)
+        The parameters of a run given none.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symdyn import load_model
+    >>> sim = CSimulator.build(load_model("double_integrator"))  # doctest: +SKIP
+    >>> sim.run([0.0, 1.0], dt=0.1, n_steps=10, u_table=np.zeros((10, 1))).x[-1]  # doctest: +SKIP
+    array([1., 1.])
+    """
+
+    def __init__(self, model: Model, library: Path, *, fast: bool, flags: tuple[str, ...],
+                 source: str, defaults: np.ndarray) -> None:  # fmt: skip
+        self.model, self.library, self.fast, self.flags = model, Path(library), fast, flags
+        self.source, self.defaults = source, defaults
+        self._lib = ctypes.CDLL(str(self.library))
+        self._check_names()
+        self._fns = {}
+        for name in sim_c.METHODS:
+            fn = getattr(self._lib, sim_c.symbol(model, name))
+            fn.argtypes, fn.restype = _ARGTYPES, ctypes.c_int
+            self._fns[name] = fn
+
+    @classmethod
+    def build(
+        cls,
+        model: Model,
+        params: Mapping[str, Any] | BoundParams | None = None,
+        fast: bool = True,
+        cache: Path | str | None = None,
+    ) -> CSimulator:
+        """Render, compile (or find in ``cache``) and load the simulator of ``model``.
+
+        Parameters
+        ----------
+        model : Model
+        params : mapping of str to float, or BoundParams, optional
+            The parameters of a run given none, checked once (:meth:`symdyn.Model.bind`);
+            the C takes every parameter at run time, so its source does not depend on them.
+        fast : bool
+            :func:`~symdyn.codegen.targets.sim_c.fast_flags`, or the strict reference
+            (:data:`~symdyn.codegen.targets.sim_c.STRICT_FLAGS`).
+        cache : path, optional
+            The folder of compiled libraries; default :func:`default_cache`.
+
+        Raises
+        ------
+        CompilerNotFoundError, CompileError, ParameterError
+        """
+        bound = model.bind(params)
+        files = sim_c.build(model, None, header_lines(model, sim_c.TARGET.name, None))
+        flags = sim_c.fast_flags() if fast else sim_c.STRICT_FLAGS
+        name = sim_c.file_name(model)
+        folder = default_cache() if cache is None else Path(cache)
+        try:
+            library = cached_library(folder, files, name, flags, fast)
+        except OSError:  # an unwritable cache: a private one for this process
+            folder = Path(tempfile.mkdtemp(prefix="symdyn-sim-"))
+            library = cached_library(folder, files, name, flags, fast)
+        return cls(model, library, fast=fast, flags=tuple(flags), source=files[0].text,
+                   defaults=bound.array.copy())  # fmt: skip
+
+    def _check_names(self) -> None:
+        model = self.model
+        for kind, names in (("state", model.state_names), ("input", model.input_names),
+                            ("param", model.param_names)):  # fmt: skip
+            table = (ctypes.c_char_p * (len(names) + 1)).in_dll(
+                self._lib, f"{sim_c.prefix(model)}_sim_{kind}_names"
+            )
+            found: list[str] = []
+            for entry in table:
+                if entry is None:
+                    break
+                found.append(entry.decode())
+            if tuple(found) != names:
+                raise ModelError(
+                    f"{self.library.name} was generated for other {kind}s ({found}) than "
+                    f"model {model.name!r} has ({list(names)})"
+                )
+
+    def run(
+        self,
+        x0: Any,
+        dt: float,
+        n_steps: int,
+        u_table: Any = None,
+        feedback: Any = None,
+        every: int = 1,
+        method: str = "rk4",
+        *,
+        params: Any = None,
+        bounds: bool | tuple[Any, Any] = True,
+    ) -> CSimResult:
+        """Advance one trajectory ``n_steps`` steps of ``method`` with step ``dt``.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (n,)
+        dt : float
+            > 0.
+        n_steps : int
+            >= 1.
+        u_table : array_like, shape (n_steps, m), optional
+            Inputs held over each step (zero-order hold).
+        feedback : LinearFeedback or tuple (u0, K, x0ref), optional
+            ``u = u0 - K (x - x0ref)`` on every stage state; shapes (m,), (m, n), (n,).
+            Without ``u_table`` and ``feedback`` the inputs are zero.
+        every : int
+            Record the state every ``every`` steps.
+        method : {"euler", "rk2", "rk4"}
+        params : array (np,), mapping of name to number, or BoundParams, optional
+            None: the simulator's defaults.
+        bounds : True, False or (lower, upper)
+            Clip the inputs to the model's bounds, not at all, or to these.
+
+        Returns
+        -------
+        CSimResult
+
+        Raises
+        ------
+        ShapeError, NonFiniteError, ParameterError, TimeStepError, InputSpecError
+        UnknownMethodError
+            A method the simulator does not have.
+        """
+        model = self.model
+        x = finite_array(x0, "x0", [(model.n_states,)])
+        n_steps = count(n_steps, "n_steps", error=TimeStepError)
+        every = count(every, "every", error=TimeStepError)
+        P = kernel_params(model, self.defaults, params, 1)
+        mode, inputs = kernel_inputs(model, 1, n_steps, u_table, feedback)
+        lower, upper = kernel_bounds(model, self.defaults, bounds, P)
+        table = inputs["u_table"]
+        if table is not None:  # kernel_inputs' (m, n_steps) layout back to rows of steps
+            table = np.ascontiguousarray(table.T)
+        elif inputs["u0"] is None:  # no inputs: zero, one row for every step
+            table = np.zeros(max(model.n_inputs, 1))
+        return self.call(method, x, time_step(dt), n_steps, P[:, 0].copy(), table=table,
+                         strides=(model.n_inputs if mode & TABLE else 0, 0),
+                         feedback=None if table is not None else
+                         (inputs["u0"], inputs["K"], inputs["x_ref"]),
+                         bounds=(lower, upper), every=every)  # fmt: skip
+
+    def call(
+        self,
+        method: str,
+        x0: np.ndarray,
+        dt: float,
+        n_steps: int,
+        p: np.ndarray,
+        *,
+        table: np.ndarray | None,
+        strides: tuple[int, int],
+        feedback: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+        bounds: tuple[np.ndarray | None, np.ndarray | None],
+        every: int,
+        event: tuple[int, int, np.ndarray | None, int] | None = None,
+    ) -> CSimResult:
+        """The loop on arguments already checked, float64 and C-contiguous (see :meth:`run`).
+
+        ``table[k * strides[0] + i * strides[1] + j]`` (flat) is input ``j`` at stage ``i``
+        of step ``k``; or ``feedback = (u0, K, x_ref)``. ``event = (index in model.events,
+        direction, u_grid, grid_stride)``: stop after the step that crosses it, ``u_grid[k *
+        grid_stride + j]`` the input at grid point ``k`` (None with feedback).
+        """
+        fn = self._fns.get(method)
+        if fn is None:
+            valid = tuple(self._fns)
+            message = f"the C simulator has no method {method!r}; it has: {', '.join(valid)}"
+            raise UnknownMethodError(with_hint(message, str(method), valid))
+        n, m = self.model.n_states, self.model.n_inputs
+        samples = np.empty((n_steps // every + 2, n))  # the last row: an event off the grid
+        done = ctypes.c_int64(0)
+        x_bad, u_bad = np.full(n, np.nan), np.full(max(m, 1), np.nan)
+        u0, K, x_ref = feedback if feedback is not None else (None, None, None)
+        index, direction, u_grid, grid_stride = event if event is not None else (-1, 0, None, 0)
+        start = time.perf_counter()
+        status = fn(
+            n_steps, dt, _pointer(x0), _pointer(p), FEEDBACK if feedback is not None else TABLE,
+            _pointer(table), strides[0], strides[1], _pointer(u0), _pointer(K), _pointer(x_ref),
+            _pointer(bounds[0]), _pointer(bounds[1]), every, _pointer(samples),
+            ctypes.byref(done), _pointer(x_bad), _pointer(u_bad), index, direction,
+            _pointer(u_grid), grid_stride,
+        )  # fmt: skip
+        wall = time.perf_counter() - start
+        if status not in _STATUS:
+            raise ModelError(f"the C simulator refused its arguments (status {status})")
+        kept = done.value // every + 1
+        t = np.arange(kept) * every * dt
+        if status == EVENT and done.value % every:
+            kept, t = kept + 1, np.append(t, done.value * dt)
+        return CSimResult(
+            t=t, x=samples[:kept], status=_STATUS[status],
+            steps_done=done.value, x_bad=x_bad, u_bad=u_bad[:m], wall_time=wall,
+        )  # fmt: skip
+
+
+#: The simulators this process built: (id of the model, fast) -> (model, simulator).
+_BUILT: dict[tuple[int, bool], tuple[Model, CSimulator]] = {}
+
+
+def simulator_for(model: Model, fast: bool = True) -> CSimulator:
+    """The simulator of ``model``, built once per process (and compiled once per cache)."""
+    key = (id(model), fast)
+    found = _BUILT.get(key)
+    if found is not None and found[0] is model:
+        return found[1]
+    simulator = CSimulator.build(model, fast=fast)
+    _BUILT[key] = (model, simulator)
+    return simulator
