@@ -139,6 +139,12 @@ class Block:
 
 
 # ---------------------------------------------------------------------------- the model's
+#: Functions compiled with fixed parameter values (``numpy_rhs(model, params)``: about 8 per
+#: set of values) kept per lowering, the oldest dropped first: repeated runs at the same values
+#: reuse their code, a sweep over parameter values does not keep every set's.
+_FIXED_PARAMETER_CODES = 64
+
+
 @dataclass(frozen=True, eq=False)
 class Lowered:
     """A model's expressions, prepared once (see the module docstring); made by :func:`lower`.
@@ -248,15 +254,22 @@ class Lowered:
         With ``params`` (values in the model's order) the parameters are numbers in the code
         instead of arguments (``"p"`` must then not be in ``args``).
         """
-        key = (block, module, args, None if outputs is None else tuple(outputs))
-        found = self._functions.get(key) if params is None else None
+        key: tuple[Any, ...] = (block, module, args, None if outputs is None else tuple(outputs))
+        if params is not None:
+            # the values' bits (-0.0 and 0.0 print differently), for the last few sets only:
+            # a sweep over parameters must not keep every one's code
+            key += (np.asarray(params, dtype=float).tobytes(),)
+        found = self._functions.get(key)
         if found is None:
             groups = {"t": (self.t,), "x": self.x, "u": self.u, "p": self.p}
             symbols = [s for g in args for s in groups[g]]
             values = dict(zip(self.p, map(float, params))) if params is not None else None
             found = compile_block(block, module, symbols, values=values, outputs=outputs)
-            if params is None:  # a backend that fixes the parameters keeps its own code
-                self._functions[key] = found
+            if params is not None:
+                fixed = [k for k in list(self._functions) if len(k) == 5]
+                for old in fixed[: max(0, len(fixed) - _FIXED_PARAMETER_CODES + 1)]:
+                    del self._functions[old]
+            self._functions[key] = found
         return found
 
     @cached_property
