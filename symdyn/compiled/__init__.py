@@ -14,8 +14,9 @@ from .compile import CompileError as CompileError
 from .compile import CompilerNotFoundError as CompilerNotFoundError
 from .compile import compile_shared as compile_shared
 from .compile import find_compiler as find_compiler
+from .compile import has_compiler as has_compiler
 
 __all__ = [
     "BatchKernel", "BatchResult", "CompileError", "CompiledModel", "CompilerNotFoundError",
-    "compile_shared", "find_compiler",
+    "compile_shared", "find_compiler", "has_compiler",
 ]  # fmt: skip

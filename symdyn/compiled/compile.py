@@ -12,8 +12,8 @@ from pathlib import Path
 from ..codegen.build_flags import STRICT_FLAGS, WARNING_FLAGS
 from ..errors import SymdynError
 
-__all__ = ["CompilerNotFoundError", "CompileError", "find_compiler", "compile_shared",
-           "STRICT_FLAGS", "WARNING_FLAGS"]  # fmt: skip
+__all__ = ["CompilerNotFoundError", "CompileError", "find_compiler", "has_compiler",
+           "compile_shared", "STRICT_FLAGS", "WARNING_FLAGS"]  # fmt: skip
 
 #: Compilers looked for, in order, when $CC is not set.
 CANDIDATES: tuple[str, ...] = ("cc", "gcc", "clang")
@@ -45,6 +45,15 @@ def find_compiler() -> str:
     raise CompilerNotFoundError(
         f"no C compiler found (looked for {looked} on PATH); install one (e.g. gcc) or set CC"
     )
+
+
+def has_compiler() -> bool:
+    """Whether :func:`find_compiler` finds a C compiler (to choose or skip the C paths)."""
+    try:
+        find_compiler()
+    except CompilerNotFoundError:
+        return False
+    return True
 
 
 def compile_shared(

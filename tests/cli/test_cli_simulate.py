@@ -406,11 +406,9 @@ def test_backend_c_writes_the_trajectory_of_the_numpy_path(tmp_path, monkeypatch
     """--backend c: the same trajectory file as NumPy, to 1e-12 relative (the C loop sums in
     the order of the NumPy stepper; what differs is rounding in the fast build, a few ulp a
     step, over 200 steps). The reference is the NumPy backend run through the same command."""
-    from symdyn.compiled import CompilerNotFoundError, find_compiler
+    from symdyn.compiled import has_compiler
 
-    try:
-        find_compiler()
-    except CompilerNotFoundError:
+    if not has_compiler():
         pytest.skip("no C compiler")
     monkeypatch.setenv("SYMDYN_CACHE", str(tmp_path / "cache"))  # not the user's cache
     files = {}
@@ -429,11 +427,9 @@ def test_backend_c_writes_the_trajectory_of_the_numpy_path(tmp_path, monkeypatch
 
 
 def test_backend_c_refuses_an_expression_law_with_exit_2(tmp_path, monkeypatch):
-    from symdyn.compiled import CompilerNotFoundError, find_compiler
+    from symdyn.compiled import has_compiler
 
-    try:
-        find_compiler()
-    except CompilerNotFoundError:
+    if not has_compiler():
         pytest.skip("no C compiler")
     monkeypatch.setenv("SYMDYN_CACHE", str(tmp_path / "cache"))
     result = run("quadrotor", "--at", "hover", "--t-final", "0.01", "--dt", "0.001",

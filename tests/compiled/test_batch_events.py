@@ -13,23 +13,14 @@ import pytest
 import sympy as sp
 
 from symdyn import Input, Model, Parameter, State
-from symdyn.compiled.compile import CompilerNotFoundError, find_compiler
+from symdyn.compiled.compile import has_compiler
 from symdyn.errors import BatchError, EventError
 from symdyn.model.constraints import Singularity
 from symdyn.model.events import Event
 from symdyn.montecarlo.engines import KernelEngine, NumpyEngine
 from symdyn.montecarlo.propagate import propagate
 
-
-def _has_compiler() -> bool:
-    try:
-        find_compiler()
-    except CompilerNotFoundError:
-        return False
-    return True
-
-
-pytestmark = pytest.mark.skipif(not _has_compiler(), reason="no C compiler")
+pytestmark = pytest.mark.skipif(not has_compiler(), reason="no C compiler")
 
 h, v, a, g, h_top = sp.symbols("h v a g h_top")
 EVENTS = [

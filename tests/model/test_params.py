@@ -37,7 +37,7 @@ from symdyn import (
     simulate,
     trim,
 )
-from symdyn.compiled.compile import CompilerNotFoundError, find_compiler
+from symdyn.compiled.compile import has_compiler
 from symdyn.model import params as params_module
 from symdyn.pipeline import run_pipeline
 
@@ -56,14 +56,6 @@ beta = { dist = "normal", mean = 146.0, std = 5.0 }
 [inputs]
 sigma = { dist = "uniform", low = 0.9, high = 1.1 }
 """
-
-
-def _has_compiler() -> bool:
-    try:
-        find_compiler()
-    except CompilerNotFoundError:
-        return False
-    return True
 
 
 class Spy:
@@ -308,7 +300,7 @@ def test_the_pipeline_checks_once(di, spy, tmp_path):
     run = lambda: reports.append(run_pipeline(di, out_dir=tmp_path, params={"m": 2.0}))  # noqa: E731
     assert checks(spy, run) == 1
     assert reports[0].linearization.params == {"m": 2.0}
-    if _has_compiler():
+    if has_compiler():
         assert reports[0].c.status == "compiled"
 
 
@@ -320,7 +312,7 @@ def test_generate_checks_once_per_target(di, spy, tmp_path):
         assert checks(spy, run) == 1
 
 
-@pytest.mark.skipif(not _has_compiler(), reason="no C compiler")
+@pytest.mark.skipif(not has_compiler(), reason="no C compiler")
 def test_the_compiled_models_check_once(di, spy, tmp_path):
     from symdyn.compiled.batch import BatchKernel
     from symdyn.compiled.casadi_c import CompiledModel
@@ -336,7 +328,7 @@ def test_the_compiled_models_check_once(di, spy, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "backend", ["numpy", pytest.param("c", marks=pytest.mark.skipif(not _has_compiler(),
+    "backend", ["numpy", pytest.param("c", marks=pytest.mark.skipif(not has_compiler(),
                                                                     reason="no C compiler"))],
 )  # fmt: skip
 def test_a_campaign_checks_once_not_once_per_sample(mars, spy, tmp_path, backend):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from symdyn import load_model
-from symdyn.compiled.compile import CompilerNotFoundError, find_compiler
+from symdyn.compiled.compile import has_compiler
 from symdyn.montecarlo import load_campaign, load_spec, run_campaign
 from symdyn.montecarlo.chunk import ChunkContext, ChunkTask, bounds_check, compute_chunk
 from symdyn.montecarlo.engines import KernelEngine
@@ -22,15 +22,7 @@ from symdyn.montecarlo.propagate import propagate
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _has_compiler() -> bool:
-    try:
-        find_compiler()
-    except CompilerNotFoundError:
-        return False
-    return True
-
-
-pytestmark = pytest.mark.skipif(not _has_compiler(), reason="no C compiler")
+pytestmark = pytest.mark.skipif(not has_compiler(), reason="no C compiler")
 
 
 @pytest.fixture(scope="module")

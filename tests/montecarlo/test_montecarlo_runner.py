@@ -21,7 +21,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from symdyn import Model, load_model
-from symdyn.compiled.compile import CompilerNotFoundError, find_compiler
+from symdyn.compiled.compile import has_compiler
 from symdyn.errors import CampaignError, CampaignInterrupted, DispersionError
 from symdyn.montecarlo import (
     campaign_summary,
@@ -61,15 +61,7 @@ footprint = ["s", "V"]
 """
 
 
-def _has_compiler() -> bool:
-    try:
-        find_compiler()
-    except CompilerNotFoundError:
-        return False
-    return True
-
-
-needs_cc = pytest.mark.skipif(not _has_compiler(), reason="no C compiler")
+needs_cc = pytest.mark.skipif(not has_compiler(), reason="no C compiler")
 BACKENDS = [pytest.param("c", marks=needs_cc), "numpy"]
 
 
