@@ -143,7 +143,9 @@ def _hover(f: sp.Matrix, states: Sequence[sp.Symbol], thrusts: Sequence[sp.Symbo
             if values is defaults and any(v < -_ZERO * (1 + _norm(bn)) for v in T):
                 return None  # would need negative thrust
     solution = M.extract(rows, list(range(M.cols))).LUsolve(b.extract(rows, [0]))
-    return dict(zip((str(t) for t in thrusts), (sp.simplify(v) for v in solution)))
+    # cancel, not simplify: the thrusts are rational in the parameters, and sympy's simplify
+    # imports sympy.physics.units on its first call (0.3 s of every command that loads this)
+    return dict(zip((str(t) for t in thrusts), (sp.cancel(v) for v in solution)))
 
 
 def build(

@@ -1,5 +1,5 @@
 """The ``symdyn`` command line: models, show, linearize, discretize, envelope, simulate,
-compare, generate, pipeline and montecarlo.
+compare, generate, pipeline, cache and montecarlo.
 
 Each command lives in its own module and only parses arguments and prints; the rendering is
 :mod:`symdyn.model.printing`. Every command runs inside one error boundary
@@ -57,6 +57,10 @@ COMMANDS: dict[str, LazyCommand] = {
     "pipeline": LazyCommand(
         ".pipeline_cmd", "pipeline_command",
         "Run MODEL through symdyn: derive, linearise, discretise, generate code, compile.",
+    ),
+    "cache": LazyCommand(
+        ".cache_cmd", "cache",
+        "The compiled C simulators kept on disk: show them or remove them.",
     ),
     "montecarlo": LazyCommand(
         ".montecarlo_cmd", "montecarlo",

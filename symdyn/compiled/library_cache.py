@@ -2,7 +2,11 @@
 
 :func:`compile_library` writes the files into a folder and compiles the library there;
 :func:`cached_library` keys a folder on the files, the flags and the compiler, so that the
-workers of a Monte-Carlo campaign compile a kernel once between them.
+workers of a Monte-Carlo campaign compile a kernel once between them. A cache keeps at most
+:data:`CACHE_ENTRIES` libraries: each use marks its folder as recently used, and installing a new
+one removes the least recently used beyond that (:func:`prune`), so that a user who simulates
+many input laws (one library each) does not fill the disk. What is removed is only compiled
+again when needed: no result depends on what the cache holds.
 """
 
 from __future__ import annotations
@@ -18,7 +22,10 @@ from typing import Any
 from ..files import inside
 from .compile import compile_shared, find_compiler
 
-__all__ = ["cached_library", "compile_library"]
+__all__ = ["CACHE_ENTRIES", "cached_library", "compile_library", "prune"]
+
+#: The most libraries a cache folder keeps (about 100 kB each).
+CACHE_ENTRIES = 64
 
 
 def compile_library(
@@ -49,6 +56,7 @@ def cached_library(
     folder = cache / digest.hexdigest()[:24]
     library = folder / f"{Path(source_name).stem}_{'fast' if fast else 'strict'}.so"
     if library.is_file():
+        _mark_used(folder)
         return library
     cache.mkdir(parents=True, exist_ok=True)
     private = Path(tempfile.mkdtemp(prefix=".build-", dir=cache))
@@ -62,4 +70,41 @@ def cached_library(
     finally:
         if private.exists():
             shutil.rmtree(private, ignore_errors=True)
+    _mark_used(folder)
+    prune(cache)
     return library
+
+
+def _mark_used(folder: Path) -> None:
+    """Set ``folder``'s modification time to now: :func:`prune` keeps the most recent."""
+    try:
+        os.utime(folder)
+    except OSError:  # a read-only cache someone else filled: nothing to mark
+        pass
+
+
+def prune(cache: Path, keep: int = CACHE_ENTRIES) -> list[Path]:
+    """Remove the least recently used libraries of ``cache`` beyond the ``keep`` newest.
+
+    Only the cache's own folders (named by their 24-digit key) are touched, never other files.
+    A library already loaded by a process stays usable after its folder is removed (POSIX).
+
+    Returns
+    -------
+    list of Path
+        The folders removed.
+    """
+    try:
+        entries = [d for d in cache.iterdir() if _is_entry(d)]
+        entries.sort(key=lambda d: (d.stat().st_mtime_ns, d.name), reverse=True)
+    except OSError:  # gone or unreadable: nothing to prune
+        return []
+    removed = entries[keep:]
+    for folder in removed:
+        shutil.rmtree(folder, ignore_errors=True)
+    return removed
+
+
+def _is_entry(path: Path) -> bool:
+    name = path.name
+    return len(name) == 24 and all(c in "0123456789abcdef" for c in name) and path.is_dir()

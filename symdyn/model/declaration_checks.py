@@ -24,6 +24,7 @@ Functions of the model under construction, called by ``Model.__post_init__`` in 
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 import sympy as sp
@@ -252,22 +253,58 @@ def check_expressions(model: Model) -> None:
 def _check_real_rates(model: Model) -> None:
     """Refuse a row of ``f`` that is complex: it holds ``I``, or is non-real for every real
     value of its symbols (``sqrt(-1 - x**2)``); the message names the row."""
-    real = {s: sp.Dummy(s.name, real=True) for s in (*model.x, *model.u, model.t)}
-    real.update({p.symbol: sp.Dummy(p.name, real=True, positive=p.positive or None)
-                 for p in model.params})  # fmt: skip
+    real = tuple(model.x) + tuple(model.u) + (model.t,)
+    positive = tuple(p.symbol for p in model.params if p.positive)
+    others = tuple(p.symbol for p in model.params if not p.positive)
     for name, row in zip(model.state_names, model.f):
         what = f"f row {name!r} (d({name})/dt = {row})"
         if row.has(sp.I):
             check_expression(model, row, what, frozenset(model.namespace.values()))
         if row.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
             continue  # not complex: check_expression says what it is
-        if row.xreplace(real).is_extended_real is False:
+        if _never_real(row, real + others, positive):
             raise ModelError(
                 f"model {model.name!r}: {what} is complex-valued for every real value of its "
                 "symbols (e.g. the square root or logarithm of a negative quantity); "
                 "symdyn's quantities are real: correct the sign, or write a complex quantity "
                 "as two real ones"
             )
+
+
+@lru_cache(maxsize=1024)
+def _never_real(row: sp.Expr, real: tuple[sp.Symbol, ...], positive: tuple[sp.Symbol, ...]) -> bool:
+    """Whether ``row`` is non-real for every real value of ``real`` and positive value of
+    ``positive``. Cached: sympy's assumption queries are the slowest part of building a model,
+    and a ``dataclasses.replace`` of a model (a new ``source``, say) asks them again for the
+    same rows."""
+    if _real_by_structure(row):
+        return False
+    values = {s: sp.Dummy(s.name, real=True) for s in real}
+    values.update({s: sp.Dummy(s.name, positive=True) for s in positive})
+    return row.xreplace(values).is_extended_real is False
+
+
+#: Functions that are real (where finite) for real arguments.
+_REAL_FUNCTIONS = frozenset({
+    sp.sin, sp.cos, sp.tan, sp.cot, sp.sec, sp.csc, sp.exp, sp.sinh, sp.cosh, sp.tanh, sp.atan,
+    sp.atan2, sp.asinh, sp.Abs, sp.sign, sp.Min, sp.Max, sp.Heaviside, sp.floor, sp.ceiling,
+    sp.erf, sp.Piecewise,
+})  # fmt: skip
+
+
+def _real_by_structure(row: sp.Expr) -> bool:
+    """Whether ``row`` is real wherever it is finite, read off its tree: sums, products,
+    integer powers and :data:`_REAL_FUNCTIONS` of real symbols (no ``I``: the caller checked).
+    Most models' rows are; only the rest needs sympy's (slow) assumption queries."""
+    for node in sp.preorder_traversal(row):
+        if isinstance(node, sp.Pow):
+            if not (node.exp.is_Integer or (node.base.is_Number and node.base > 0)):
+                return False
+        elif isinstance(node, sp.Function) and node.func not in _REAL_FUNCTIONS:
+            return False
+        elif isinstance(node, sp.Number) and not node.is_extended_real:
+            return False
+    return True
 
 
 def _check_events(model: Model, allowed: frozenset[sp.Symbol]) -> None:

@@ -121,7 +121,9 @@ class RigidBody:
             inertia = sp.ImmutableMatrix(self.inertia)
             if inertia.shape != (3, 3):
                 raise ModelError(f"inertia must be 3x3, got shape {inertia.shape}")
-            if sp.simplify(inertia - inertia.T) != sp.zeros(3, 3):
+            asymmetric = [(i, j) for i in range(3) for j in range(i + 1, 3)
+                          if inertia[i, j] != inertia[j, i]]  # fmt: skip
+            if any(sp.simplify(inertia[i, j] - inertia[j, i]) != 0 for i, j in asymmetric):
                 raise ModelError(f"inertia tensor must be symmetric, got {inertia.tolist()}")
             object.__setattr__(self, "inertia", inertia)
         # Numbers are checked now; conditions on symbols are declared (constraints()) and
