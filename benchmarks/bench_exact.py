@@ -35,8 +35,12 @@ CHILD = r"""
 import sys, time
 import sympy as sp
 from symdyn.linear.discretize import discretize_symbolic
+from symdyn.linear import expm as expm_module
 from symdyn.linear.expm import expm_symbolic
 
+# older revisions guard exact work with a timer (budget=None lifts it); newer ones decide by
+# structure, and budget= is deprecated there
+no_timer = {} if hasattr(expm_module, "UNSET_BUDGET") else {"budget": None}
 R, dt = sp.Rational, sp.Symbol("dt", positive=True)
 oscillator = (sp.Matrix([[0, 1], [-4, -R(1, 5)]]), sp.Matrix([0, 1]))
 two_mass = (
@@ -46,11 +50,11 @@ two_mass = (
 case = sys.argv[1]
 start = time.perf_counter()
 if case == "expm_oscillator":
-    expm_symbolic(oscillator[0], dt, budget=None)
+    expm_symbolic(oscillator[0], dt, **no_timer)
 else:
     hold, system = case.split("_", 1)
     A, B = {"oscillator": oscillator, "two_mass": two_mass}[system]
-    discretize_symbolic(A, B, dt, hold, budget=None)
+    discretize_symbolic(A, B, dt, hold, **no_timer)
 print(time.perf_counter() - start)
 """
 

@@ -186,10 +186,18 @@ def _sim_c_rows(model, x0, u, steps: int, dt: float, repeats: int) -> list[tuple
             return sim.call("rk4", x0, dt, steps, p, table=table, strides=(0, 0),
                             feedback=None, bounds=(None, None), every=1).wall_time  # fmt: skip
 
+        def implicit() -> np.ndarray:
+            return symdyn.simulate(model, x0, u, t_final=steps * dt, dt=dt,
+                                   method="backward-euler", backend="c").x_final  # fmt: skip
+
+        implicit()  # the same library: backward Euler is in every simulator
         loop_s = min(loop() for _ in range(max(repeats, 20)))
+        many = max(repeats, 20)
         return [("symdyn simulate(backend='c'), whole call (sim-c, cached build)",
-                 best_of(whole, max(repeats, 20)), result),
-                ("symdyn sim-c C loop alone (ctypes call)", loop_s, result)]  # fmt: skip
+                 best_of(whole, many), result),
+                ("symdyn sim-c C loop alone (ctypes call)", loop_s, result),
+                ("symdyn simulate(backend='c', backward-euler), whole call (not RK4)",
+                 best_of(implicit, many), None)]  # fmt: skip
     except Exception as exc:  # report, don't hide: the row says why it is missing
         return [(f"symdyn simulate(backend='c'): unavailable ({exc})", float("nan"), None)]
 
@@ -298,7 +306,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes (smoke run)")
     parser.add_argument("--out", type=Path, default=HERE / "results")
+    parser.add_argument(
+        "--single",
+        action="store_true",
+        help="only the one-trajectory case (the C simulator's overhead)",
+    )
     args = parser.parse_args()
+    if args.single:
+        return _single_only(args)
     model = symdyn.load_model("quadrotor")
     steps, dt = 1000, 1e-3
     n = 1000 if args.quick else 10_000
@@ -327,6 +342,30 @@ def main() -> None:
         args.out.mkdir(exist_ok=True)
         stamp = time.strftime("%Y-%m-%d")
         path = args.out / f"{stamp}-{platform.node() or 'machine'}.json"
+        atomic_write(path, (json.dumps(results, indent=2) + "\n").encode())
+        print(f"\nwritten to {shown_path(path)}")
+
+
+def _single_only(args: argparse.Namespace) -> None:
+    """The one-trajectory case alone, written to ``<date>-single-<machine>.json``."""
+    model = symdyn.load_model("quadrotor")
+    with tempfile.TemporaryDirectory() as tmp:
+        lib = load_reference(Path(tmp))
+        single = case_single(model, lib, 1000, 1e-3, 2 if args.quick else 5)
+    for row in single:
+        diff = row["max_abs_diff_to_reference"]
+        print(
+            f"  {row['case']:<68} {1e3 * row['seconds']:9.3f} ms  "
+            f"x{row['ratio_to_first']:8.2f}  diff {diff if diff is None else f'{diff:.1e}'}"
+        )
+    hand = next(r["seconds"] for r in single if r["case"].startswith("hand-written"))
+    for row in single:
+        if row["case"].startswith("symdyn s"):
+            print(f"  {row['case'][:60]:<60} / hand C = {row['seconds'] / hand:.2f}")
+    if not args.quick:
+        args.out.mkdir(exist_ok=True)
+        path = args.out / f"{time.strftime('%Y-%m-%d')}-single-{platform.node() or 'machine'}.json"
+        results = {"machine": machine(), "single": single, "sizes": {"steps": 1000, "dt": 1e-3}}
         atomic_write(path, (json.dumps(results, indent=2) + "\n").encode())
         print(f"\nwritten to {shown_path(path)}")
 

@@ -38,6 +38,7 @@ if TYPE_CHECKING:
     from .errors import NewtonError as NewtonError
     from .errors import NoClosedFormError as NoClosedFormError
     from .errors import NonFiniteError as NonFiniteError
+    from .errors import NoStructuralRuleError as NoStructuralRuleError
     from .errors import ParameterError as ParameterError
     from .errors import ShapeError as ShapeError
     from .errors import SingularityError as SingularityError
@@ -150,7 +151,8 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "DivergenceError", "EventError", "ExpressionError", "GimbalLockError",
         "InfeasiblePointError", "InputSpecError", "IntegratorError", "MissingFunctionError",
         "MissingJacobianError", "ModelError", "ModelFileNotFoundError", "NewtonError",
-        "NoClosedFormError", "NonFiniteError", "ParameterError", "ShapeError", "SingularityError",
+        "NoClosedFormError", "NoStructuralRuleError", "NonFiniteError", "ParameterError",
+        "ShapeError", "SingularityError",
         "SymbolicBudgetExceeded", "SymbolicMatrixError", "SymdynError", "TableauError",
         "TimeStepError", "TrajectoryFileError", "TrimError", "UndeclaredNameError",
         "UndeclaredSymbolError", "UnknownMethodError", "UnknownModelError", "UnstableStepError",
@@ -252,7 +254,8 @@ __all__ = [
     "LinearFeedback", "Linearization", "linearize",
     "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
     "MissingFunctionError", "MissingJacobianError", "Model", "ModelError",
-    "ModelFileNotFoundError", "NewtonError", "NoClosedFormError", "NonEquilibriumWarning",
+    "ModelFileNotFoundError", "NewtonError", "NoClosedFormError", "NoStructuralRuleError",
+    "NonEquilibriumWarning",
     "NonFiniteError", "numpy_rhs", "NumpyRHS",
     "OpenLoop", "OperatingPoint", "Parameter", "ParameterError", "parametric_rhs",
     "ParametricRHS", "parse_expression", "planar_velocity", "point_mass", "R1", "R2", "R3",

@@ -25,6 +25,7 @@ __all__ = [
     "SymbolicBudgetExceeded",
     "SymbolicMatrixError",
     "NoClosedFormError",
+    "NoStructuralRuleError",
     "UnknownMethodError",
     "BudgetError",
     "TimeStepError",
@@ -145,6 +146,12 @@ class SymbolicMatrixError(SymdynError, TypeError):
 
 class NoClosedFormError(SymdynError, ArithmeticError):
     """The requested exact method does not apply to this matrix, or sympy found no closed form."""
+
+
+class NoStructuralRuleError(NoClosedFormError):
+    """An exact exponential was refused before any work: a block of the matrix matches none of
+    the structural rules with bounded work; the message names the block, the rule it fails
+    and the alternatives (numeric values, or sympy's general path on request)."""
 
 
 class UnknownMethodError(SymdynError, ValueError):

@@ -11,7 +11,7 @@ __all__ = ["cache"]
 
 
 def _folder() -> Path:
-    from ..compiled.simulator import default_cache
+    from ..compiled.library_cache import default_cache
 
     return default_cache()
 

@@ -94,11 +94,12 @@ def _law(model: Any, laws: dict[str, str], at: str | None, params: BoundParams) 
 @allow_unstable_option
 @click.option(
     "--backend",
-    type=Choice(["numpy", "c"]),
+    type=Choice(["numpy", "c", "auto"]),
     default="numpy",
     show_default=True,
-    help="Where the fixed-step loop runs: NumPy, or the whole loop in generated C (euler, rk2, "
-    "rk4; constant, sampled or linear-feedback inputs; needs a C compiler, cached builds).",
+    help="Where the fixed-step loop runs: NumPy, the whole loop in generated C (euler, rk2, "
+    "rk4, backward-euler; constant, sampled, feedback or expression inputs; needs a C "
+    "compiler, cached builds), or auto: C where it runs the request, else NumPy.",
 )
 def simulate_command(
     model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,

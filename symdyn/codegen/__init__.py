@@ -1,7 +1,8 @@
 """Code generation: a model's numerics as committed, readable code.
 
 Each target (``c``: CasADi's C with a Python wrapper; ``batch-c``: symdyn's batched
-Monte-Carlo kernel; ``python``: a pure NumPy module) is a folder under ``targets/`` with a
+Monte-Carlo kernel; ``sim-c``: one trajectory's whole loop in scalar C; ``python``: a pure
+NumPy module) is a folder under ``targets/`` with a
 config, a printer and Jinja templates (:mod:`symdyn.codegen.target`). :func:`generate`
 writes a target's files, :func:`check` diffs them against a folder (staleness). This stage
 only writes code; :mod:`symdyn.compiled` builds and runs it.

@@ -33,6 +33,7 @@ TARGETS: dict[str, str] = {
     "c": "symdyn.codegen.targets.c",
     "batch-c": "symdyn.codegen.targets.batch_c",
     "python": "symdyn.codegen.targets.python",
+    "sim-c": "symdyn.codegen.targets.sim_c",
 }
 
 

@@ -22,10 +22,26 @@ from typing import Any
 from ..files import inside
 from .compile import compile_shared, find_compiler
 
-__all__ = ["CACHE_ENTRIES", "cached_library", "compile_library", "prune"]
+__all__ = ["CACHE_ENTRIES", "cached_library", "compile_library", "default_cache", "prune"]
 
 #: The most libraries a cache folder keeps (about 100 kB each).
 CACHE_ENTRIES = 64
+
+
+def default_cache() -> Path:
+    """Where compiled simulators are kept (what ``symdyn cache`` shows).
+
+    Returns
+    -------
+    Path
+        ``$SYMDYN_CACHE``, else ``$XDG_CACHE_HOME/symdyn`` or ``~/.cache/symdyn``, folder
+        ``sim-c`` (it may not exist yet).
+    """
+    root = os.environ.get("SYMDYN_CACHE")
+    if not root:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        root = os.path.join(base, "symdyn")
+    return Path(root) / "sim-c"
 
 
 def compile_library(

@@ -17,7 +17,6 @@ evaluated on the state of every stage; inputs are clipped to the model's bounds 
 from __future__ import annotations
 
 import ctypes
-import os
 import tempfile
 import time
 from collections.abc import Mapping
@@ -26,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import sympy as sp
 
 from ..checks import count, time_step
 from ..codegen.header import header_lines
@@ -35,15 +35,21 @@ from ..model.model import Model
 from ..model.params import BoundParams
 from ..suggest import with_hint
 from .batch_args import finite_array, kernel_bounds, kernel_inputs, kernel_params
-from .library_cache import cached_library
+from .library_cache import cached_library, default_cache
 
+#: ``default_cache`` lives in :mod:`.library_cache` (``symdyn cache`` reads it without loading
+#: this module); it stays importable from here.
 __all__ = ["CSimResult", "CSimulator", "default_cache", "simulator_for"]
 
 #: The loop's return values (SYMDYN_SIM_* in the generated C).
-OK, DIVERGED, SINGULAR, EVENT = 0, 1, 2, 3
-_STATUS = {OK: "ok", DIVERGED: "diverged", SINGULAR: "singular", EVENT: "event"}
+OK, DIVERGED, SINGULAR, EVENT, GROWN = 0, 1, 2, 3, 4
+NEWTON_SINGULAR, NEWTON_NONFINITE, NEWTON_MAX_ITER, LAW_NONFINITE = 5, 6, 7, 8
+_STATUS = {OK: "ok", DIVERGED: "diverged", SINGULAR: "singular", EVENT: "event",
+           GROWN: "grown", NEWTON_SINGULAR: "newton-singular",
+           NEWTON_NONFINITE: "newton-nonfinite", NEWTON_MAX_ITER: "newton-max-iter",
+           LAW_NONFINITE: "law-nonfinite"}  # fmt: skip
 #: Its input modes.
-TABLE, FEEDBACK = 1, 2
+TABLE, FEEDBACK, LAW = 1, 2, 3
 
 #: Arrays go by address (``ndarray.ctypes.data``, a plain int): ``data_as(POINTER(c_double))``
 #: costs about 10 us per array, a tenth of a 1000-step run's C loop for a dozen arrays.
@@ -52,20 +58,11 @@ _ARGTYPES = [
     ctypes.c_int64, ctypes.c_double, _DOUBLE_P, _DOUBLE_P,  # n_steps, dt, x0, p
     ctypes.c_int, _DOUBLE_P, ctypes.c_int64, ctypes.c_int64,  # u_mode, u_table, strides
     _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P,  # u0, K, x_ref, u_lower, u_upper
-    ctypes.c_int64, _DOUBLE_P, ctypes.POINTER(ctypes.c_int64),  # every, samples, steps_done
+    ctypes.c_int64, _DOUBLE_P, _DOUBLE_P,  # every, samples, steps_done (int64)
     _DOUBLE_P, _DOUBLE_P,  # x_bad, u_bad
     ctypes.c_int, ctypes.c_int, _DOUBLE_P, ctypes.c_int64,  # event, direction, u_grid, stride
+    ctypes.c_double, _DOUBLE_P, _DOUBLE_P,  # growth, evals (int64), residual
 ]  # fmt: skip
-
-
-def default_cache() -> Path:
-    """Where compiled simulators are kept: ``$SYMDYN_CACHE``, else ``$XDG_CACHE_HOME/symdyn``
-    or ``~/.cache/symdyn``, folder ``sim-c``."""
-    root = os.environ.get("SYMDYN_CACHE")
-    if not root:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        root = os.path.join(base, "symdyn")
-    return Path(root) / "sim-c"
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,16 +75,26 @@ class CSimResult:
         The times of the samples, ``k dt`` for ``k = 0, every, 2 every, ...`` (up to the stop).
     x : ndarray, shape (S, n)
         The states at those times.
-    status : {"ok", "diverged", "singular", "event"}
-        How the loop ended: at ``n_steps``, at a non-finite new state, at a stage point at
-        a declared singularity of the model, or after the step across which the terminal
-        event's function crossed zero (the last sample is that step's end).
+    status : str
+        How the loop ended: ``"ok"`` (at ``n_steps``), ``"diverged"`` (a non-finite new
+        state), ``"singular"`` (a stage point at a declared singularity of the model),
+        ``"event"`` (after the step across which the terminal event's function crossed zero;
+        the last sample is that step's end), ``"grown"`` (a new state past ``growth``), or
+        a backward Euler step whose Newton iteration failed: ``"newton-singular"`` (a
+        singular ``I - dt J``), ``"newton-nonfinite"`` (a non-finite iterate),
+        ``"newton-max-iter"`` (no convergence); or ``"law-nonfinite"``: the expression law
+        or its ``du/dx`` not finite at a finite stage state (``x_bad``, its time in
+        ``residual``).
     steps_done : int
         The steps completed before the stop.
     x_bad, u_bad : ndarray, shape (n,) and (m,)
         The offending state (and stage input) of a stop; NaN otherwise.
     wall_time : float
         Seconds in the C loop.
+    evals : int
+        The calls of ``f`` (backward Euler: the predictor's and one per Newton iteration).
+    residual : float
+        A failed Newton iteration's last ``max|x - x_k - dt f(t, x)|``; NaN otherwise.
     """
 
     t: np.ndarray
@@ -97,6 +104,8 @@ class CSimResult:
     x_bad: np.ndarray
     u_bad: np.ndarray
     wall_time: float
+    evals: int = 0
+    residual: float = float("nan")
 
 
 def _pointer(array: np.ndarray | None) -> int | None:
@@ -104,7 +113,8 @@ def _pointer(array: np.ndarray | None) -> int | None:
 
 
 class CSimulator:
-    """A model's single-trajectory C simulator (euler, rk2, rk4), compiled and loaded.
+    """A model's single-trajectory C simulator (euler, rk2, rk4, backward-euler), compiled and
+    loaded.
 
     Attributes
     ----------
@@ -127,13 +137,14 @@ class CSimulator:
     """
 
     def __init__(self, model: Model, library: Path, *, fast: bool, flags: tuple[str, ...],
-                 source: str, defaults: np.ndarray) -> None:  # fmt: skip
+                 source: str, defaults: np.ndarray,
+                 law: Mapping[str, Any] | None = None) -> None:  # fmt: skip
         self.model, self.library, self.fast, self.flags = model, Path(library), fast, flags
-        self.source, self.defaults = source, defaults
+        self.source, self.defaults, self.law = source, defaults, law
         self._lib = ctypes.CDLL(str(self.library))
         self._check_names()
         self._fns = {}
-        for name in sim_c.METHODS:
+        for name in sim_c.ALL_METHODS:
             fn = getattr(self._lib, sim_c.symbol(model, name))
             fn.argtypes, fn.restype = _ARGTYPES, ctypes.c_int
             self._fns[name] = fn
@@ -145,6 +156,8 @@ class CSimulator:
         params: Mapping[str, Any] | BoundParams | None = None,
         fast: bool = True,
         cache: Path | str | None = None,
+        *,
+        law: Mapping[str, Any] | None = None,
     ) -> CSimulator:
         """Render, compile (or find in ``cache``) and load the simulator of ``model``.
 
@@ -159,13 +172,18 @@ class CSimulator:
             (:data:`~symdyn.codegen.targets.sim_c.STRICT_FLAGS`).
         cache : path, optional
             The folder of compiled libraries; default :func:`default_cache`.
+        law : mapping of input name to sympy expression, optional
+            An expression law of ``t`` and the states (parameters as numbers: an
+            :attr:`Expression.expressions <symdyn.simulation.inputs.Expression.expressions>`)
+            printed into the source as the input mode :data:`LAW` (:meth:`call` ``law=True``):
+            the source, and so the cached library, is that of this (model, law).
 
         Raises
         ------
         CompilerNotFoundError, CompileError, ParameterError
         """
         bound = model.bind(params)
-        files = sim_c.build(model, None, header_lines(model, sim_c.TARGET.name, None))
+        files = sim_c.build(model, None, header_lines(model, sim_c.TARGET.name, None), law=law)
         flags = sim_c.fast_flags() if fast else sim_c.STRICT_FLAGS
         name = sim_c.file_name(model)
         folder = default_cache() if cache is None else Path(cache)
@@ -175,7 +193,7 @@ class CSimulator:
             folder = Path(tempfile.mkdtemp(prefix="symdyn-sim-"))
             library = cached_library(folder, files, name, flags, fast)
         return cls(model, library, fast=fast, flags=tuple(flags), source=files[0].text,
-                   defaults=bound.array.copy())  # fmt: skip
+                   defaults=bound.array.copy(), law=law)  # fmt: skip
 
     def _check_names(self) -> None:
         model = self.model
@@ -224,7 +242,7 @@ class CSimulator:
             Without ``u_table`` and ``feedback`` the inputs are zero.
         every : int
             Record the state every ``every`` steps.
-        method : {"euler", "rk2", "rk4"}
+        method : {"euler", "rk2", "rk4", "backward-euler"}
         params : array (np,), mapping of name to number, or BoundParams, optional
             None: the simulator's defaults.
         bounds : True, False or (lower, upper)
@@ -272,56 +290,77 @@ class CSimulator:
         bounds: tuple[np.ndarray | None, np.ndarray | None],
         every: int,
         event: tuple[int, int, np.ndarray | None, int] | None = None,
+        growth: float = float("inf"),
+        law: bool = False,
     ) -> CSimResult:
         """The loop on arguments already checked, float64 and C-contiguous (see :meth:`run`).
 
         ``table[k * strides[0] + i * strides[1] + j]`` (flat) is input ``j`` at stage ``i``
-        of step ``k``; or ``feedback = (u0, K, x_ref)``. ``event = (index in model.events,
-        direction, u_grid, grid_stride)``: stop after the step that crosses it, ``u_grid[k *
-        grid_stride + j]`` the input at grid point ``k`` (None with feedback).
+        of step ``k``; or ``feedback = (u0, K, x_ref)``; or, with ``law`` (``table`` and
+        ``feedback`` None), the simulator's expression law. ``event = (index in
+        model.events, direction, u_grid, grid_stride)``: stop after the step that crosses
+        it, ``u_grid[k * grid_stride + j]`` the input at grid point ``k`` (None with feedback
+        or a law). ``growth``: stop at the first state with ``max|x_j| > growth``.
         """
         fn = self._fns.get(method)
         if fn is None:
             valid = tuple(self._fns)
             message = f"the C simulator has no method {method!r}; it has: {', '.join(valid)}"
             raise UnknownMethodError(with_hint(message, str(method), valid))
+        if law and self.law is None:
+            raise ModelError("this C simulator was built without an expression law")
         n, m = self.model.n_states, self.model.n_inputs
         samples = np.empty((n_steps // every + 2, n))  # the last row: an event off the grid
-        done = ctypes.c_int64(0)
-        x_bad, u_bad = np.full(n, np.nan), np.full(max(m, 1), np.nan)
+        counts = np.zeros(2, dtype=np.int64)  # steps done, evaluations of f
+        # x_bad (n), u_bad (max(m, 1)), residual (1) in one allocation
+        bad = np.full(n + max(m, 1) + 1, np.nan)
+        address = bad.ctypes.data
         u0, K, x_ref = feedback if feedback is not None else (None, None, None)
         index, direction, u_grid, grid_stride = event if event is not None else (-1, 0, None, 0)
+        mode = FEEDBACK if feedback is not None else LAW if law else TABLE
         start = time.perf_counter()
         status = fn(
-            n_steps, dt, _pointer(x0), _pointer(p), FEEDBACK if feedback is not None else TABLE,
+            n_steps, dt, _pointer(x0), _pointer(p), mode,
             _pointer(table), strides[0], strides[1], _pointer(u0), _pointer(K), _pointer(x_ref),
             _pointer(bounds[0]), _pointer(bounds[1]), every, _pointer(samples),
-            ctypes.byref(done), _pointer(x_bad), _pointer(u_bad), index, direction,
-            _pointer(u_grid), grid_stride,
+            counts.ctypes.data, address, address + 8 * n, index, direction,
+            _pointer(u_grid), grid_stride, growth, counts.ctypes.data + 8,
+            address + 8 * (n + max(m, 1)),
         )  # fmt: skip
         wall = time.perf_counter() - start
         if status not in _STATUS:
             raise ModelError(f"the C simulator refused its arguments (status {status})")
-        kept = done.value // every + 1
+        done = int(counts[0])
+        kept = done // every + 1
         t = np.arange(kept) * every * dt
-        if status == EVENT and done.value % every:
-            kept, t = kept + 1, np.append(t, done.value * dt)
+        if status == EVENT and done % every:
+            kept, t = kept + 1, np.append(t, done * dt)
         return CSimResult(
-            t=t, x=samples[:kept], status=_STATUS[status],
-            steps_done=done.value, x_bad=x_bad, u_bad=u_bad[:m], wall_time=wall,
+            t=t, x=samples[:kept], status=_STATUS[status], steps_done=done, x_bad=bad[:n],
+            u_bad=bad[n : n + m], wall_time=wall, evals=int(counts[1]), residual=float(bad[-1]),
         )  # fmt: skip
 
 
-#: The simulators this process built: (id of the model, fast) -> (model, simulator).
-_BUILT: dict[tuple[int, bool], tuple[Model, CSimulator]] = {}
+#: The simulators this process built: (id of the model, fast, law) -> (model, simulator).
+_BUILT: dict[tuple[Any, ...], tuple[Model, CSimulator]] = {}
+#: The most simulators with an expression law kept (a sweep over laws must not keep all).
+_MAX_LAWS = 32
 
 
-def simulator_for(model: Model, fast: bool = True) -> CSimulator:
-    """The simulator of ``model``, built once per process (and compiled once per cache)."""
-    key = (id(model), fast)
+def simulator_for(
+    model: Model, fast: bool = True, law: Mapping[str, Any] | None = None
+) -> CSimulator:
+    """The simulator of ``model`` (and of the expression ``law``, see :meth:`CSimulator.build`),
+    built once per process (and compiled once per cache)."""
+    law_key = None if law is None else tuple((name, sp.srepr(law[name])) for name in law)
+    key = (id(model), fast, law_key)
     found = _BUILT.get(key)
     if found is not None and found[0] is model:
         return found[1]
-    simulator = CSimulator.build(model, fast=fast)
+    simulator = CSimulator.build(model, fast=fast, law=law)
+    if law is not None:
+        with_law = [k for k in _BUILT if k[2] is not None]
+        for old in with_law[: max(0, len(with_law) - _MAX_LAWS + 1)]:
+            del _BUILT[old]
     _BUILT[key] = (model, simulator)
     return simulator

@@ -30,8 +30,6 @@ import scipy.linalg
 import sympy as sp
 from numpy.typing import ArrayLike
 
-from .. import _budget
-from .._budget import check_budget
 from ..checks import symbolic_time_step, time_step
 from ..errors import (
     NonFiniteError,
@@ -43,7 +41,7 @@ from ..errors import (
 )
 from ..suggest import with_hint
 from .discretization import Discretization, read_only
-from .expm import exact_expm
+from .expm import UNSET_BUDGET, exact_expm, warn_budget
 from .expm_closed_form import collect_exponentials
 from .expm_structured import expm_structured
 from .linearize import Linearization
@@ -164,9 +162,9 @@ def _foh_symbolic(A: sp.Matrix, B: sp.Matrix, dt: sp.Expr) -> _Symbolic:
     phi, gamma1, gamma2 = (
         exponential[:n, :n],
         exponential[:n, n : n + m],
-        (exponential[:n, n + m :] / dt).applyfunc(lambda e: _tidy_exponential(e, dt)),
+        (exponential[:n, n + m :] / dt).applyfunc(_tidy_exponential),
     )
-    Bd = (gamma1 - gamma2 + phi * gamma2).applyfunc(lambda e: _tidy_exponential(e, dt))
+    Bd = (gamma1 - gamma2 + phi * gamma2).applyfunc(_tidy_exponential)
     return phi, Bd, gamma2
 
 
@@ -201,12 +199,13 @@ def _tidy(entry: sp.Expr) -> sp.Expr:
     return sp.factor(entry) if entry.is_rational_function() else sp.simplify(entry)
 
 
-def _tidy_exponential(entry: sp.Expr, dt: sp.Expr) -> sp.Expr:
-    # Where dt is the only symbol, the entry is a sum of dt^k e^{a dt} (cos, sin)(b dt) terms:
-    # collected by those functions, far cheaper than sympy.simplify (minutes on a 2x2 FOH)
-    if entry.free_symbols <= dt.free_symbols:
-        return collect_exponentials(entry)
-    return _tidy(entry)
+def _tidy_exponential(entry: sp.Expr) -> sp.Expr:
+    # The entry is a sum of c(dt) e^{a dt} (cos, sin)(b dt) terms, the c and a, b rational
+    # or symbolic: collected by those functions and factored, far cheaper than
+    # sympy.simplify (minutes on a 2x2 FOH) and bounded
+    if entry.is_rational_function():
+        return _tidy(entry)
+    return collect_exponentials(entry)
 
 
 _TUSTIN = DiscretizationMethod(
@@ -332,7 +331,7 @@ def discretize_symbolic(
     dt: sp.Expr,
     method: str = "zoh",
     *,
-    budget: float | None = 20.0,
+    budget: Any = UNSET_BUDGET,
 ) -> Discretization:
     """Exact discretisation of ``x' = A x + B u`` with sympy Matrices.
 
@@ -346,11 +345,11 @@ def discretize_symbolic(
         or a symbol declared ``negative=True`` or ``nonpositive=True``.
     method : str
         A name in :data:`METHODS`. ``"zoh"`` and ``"foh"`` use
-        :func:`~symdyn.linear.expm.expm_symbolic`
-        of the augmented matrices, the others sympy's ``LUsolve``.
-    budget : float or None
-        Wall-clock limit in seconds, as in :func:`~symdyn.linear.expm.expm_symbolic` (enforced only
-        in the main thread).
+        :func:`~symdyn.linear.expm.expm_symbolic` of the augmented matrices (Van Loan), decided
+        by their structure, the others sympy's ``LUsolve``.
+    budget : object, optional
+        Deprecated, no effect (a :class:`DeprecationWarning`), as in
+        :func:`~symdyn.linear.expm.expm_symbolic`.
 
     Returns
     -------
@@ -363,8 +362,11 @@ def discretize_symbolic(
         A numpy array for ``A``, ``B`` or ``dt`` (use :func:`discretize`).
     ShapeError, NonFiniteError, TimeStepError, UnknownMethodError, SingularityError
         As in :func:`discretize`.
-    SymbolicBudgetExceeded
-        The computation ran past ``budget``.
+    NoStructuralRuleError
+        ``"zoh"`` or ``"foh"`` of an ``A`` with a block that no structural rule covers
+        (e.g. three states coupled in a cycle with symbolic entries: a cubic characteristic
+        polynomial); raised before any work, naming the block and the alternatives
+        (:func:`discretize` at numeric values).
 
     Examples
     --------
@@ -376,16 +378,14 @@ def discretize_symbolic(
     [1, dt],
     [0,  1]]), Matrix([[dt**2/(2*m), dt/m]]))
     """
+    warn_budget(budget)
     entry = _method(method)
     a = symbolic_square(A, "A", _SYMBOLIC_HINT)
     b = _symbolic_input_columns(B, a.rows)
     step = _symbolic_dt(dt)
-    seconds = check_budget(budget)
     if entry.symbolic is None:
         raise NotImplementedError(f"no exact form of {entry.name!r}: use discretize()")
-    Ad, Bd, Bd1 = _budget.run_within_budget(
-        lambda: entry.symbolic(a, b, step), seconds, "discretize_symbolic", "discretize"
-    )
+    Ad, Bd, Bd1 = entry.symbolic(a, b, step)
     return Discretization(
         sp.ImmutableMatrix(Ad),
         sp.ImmutableMatrix(Bd),
@@ -413,7 +413,7 @@ def discretize_linearization(
     dt: Any,
     method: str = "zoh",
     *,
-    budget: float | None = 20.0,
+    budget: Any = UNSET_BUDGET,
 ) -> Discretization:
     """Discretise a linearisation, keeping its offset ``f0`` when it is not an equilibrium.
 
@@ -429,8 +429,8 @@ def discretize_linearization(
         Time step.
     method : str
         A name in :data:`METHODS`.
-    budget : float or None
-        Symbolic path only: wall-clock limit in seconds.
+    budget : object, optional
+        Deprecated, no effect (a :class:`DeprecationWarning`).
 
     Returns
     -------
@@ -445,11 +445,12 @@ def discretize_linearization(
     >>> discretize_linearization(lin, 0.5).offset  # x advances by v dt per step
     array([0.5, 0. , 0. ])
     """
+    warn_budget(budget)
     if lin.symbolic:
         f0 = sp.Matrix(lin.f0)
         moving = any(sp.simplify(e) != 0 for e in f0)
         B = sp.Matrix.hstack(sp.Matrix(lin.B), f0) if moving else sp.Matrix(lin.B)
-        d = discretize_symbolic(sp.Matrix(lin.A), B, dt, method, budget=budget)
+        d = discretize_symbolic(sp.Matrix(lin.A), B, dt, method)
         if not moving:
             return replace(d, linearization=lin)
         m = lin.B.shape[1]

@@ -8,49 +8,45 @@ names say which is which: :func:`expm_numeric` (floats, scaling and squaring) an
 :func:`expm_symbolic` (exact, sympy). Each refuses the other's kind of matrix with a message
 naming the right function, rather than silently doing something else.
 
-:func:`expm_symbolic` splits ``A`` into independent blocks (the connected components of its
-sparsity graph) and exponentiates each by the cheapest exact method that applies, in this
-order: ``"nilpotent"`` (``A^k = 0``: the series stops), ``"triangular"`` (triangular after a
-permutation: the resolvent ``(sI - A)^{-1}`` by back substitution, inverted term by term
-after partial fractions), ``"spectral"`` (rational entries whose characteristic polynomial
-factors over the rationals into linear and quadratic factors: the real closed form from the
-eigen-structure, :mod:`symdyn.linear.expm_closed_form`), ``"sympy"`` (``Matrix.exp``: the
-remaining diagonalisable and Jordan cases, symbolic ones included).
-:func:`expm_plan` says which method each block gets. The whole computation runs under a
-wall-clock budget, see :func:`expm_symbolic`: a guard that raises, naming the limit and how
-to lift it; it never changes a result. The structural methods cost polynomial time; what a
-budget can stop is sympy's path on blocks with symbols (a dense symbolic 5x5 runs for hours).
+:func:`expm_symbolic` splits ``A`` into independent blocks and exponentiates each by the
+first exact method whose structural rule it meets (:mod:`symdyn.linear.expm_rules`):
+``"nilpotent"``, ``"triangular"``, ``"spectral"`` (rational entries, characteristic
+polynomial in linear and quadratic factors over the rationals), ``"block-triangular"``
+(diagonal blocks of size 1 and 2, symbolic entries allowed). Each rule bounds its work. A
+block that meets none is refused before any work with :class:`NoStructuralRuleError`, which
+names the block, the rule it fails and the alternatives; nothing depends on elapsed time.
+:func:`expm_plan` says which method each block gets. Sympy's general path (``Matrix.exp``)
+runs only on request, ``method="sympy"``, with no limit.
 
-:func:`exact_expm` (no checks, no budget) is shared with :mod:`symdyn.linear.discretize`; it is
-not in ``__all__`` and not public API. The checks of matrix arguments are in
+:func:`exact_expm` (no checks) is shared with :mod:`symdyn.linear.discretize`; it is not in
+``__all__`` and not public API. The checks of matrix arguments are in
 :mod:`symdyn.linear.matrix_checks`.
 """
 
 from __future__ import annotations
 
-import heapq
-from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any, TypeVar
+import math
+import warnings
+from typing import Any
 
 import numpy as np
 import sympy as sp
 from numpy.typing import ArrayLike
-from sympy.matrices.exceptions import MatrixError
 
-from .. import _budget
-from .._budget import check_budget
 from ..checks import finite_expression, finite_real
 from ..errors import (
     BudgetError,
     NoClosedFormError,
+    NoStructuralRuleError,
     ShapeError,
     SymbolicBudgetExceeded,
     SymbolicMatrixError,
     UnknownMethodError,
 )
 from ..suggest import with_hint
-from .expm_closed_form import expm_spectral, spectral_factors
+from .expm_closed_form import expm_spectral
+from .expm_resolvent import expm_block_triangular, expm_nilpotent, expm_sympy, expm_triangular
+from .expm_rules import EXPM_METHODS, REFUSED, ExpmBlock, plan
 from .expm_structured import expm_structured
 from .matrix_checks import finite_result, free_symbols, numeric_square, symbolic_square
 
@@ -59,6 +55,7 @@ __all__ = [
     "BudgetError",
     "ExpmBlock",
     "NoClosedFormError",
+    "NoStructuralRuleError",
     "SymbolicBudgetExceeded",
     "SymbolicMatrixError",
     "UnknownMethodError",
@@ -67,22 +64,24 @@ __all__ = [
     "expm_symbolic",
 ]
 
-#: The names ``method=`` accepts in :func:`expm_symbolic`, in the order ``"auto"`` tries them.
-EXPM_METHODS: tuple[str, ...] = ("auto", "nilpotent", "triangular", "spectral", "sympy")
+#: ``budget=`` given: accepted for backward compatibility, with this warning.
+BUDGET_DEPRECATION = "budget no longer has an effect: exact exponentials are decided by structure"
 
-_T = TypeVar("_T")
+#: The alternatives a refusal names.
+ALTERNATIVES = (
+    "use expm_numeric (or discretize(..., method='zoh')) at numeric values of the symbols, "
+    "substitute values for some of them first, or ask for sympy's general path with "
+    "method='sympy' (no time limit: it may run for hours)"
+)
+
+#: The default of the deprecated ``budget=`` arguments: "not given".
+UNSET_BUDGET: Any = object()
 
 
-@dataclass(frozen=True)
-class ExpmBlock:
-    """One independent block of ``A`` and the exact method :func:`expm_symbolic` uses for it.
-
-    ``indices`` are the block's rows (and columns) of ``A``. For ``"triangular"`` they are in
-    the order that makes ``A[indices, indices]`` upper triangular; otherwise ascending.
-    """
-
-    indices: tuple[int, ...]
-    method: str
+def warn_budget(budget: object, stacklevel: int = 3) -> None:
+    """The deprecation warning of a ``budget=`` argument, where one was given."""
+    if budget is not UNSET_BUDGET:
+        warnings.warn(BUDGET_DEPRECATION, DeprecationWarning, stacklevel=stacklevel)
 
 
 # --------------------------------------------------------------------------------- numeric
@@ -127,12 +126,31 @@ def expm_numeric(A: ArrayLike, t: float = 1.0) -> np.ndarray:
     array([[1., 1.],
            [0., 1.]])
     """
-    matrix = numeric_square(A, "A", "use expm_symbolic, or substitute numbers first")
-    time_ = _numeric_time(t)
+    matrix = _fast_square(A)
+    if matrix is None:
+        matrix = numeric_square(A, "A", "use expm_symbolic, or substitute numbers first")
+    time_ = float(t) if type(t) in (float, int) and math.isfinite(t) else _numeric_time(t)
     return finite_result(
         lambda: expm_structured(matrix * time_), lambda e: {"e^(A t)": e},
         "the exponential e^(A t)", matrix, ("t", time_),
     )  # fmt: skip
+
+
+def _fast_square(A: Any) -> np.ndarray | None:
+    """``A`` itself when it is already a finite float (or complex) square array, else None.
+
+    The full checks (:func:`~symdyn.linear.matrix_checks.numeric_square`) cost tens of
+    microseconds; these two tests cost one, and accept exactly the arrays they would.
+    """
+    if (
+        type(A) is np.ndarray
+        and A.dtype in (np.float64, np.complex128)
+        and A.ndim == 2
+        and A.shape[0] == A.shape[1] > 0
+        and np.isfinite(A).all()
+    ):
+        return A
+    return None
 
 
 def _numeric_time(t: Any) -> float:
@@ -157,9 +175,9 @@ def _check_method(method: str) -> None:
 
 
 def expm_symbolic(
-    A: sp.Matrix, t: sp.Expr, *, budget: float | None = 20.0, method: str = "auto"
+    A: sp.Matrix, t: sp.Expr, *, budget: Any = UNSET_BUDGET, method: str = "auto"
 ) -> sp.Matrix:
-    """Exact matrix exponential ``e^{A t}`` of a sympy Matrix, simplified entry by entry.
+    """Exact matrix exponential ``e^{A t}`` of a sympy Matrix, decided by structure.
 
     Parameters
     ----------
@@ -168,13 +186,15 @@ def expm_symbolic(
         ``sympy.Matrix(A)`` for an exact result).
     t : sympy expression or number
         Time, usually a symbol.
-    budget : float or None
-        Wall-clock limit in seconds for the whole computation (``None``: no limit). Enforced
-        with ``SIGALRM`` only when called from the main thread on POSIX; from another thread
-        (or on Windows) it cannot be enforced and the computation runs to the end.
-    method : {"auto", "nilpotent", "triangular", "spectral", "sympy"}
-        ``"auto"`` picks per independent block, in that order (see :func:`expm_plan`); a name
-        forces that method on every block, and raises if it does not apply.
+    budget : object, optional
+        Deprecated, no effect (a :class:`DeprecationWarning`): the work of every method that
+        ``"auto"`` picks is bounded by the structure of ``A``, and the rest is refused up
+        front, so no wall-clock limit is needed.
+    method : {"auto", "nilpotent", "triangular", "spectral", "block-triangular", "sympy"}
+        ``"auto"`` picks per independent block, in that order but for ``"sympy"`` (see
+        :func:`expm_plan`); a name forces that method on every block, and raises if it does
+        not apply. ``"sympy"`` is sympy's general ``Matrix.exp`` on every block, on request
+        only: it has no bound on its work (a dense symbolic 5x5 runs for hours).
 
     Returns
     -------
@@ -186,8 +206,11 @@ def expm_symbolic(
         ``A`` is a numpy array.
     ShapeError, NonFiniteError
         ``A`` is not square, or ``A`` or ``t`` holds NaN or infinity.
-    SymbolicBudgetExceeded
-        The computation ran past ``budget``.
+    NoStructuralRuleError
+        With ``"auto"``: a block meets no structural rule (a cycle of 3 or more coupled
+        states that is not rational with linear and quadratic factors, e.g. a cubic
+        characteristic polynomial with symbolic coefficients); raised before any work, the
+        message names the block, the rule and the alternatives.
     NoClosedFormError
         A forced method does not apply, or sympy found no closed form (eigenvalues).
 
@@ -207,35 +230,35 @@ def expm_symbolic(
     [1, t*v],
     [0,   1]])
     """
+    warn_budget(budget)
     matrix = symbolic_square(
         A, "A", "use expm_numeric; or pass sympy.Matrix(A) for an exact result"
     )
     time_ = _symbolic_time(t)
     _check_method(method)
-    seconds = check_budget(budget)
-    return _budget.run_within_budget(
-        lambda: exact_expm(matrix, time_, method), seconds, "expm_symbolic", "expm_numeric"
-    )
+    return exact_expm(matrix, time_, method)
 
 
 def expm_plan(
-    A: sp.Matrix, *, method: str = "auto", budget: float | None = 20.0
+    A: sp.Matrix, *, method: str = "auto", budget: Any = UNSET_BUDGET
 ) -> tuple[ExpmBlock, ...]:
     """The independent blocks of ``A`` and the exact method :func:`expm_symbolic` uses for each.
 
     Parameters
     ----------
     A : sympy.Matrix, shape (n, n)
-    method : {"auto", "nilpotent", "triangular", "spectral", "sympy"}
+    method : {"auto", "nilpotent", "triangular", "spectral", "block-triangular", "sympy"}
         As in :func:`expm_symbolic`.
-    budget : float or None
-        Wall-clock limit in seconds (the nilpotency test multiplies matrices).
+    budget : object, optional
+        Deprecated, no effect (a :class:`DeprecationWarning`).
 
     Returns
     -------
     tuple of ExpmBlock
         One per connected component of the graph with an edge ``i - j`` where
-        ``A[i, j] != 0`` or ``A[j, i] != 0``, ordered by their smallest index.
+        ``A[i, j] != 0`` or ``A[j, i] != 0``, ordered by their smallest index. A block that
+        no rule covers has the method ``"refused"`` and its ``reason``; :func:`expm_symbolic`
+        raises :class:`NoStructuralRuleError` with it.
 
     Examples
     --------
@@ -243,241 +266,53 @@ def expm_plan(
     >>> expm_plan(sp.Matrix([[0, sp.Symbol("v")], [0, 0]]))
     (ExpmBlock(indices=(0, 1), method='nilpotent'),)
     """
+    warn_budget(budget)
     matrix = symbolic_square(A, "A", "pass sympy.Matrix(A)")
     _check_method(method)
-    seconds = check_budget(budget)
-    return _budget.run_within_budget(
-        lambda: _plan(matrix, method), seconds, "expm_plan", "expm_numeric"
-    )
+    return plan(matrix, method)
 
 
 def exact_expm(A: sp.Matrix, t: sp.Expr, method: str = "auto") -> sp.Matrix:
-    """``e^{A t}`` by :func:`expm_plan`'s blocks, without input checks or budget."""
+    """``e^{A t}`` by :func:`expm_plan`'s blocks, without input checks.
+
+    Raises
+    ------
+    NoStructuralRuleError
+        A block is refused: before any exponential is formed.
+    """
+    blocks = plan(A, method)
+    refused = [block for block in blocks if block.method == REFUSED]
+    if refused:
+        raise NoStructuralRuleError(
+            "no exact exponential by structure: "
+            + "; ".join(block.reason for block in refused)
+            + f". Instead, {ALTERNATIVES}"
+        )
     result = sp.zeros(A.rows, A.cols)
-    for block in _plan(A, method):
+    for block in blocks:
         idx = list(block.indices)
-        sub = A.extract(idx, idx)
-        if block.method == "nilpotent":
-            sub_exp = _expm_nilpotent(sub, t)
-        elif block.method == "triangular":
-            sub_exp = _expm_triangular(sub, t)
-            if sub_exp is None:  # partial fractions gave a form we do not invert
-                if method == "triangular":
-                    raise NoClosedFormError("the triangular method found no closed form")
-                sub_exp = _expm_sympy(sub, t)
-        elif block.method == "spectral":
-            sub_exp = expm_spectral(sub, t)
-            assert sub_exp is not None  # _plan chose this method because its test passed
-        else:
-            sub_exp = _expm_sympy(sub, t)
+        sub_exp = _exponential(A.extract(idx, idx), t, block.method)
         for i, row in enumerate(idx):
             for j, col in enumerate(idx):
                 result[row, col] = sub_exp[i, j]
     return result
 
 
-# ---------------------------------------------------------------------------------- graphs
-
-
-def _nonzero(entry: sp.Expr) -> bool:
-    # Structural test: an entry that is zero only after simplification counts as an edge,
-    # which is conservative (a larger block, never a wrong one).
-    return entry.is_zero is not True
-
-
-def _components(A: sp.Matrix) -> list[tuple[int, ...]]:
-    """Connected components of the undirected sparsity graph, each sorted, by smallest index."""
-    parent = list(range(A.rows))
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for (i, j), entry in A.todok().items():
-        if i != j and _nonzero(entry):
-            parent[root(i)] = root(j)
-    groups: dict[int, list[int]] = {}
-    for i in range(A.rows):
-        groups.setdefault(root(i), []).append(i)
-    return sorted(tuple(g) for g in groups.values())
-
-
-def _topological_order(A: sp.Matrix) -> list[int] | None:
-    """An order making ``A`` upper triangular (edge i -> j for ``A[i, j] != 0``), or None.
-
-    None when the directed graph has a cycle other than self-loops, i.e. a strongly connected
-    component with more than one node.
-    """
-    n = A.rows
-    successors: list[list[int]] = [[] for _ in range(n)]
-    indegree = [0] * n
-    for (i, j), entry in A.todok().items():
-        if i != j and _nonzero(entry):
-            successors[i].append(j)
-            indegree[j] += 1
-    ready = [i for i in range(n) if indegree[i] == 0]
-    heapq.heapify(ready)  # smallest index first: keeps the given order where it can
-    order: list[int] = []
-    while ready:
-        i = heapq.heappop(ready)
-        order.append(i)
-        for j in successors[i]:
-            indegree[j] -= 1
-            if indegree[j] == 0:
-                heapq.heappush(ready, j)
-    return order if len(order) == n else None
-
-
-def _plan(A: sp.Matrix, method: str) -> tuple[ExpmBlock, ...]:
-    return tuple(_plan_block(A, comp, method) for comp in _components(A))
-
-
-def _plan_block(A: sp.Matrix, comp: tuple[int, ...], method: str) -> ExpmBlock:
-    sub = A.extract(list(comp), list(comp))
-    order = _topological_order(sub)
-    if method in ("auto", "nilpotent"):
-        if _nilpotent_powers(sub, order) is not None:
-            return ExpmBlock(comp, "nilpotent")
-        if method == "nilpotent":
-            raise NoClosedFormError(f"A[{list(comp)}] is not nilpotent; use method='auto'")
-    if method in ("auto", "triangular"):
-        if order is not None:
-            return ExpmBlock(tuple(comp[i] for i in order), "triangular")
-        if method == "triangular":
-            raise NoClosedFormError(
-                f"A[{list(comp)}] is not triangular under any permutation; use method='auto'"
-            )
-    if method in ("auto", "spectral"):
-        if spectral_factors(sub) is not None:
-            return ExpmBlock(comp, "spectral")
-        if method == "spectral":
-            raise NoClosedFormError(
-                f"A[{list(comp)}] holds symbols or non-rational numbers, or its characteristic "
-                "polynomial has an irreducible factor of degree 3 or more over the rationals; "
-                "use method='auto'"
-            )
-    return ExpmBlock(comp, "sympy")
-
-
-# --------------------------------------------------------------------------------- methods
-
-
-def _is_exact_zero(entry: sp.Expr) -> bool:
-    if entry == 0:
-        return True
-    expanded = sp.expand(entry)
-    if expanded == 0:
-        return True
-    if expanded.is_rational_function():
-        return sp.cancel(expanded) == 0  # canonical for rational functions: the test is exact
-    return sp.simplify(expanded) == 0
-
-
-def _nilpotent_powers(A: sp.Matrix, order: Sequence[int] | None) -> list[sp.Matrix] | None:
-    """``[I, A, ..., A^(k-1)]`` when ``A^k = 0`` for some ``k <= n``, else None."""
-    n = A.rows
-    if order is not None:
-        # triangular: the eigenvalues are the diagonal, so nilpotent iff the diagonal is zero
-        if not all(_is_exact_zero(A[i, i]) for i in range(n)):
-            return None
-    elif not _is_exact_zero(A.trace()):  # the trace is the sum of the eigenvalues
-        return None
-    powers = [sp.eye(n)]
-    power = A
-    for _ in range(n):
-        if all(_is_exact_zero(e) for e in power):
-            return powers
-        powers.append(power)
-        power = (power * A).applyfunc(lambda e: sp.S.Zero if _is_exact_zero(e) else sp.expand(e))
-    return None
-
-
-def _expm_nilpotent(A: sp.Matrix, t: sp.Expr) -> sp.Matrix:
-    powers = _nilpotent_powers(A, _topological_order(A))
-    assert powers is not None  # _plan chose this method because the test passed
-    series = sp.zeros(A.rows, A.cols)
-    for j, power in enumerate(powers):
-        series += power * t**j / sp.factorial(j)
-    return series.applyfunc(lambda e: sp.factor(sp.cancel(e)) if e.is_rational_function() else e)
-
-
-def _expm_triangular(U: sp.Matrix, t: sp.Expr) -> sp.Matrix | None:
-    """``e^{U t}`` of an upper-triangular ``U`` through its resolvent, or None if stuck."""
-    n = U.rows
-    s = sp.Dummy("s")
-    resolvent: dict[tuple[int, int], sp.Expr] = {}
-    for j in range(n):
-        resolvent[j, j] = 1 / (s - U[j, j])
-        for i in range(j - 1, -1, -1):
-            # row i of (sI - U) R = I, solved for R[i, j] from the rows below it
-            terms = [
-                U[i, k] * resolvent[k, j]
-                for k in range(i + 1, j + 1)
-                if (k, j) in resolvent and _nonzero(U[i, k])
-            ]
-            if terms:
-                resolvent[i, j] = sp.Add(*terms) / (s - U[i, i])
-    result = sp.zeros(n, n)
-    for (i, j), entry in resolvent.items():
-        if i == j:
-            result[i, j] = sp.exp(U[i, i] * t)
-            continue
-        inverse = _inverse_laplace(entry, s, t)
-        if inverse is None:
-            return None
-        result[i, j] = _tidy_exponential_polynomial(inverse)
-    return result
-
-
-def _inverse_laplace(F: sp.Expr, s: sp.Symbol, t: sp.Expr) -> sp.Expr | None:
-    """Inverse Laplace transform of a proper rational ``F(s)`` with linear factors only.
-
-    Term by term after partial fractions: ``c / (s - lam)^k -> c t^(k-1) e^(lam t) / (k-1)!``.
-    """
-    total = []
-    for term in sp.Add.make_args(sp.apart(sp.together(F), s)):
-        coefficient, rest = term.as_independent(s, as_Add=False)
-        base, exponent = rest.as_base_exp()
-        if not (exponent.is_Integer and exponent < 0):
-            return None
-        linear = sp.Poly(base, s)
-        if linear.degree() != 1:
-            return None
-        k = -int(exponent)
-        alpha, beta = linear.all_coeffs()
-        lam = -beta / alpha
-        total.append(coefficient / alpha**k * t ** (k - 1) * sp.exp(lam * t) / sp.factorial(k - 1))
-    return sp.Add(*total)
-
-
-def _tidy_exponential_polynomial(entry: sp.Expr) -> sp.Expr:
-    """``sum_i p_i(t) e^(lam_i t)`` collected by exponential, each ``p_i`` factored.
-
-    Far cheaper than ``sympy.simplify`` on these sums, and as readable.
-    """
-    expanded = sp.expand(entry, power_exp=False)
-    exponentials = sorted(expanded.atoms(sp.exp), key=sp.default_sort_key)
-    if not exponentials:
-        return sp.factor(expanded)
-    parts = sp.collect(expanded, exponentials, evaluate=False)
-    return sp.Add(*(sp.factor(coefficient) * key for key, coefficient in parts.items()))
-
-
-def _expm_sympy(A: sp.Matrix, t: sp.Expr) -> sp.Matrix:
-    try:
-        exponential = (A * t).exp()
-    except (NotImplementedError, ValueError, MatrixError) as exc:
+def _exponential(sub: sp.Matrix, t: sp.Expr, method: str) -> sp.Matrix:
+    """``e^{sub t}`` by ``method`` (the plan chose it because its rule holds)."""
+    if method == "nilpotent":
+        return expm_nilpotent(sub, t)
+    if method == "spectral":
+        result = expm_spectral(sub, t)
+        assert result is not None  # the plan chose this method because its test passed
+        return result
+    if method == "sympy":
+        return expm_sympy(sub, t)
+    solve = expm_triangular if method == "triangular" else expm_block_triangular
+    result = solve(sub, t)
+    if result is None:  # partial fractions left a form that is not inverted here
         raise NoClosedFormError(
-            f"sympy found no closed form for e^(A t) ({exc}): use expm_numeric at numeric values"
-        ) from None
-    return exponential.applyfunc(_tidy_general)
-
-
-def _tidy_general(entry: sp.Expr) -> sp.Expr:
-    if entry.has(sp.I):
-        # complex-conjugate eigenvalues come back as exp(+-I w t); real matrices give real
-        # entries, which read as cos and sin
-        entry = entry.rewrite(sp.cos)
-    return sp.simplify(entry)
+            f"the {method} method found no closed form for a block of {sub.rows} states "
+            f"(partial fractions left a factor of degree 3 or more): {ALTERNATIVES}"
+        )
+    return result

@@ -140,6 +140,11 @@ def _strong_components(pattern: np.ndarray) -> tuple[int, np.ndarray]:
 def expm_structured(M: np.ndarray) -> np.ndarray:
     """``e^M`` by scaling and squaring on the block triangular form, diagonal blocks exact.
 
+    A cheap probe of the structure comes first, so that small matrices pay no graph work:
+    a 1x1 matrix and a real 2x2 one (triangular, or a single 2x2 block) are closed forms
+    outright (the last overwrite of the algorithm below writes every entry); a dense matrix
+    is one block, exponentiated by Algorithm 6.1 alone; only the rest is permuted.
+
     Parameters
     ----------
     M : ndarray, shape (n, n)
@@ -155,13 +160,50 @@ def expm_structured(M: np.ndarray) -> np.ndarray:
     >>> float(expm_structured(np.array([[1.0, 1e8], [0.0, 1.0 + 1e-8]]))[0, 1])  # e^(1 + 5e-9) 1e8
     271828184.205...
     """
+    n = M.shape[0]
+    if n == 1:
+        return np.exp(M)
+    if n == 2 and not np.iscomplexobj(M):
+        return _expm_2x2_any(M)
+    if np.count_nonzero(M) == n * n:  # dense: one block, nothing exact to overwrite
+        return _expm_dense(M)
     order, blocks = block_order(M)
+    if len(blocks) == 1:
+        return _expm_dense(M)
     if np.array_equal(order, np.arange(len(order))):
         return _expm_block_triangular(M, blocks)
     X = _expm_block_triangular(M[np.ix_(order, order)], blocks)
     result = np.empty_like(X)
     result[np.ix_(order, order)] = X
     return result
+
+
+def _expm_2x2_any(B: np.ndarray) -> np.ndarray:
+    """``e^B`` of a real 2x2 ``B`` in closed form: triangular (either way) or one block."""
+    b, c = float(B[0, 1]), float(B[1, 0])
+    if b != 0.0 and c != 0.0:
+        block = _expm_2x2(B)
+        assert block is not None  # real
+        return block
+    a, d = float(B[0, 0]), float(B[1, 1])
+    off = b if c == 0.0 else c
+    # the divided difference exactly as the superdiagonal overwrite computes it
+    dd = float(_divided_difference(np.array(a), np.array(d)))
+    X = np.array([[np.exp(a), 0.0], [0.0, np.exp(d)]])
+    if off != 0.0:
+        X[(0, 1) if c == 0.0 else (1, 0)] = off * dd
+    return X
+
+
+def _expm_dense(T: np.ndarray) -> np.ndarray:
+    """Algorithm 6.1 of Al-Mohy and Higham (2009) on one block: no structure to keep."""
+    pre = _prescaling(T)
+    powers = _Powers(T * 2.0**-pre)
+    m, s = _degree_and_scaling(powers)
+    X = _pade(powers, m, s)
+    for _ in range(s + pre):
+        X = X @ X
+    return X
 
 
 def _expm_block_triangular(T: np.ndarray, blocks: list[tuple[int, ...]]) -> np.ndarray:
@@ -201,9 +243,9 @@ class _Powers:
     def __init__(self, T: np.ndarray) -> None:
         self.T = T
         self.even: dict[int, np.ndarray] = {0: np.eye(T.shape[0], dtype=T.dtype), 2: T @ T}
-        self._abs_T = np.abs(T)
-        self._row = np.ones(T.shape[0])  # 1^T |T|^k / 2^(log2 scale), kept near 1
-        self._log2_abs_norms: list[float] = [0.0]  # log2 || |T|^k ||_1 for k = 0, 1, ...
+        self._abs_powers = [_normalised(np.abs(T))]  # |T|^(2^k) = 2^e B, as (B, e)
+        self._plain = [self._abs_powers[0][0]]  # B^(2^k), B = |T| / 2^e
+        self._log2_abs_norms: dict[int, float] = {}  # log2 || |T|^p ||_1 by p
         self.norm1 = _norm1(T)
 
     def power(self, k: int) -> np.ndarray:
@@ -219,18 +261,57 @@ class _Powers:
     def log2_abs_norm(self, p: int) -> float:
         """``log2 || |T|^p ||_1`` (``-inf`` for zero), without overflow for any ``p``.
 
-        ``||B||_1`` of a nonnegative ``B`` is the largest entry of ``1^T B``: ``p``
-        vector-matrix products, the row renormalised after each so it cannot overflow.
+        ``||B||_1`` of a nonnegative ``B`` is the largest entry of ``1^T B``: the row
+        ``1^T`` times the binary powers ``|T|^(2^k)`` that make up ``p`` (a handful of
+        products instead of ``p``), with ``|T|`` scaled by a power of two so that its largest
+        entry is below 1: nothing can overflow. Where that product underflows (below
+        ``2^-900``: powers decaying by a thousand binades), it is redone with every power and
+        the row rescaled after each product.
         """
-        while len(self._log2_abs_norms) <= p:
-            row = self._row @ self._abs_T
-            top = float(row.max())
-            if top == 0.0:
-                self._log2_abs_norms.append(-math.inf)
-                continue
-            self._row = row / top
-            self._log2_abs_norms.append(self._log2_abs_norms[-1] + math.log2(top))
+        if p not in self._log2_abs_norms:
+            B, e = self._abs_powers[0]
+            value = -math.inf
+            if e > -math.inf:
+                top = float(self._row_times_powers(p, self._plain_power).max())
+                value = math.log2(top) + p * e if top > 2.0**-900 else self._log2_rescaled(p)
+            self._log2_abs_norms[p] = value
         return self._log2_abs_norms[p]
+
+    def _row_times_powers(self, p: int, power) -> np.ndarray:
+        """``1^T`` times ``power(k)`` for the binary digits ``k`` of ``p``."""
+        row, k = np.ones(self.T.shape[0]), 0
+        while p >> k:
+            if (p >> k) & 1:
+                row = row @ power(k)
+            k += 1
+        return row
+
+    def _plain_power(self, k: int) -> np.ndarray:
+        """``B^(2^k)`` of the scaled ``B = 2^-e |T|`` (largest entry in [0.5, 1))."""
+        while len(self._plain) <= k:
+            self._plain.append(self._plain[-1] @ self._plain[-1])
+        return self._plain[k]
+
+    def _log2_rescaled(self, p: int) -> float:
+        """:meth:`log2_abs_norm` with every power and the row rescaled (no underflow)."""
+        row, log2_row, k = np.ones(self.T.shape[0]), 0.0, 0
+        while p >> k:
+            if (p >> k) & 1:
+                base, log2_base = self._binary_power(k)
+                row, exponent = _normalised(row @ base)
+                if exponent == -math.inf:
+                    return -math.inf
+                log2_row += log2_base + exponent
+            k += 1
+        return log2_row + math.log2(float(row.max()))
+
+    def _binary_power(self, k: int) -> tuple[np.ndarray, float]:
+        """``|T|^(2^k)`` as ``(B, e)`` with ``|T|^(2^k) = 2^e B``, ``max B`` in [0.5, 1)."""
+        while len(self._abs_powers) <= k:
+            B, e = self._abs_powers[-1]
+            square, exponent = _normalised(B @ B)
+            self._abs_powers.append((square, 2 * e + exponent))
+        return self._abs_powers[k]
 
     def ell(self, m: int, scale: float = 1.0) -> int:
         """Extra squarings that keep the backward error of degree ``m`` at unit roundoff.
@@ -245,6 +326,16 @@ class _Powers:
         c = math.factorial(m) ** 2 / (math.factorial(2 * m) * math.factorial(p))
         log2_alpha = math.log2(c) + log2_abs + (p - 1) * math.log2(scale) - math.log2(self.norm1)
         return max(math.ceil((log2_alpha - math.log2(_UNIT_ROUNDOFF)) / (2 * m)), 0)
+
+
+def _normalised(X: np.ndarray) -> tuple[np.ndarray, float]:
+    """``(X / 2^e, e)`` for a nonnegative ``X``, ``e`` the exponent of its largest entry
+    (exact: a power of two); ``(X, -inf)`` for zero."""
+    top = float(X.max())
+    if top == 0.0:
+        return X, -math.inf
+    exponent = math.frexp(top)[1]
+    return np.ldexp(X, -exponent), float(exponent)
 
 
 def _norm1(X: np.ndarray) -> float:

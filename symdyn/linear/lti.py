@@ -80,8 +80,10 @@ def lti_response(
         The integration variable; by default a fresh dummy that cannot clash with anything.
         It does not appear in the result.
     budget : float or None
-        Wall-clock limit in seconds for the whole computation (``None``: no limit); enforced as
-        in :func:`~symdyn.linear.expm.expm_symbolic`.
+        Wall-clock limit in seconds for the whole computation (``None``: no limit), for sympy's
+        integrals of the input; enforced with ``SIGALRM`` only when called from the main thread
+        on POSIX. ``e^{A t}`` itself is decided by structure
+        (:func:`~symdyn.linear.expm.expm_symbolic`).
 
     Returns
     -------
@@ -100,6 +102,9 @@ def lti_response(
     ModelError
         ``A``, ``B`` or ``x0`` depends on ``t`` (not time-invariant), or ``tau`` appears in
         the arguments or equals ``t``.
+    NoStructuralRuleError
+        ``A`` has a block that no structural rule of
+        :func:`~symdyn.linear.expm.expm_symbolic` covers (raised before any integral).
     NoClosedFormError
         sympy found no closed form (for ``e^{A t}`` or for an integral).
     SymbolicBudgetExceeded
@@ -306,7 +311,7 @@ def _response(
     A: sp.Matrix, initial: sp.Matrix, forcing: sp.Matrix, t: sp.Symbol, tau: sp.Symbol
 ) -> sp.Matrix:
     """``e^{A t} initial + int_0^t e^{A (t - tau)} forcing(tau) dtau``, unsimplified."""
-    transition = expm_symbolic(A, t, budget=None)  # the caller's budget covers it
+    transition = expm_symbolic(A, t)  # bounded by structure; the caller's budget covers the rest
     integrand = transition.xreplace({t: t - tau}) * forcing
     convolution = integrand.applyfunc(lambda entry: _integral(entry, t, tau))
     return transition * initial + convolution

@@ -9,7 +9,12 @@ the simulation stage never imports a later stage. The module imports nothing hea
 types are for static tools only), so that registering a loader costs ``import symdyn`` nothing.
 
 To add a backend: a function ``fn(run: BackendRun) -> Trajectory`` and
-``register_backend(name, fn)`` at the import of its module.
+``register_backend(name, fn, accepts=...)`` at the import of its module; ``accepts(run)``
+returns why the backend would not run ``run`` (a sentence), or None if it would.
+
+``backend="auto"`` (:func:`choose_backend`) tries the backends of :data:`AUTO_ORDER` in turn
+and takes the first whose ``accepts`` returns None, else ``"numpy"``; the trajectory's notes
+say which ran and why.
 """
 
 from __future__ import annotations
@@ -25,8 +30,8 @@ if TYPE_CHECKING:  # nothing heavy at import: symdyn/__init__.py imports this mo
     from ..model.params import BoundParams
     from .inputs import AbstractInput
 
-__all__ = ["BACKENDS", "BackendRun", "backend_names", "register_backend", "register_loader",
-           "run_backend"]  # fmt: skip
+__all__ = ["AUTO", "AUTO_ORDER", "BACKENDS", "BackendRun", "backend_names", "choose_backend",
+           "register_backend", "register_loader", "run_backend", "with_notes"]  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,11 +72,24 @@ class BackendRun:
 BACKENDS: dict[str, Callable[[BackendRun], Any]] = {}
 #: Backend name -> a function that imports (and so registers) it, called on first use.
 _LOADERS: dict[str, Callable[[], object]] = {}
+#: Backend name -> ``accepts(run) -> reason or None``: whether it runs ``run``.
+_ACCEPTS: dict[str, Callable[[BackendRun], str | None]] = {}
+#: The name that picks a backend per request (:func:`choose_backend`).
+AUTO = "auto"
+#: The backends ``"auto"`` tries, in order, before falling back to ``"numpy"``.
+AUTO_ORDER: tuple[str, ...] = ("c",)
 
 
-def register_backend(name: str, fn: Callable[[BackendRun], Any]) -> None:
-    """Register ``fn`` as the backend ``name`` (done by the backend's module on import)."""
+def register_backend(
+    name: str,
+    fn: Callable[[BackendRun], Any],
+    accepts: Callable[[BackendRun], str | None] | None = None,
+) -> None:
+    """Register ``fn`` as the backend ``name`` (done by the backend's module on import);
+    ``accepts(run)`` says why it would not run ``run`` (None: it would), for ``"auto"``."""
     BACKENDS[name] = fn
+    if accepts is not None:
+        _ACCEPTS[name] = accepts
 
 
 def register_loader(name: str, load: Callable[[], object]) -> None:
@@ -81,11 +99,48 @@ def register_loader(name: str, load: Callable[[], object]) -> None:
 
 def backend_names() -> tuple[str, ...]:
     """The backends :func:`run_backend` knows: ``"numpy"`` and every registered one."""
-    return ("numpy", *sorted({*BACKENDS, *_LOADERS} - {"numpy"}))
+    return ("numpy", *sorted({*BACKENDS, *_LOADERS} - {"numpy", AUTO}), AUTO)
 
 
-def run_backend(name: str, run: BackendRun) -> Any:
-    """Run ``run`` on the backend ``name``.
+def _accepted(name: str, run: BackendRun) -> str | None:
+    """Why backend ``name`` would not run ``run``, or None if it would."""
+    if name not in BACKENDS and name in _LOADERS:
+        try:
+            _LOADERS[name]()
+        except ImportError as exc:  # a backend whose dependencies are missing
+            return f"it cannot be imported ({exc})"
+    accepts = _ACCEPTS.get(name)
+    if name not in BACKENDS or accepts is None:
+        return "it is not registered with an accepts function"
+    return accepts(run)
+
+
+def choose_backend(name: str, run: BackendRun) -> tuple[str, tuple[str, ...]]:
+    """The backend to run ``run`` on, and the notes that say so.
+
+    ``name`` itself and no notes, unless ``name`` is ``"auto"``: then the first backend of
+    :data:`AUTO_ORDER` that accepts ``run`` (``"c"`` when a C compiler is found and the
+    request is one the C simulator runs), else ``"numpy"``, with a note naming the choice
+    (and, for ``"numpy"``, why each other backend declined).
+
+    Examples
+    --------
+    >>> choose_backend("numpy", None)
+    ('numpy', ())
+    """
+    if name != AUTO:
+        return name, ()
+    reasons = []
+    for candidate in AUTO_ORDER:
+        why = _accepted(candidate, run)
+        if why is None:
+            return candidate, (f"backend 'auto' ran '{candidate}'",)
+        reasons.append(f"not '{candidate}': {why}")
+    return "numpy", (f"backend 'auto' ran 'numpy' ({'; '.join(reasons)})",)
+
+
+def run_backend(name: str, run: BackendRun, notes: tuple[str, ...] = ()) -> Any:
+    """Run ``run`` on the backend ``name``; ``notes`` are added to the trajectory's.
 
     Raises
     ------
@@ -101,4 +156,13 @@ def run_backend(name: str, run: BackendRun) -> Any:
         valid = backend_names()
         message = f"unknown simulation backend {name!r}; backends are: {', '.join(valid)}"
         raise UnknownMethodError(with_hint(message, str(name), valid))
-    return BACKENDS[name](run)
+    return with_notes(BACKENDS[name](run), notes)
+
+
+def with_notes(traj: Any, notes: tuple[str, ...]) -> Any:
+    """``traj`` (a Trajectory) with ``notes`` added to its own (itself without notes)."""
+    if not notes:
+        return traj
+    import dataclasses
+
+    return dataclasses.replace(traj, notes=(*traj.notes, *notes))

@@ -48,7 +48,7 @@ from ..model.operating_point import resolve_point
 from ..model.params import BoundParams
 from ..numeric.numpy import numpy_rhs
 from ..suggest import with_hint
-from .backends import BackendRun, run_backend
+from .backends import BackendRun, choose_backend, run_backend, with_notes
 from .driver import EVENT, GridRun, StepperAdvance, TerminalEvent, run_fixed_grid
 from .event_location import past_event
 from .inputs import AbstractInput, Saturated, as_input
@@ -261,8 +261,9 @@ def simulate(
         :class:`~symdyn.errors.DivergenceError` once the states grow past
         :data:`~symdyn.simulation.step_check.GROWTH_LIMIT` times their initial scale.
     backend : str
-        ``"numpy"``, or ``"c"``: the whole loop in generated C (:mod:`symdyn.compiled.simulator`,
-        euler, rk2, rk4; constant, sampled and linear-feedback inputs; events; no post_step).
+        ``"numpy"``, ``"c"``: the whole loop in generated C (:mod:`symdyn.compiled.simulator`;
+        euler, rk2, rk4, backward-euler; constant, sampled, feedback and expression inputs;
+        events; no post_step), or ``"auto"``: ``"c"`` where it runs the request, else numpy.
 
     Returns
     -------
@@ -307,10 +308,11 @@ def simulate(
     if saturate:
         lower, upper = model.input_bounds(params)
         law = Saturated(law, lower, upper)
+    request = BackendRun(model, x_start, law, float(dt), steps, method, params, event,
+                         post_step, allow_unstable)  # fmt: skip
+    backend, picked = choose_backend(backend, request)  # "auto": "c" where it runs, else numpy
     if backend != "numpy":  # symdyn.simulation.backends (which checks dt's stability too)
-        request = BackendRun(model, x_start, law, float(dt), steps, method, params, event,
-                             post_step, allow_unstable)  # fmt: skip
-        traj = run_backend(backend, request)
+        traj = run_backend(backend, request, notes=picked)
         _warn_saturation(traj)
         return traj
     if method in CASADI_METHODS:
@@ -318,8 +320,8 @@ def simulate(
             raise ModelError("post_step hooks run only with the hand-written methods")
         if event is not None:
             raise EventError("events stop the hand-written methods only, not CasADi's")
-        traj = _simulate_casadi(model, x_start, law, grid, method, params, tolerance,
-                                allow_unstable)  # fmt: skip
+        traj = with_notes(_simulate_casadi(model, x_start, law, grid, method, params,
+                                           tolerance, allow_unstable), picked)  # fmt: skip
         _warn_saturation(traj)
         return traj
     stepper = get_stepper(method)
@@ -363,7 +365,7 @@ def simulate(
         state_units=tuple(s.unit for s in model.states),
         input_units=tuple(i.unit for i in model.inputs),
         model=model.name, method=stepper.name, dt=float(dt), saturated=mask,
-        n_evals=int(n_evals), wall_time=wall, notes=notes,
+        n_evals=int(n_evals), wall_time=wall, notes=(*notes, *picked),
     )  # fmt: skip
     _warn_saturation(traj)
     return traj

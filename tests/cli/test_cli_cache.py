@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -40,3 +43,18 @@ def test_an_absent_cache_is_empty(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     monkeypatch.setenv("SYMDYN_CACHE", str(tmp_path / "never"))
     result = CliRunner().invoke(main, ["cache", "info"])
     assert result.exit_code == 0 and "0 compiled libraries" in result.output
+
+
+def test_info_does_not_load_the_simulator(tmp_path: Path) -> None:
+    """``cache info`` reads the folder from ``library_cache``: the C simulator's module (and
+    the code generation it renders) is not imported. A fresh interpreter: this one's modules
+    depend on which tests ran before."""
+    code = (
+        "import sys; from click.testing import CliRunner; from symdyn.cli import main; "
+        "r = CliRunner().invoke(main, ['cache', 'info']); assert r.exit_code == 0, r.output; "
+        "print('symdyn.compiled.simulator' in sys.modules)"
+    )
+    env = {**os.environ, "SYMDYN_CACHE": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True)  # fmt: skip
+    assert out.stdout.strip() == "False", out.stderr

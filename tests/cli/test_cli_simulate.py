@@ -426,7 +426,8 @@ def test_backend_c_writes_the_trajectory_of_the_numpy_path(tmp_path, monkeypatch
     assert np.max(np.abs(a.x - b.x) / scale) <= 1e-12
 
 
-def test_backend_c_refuses_an_expression_law_with_exit_2(tmp_path, monkeypatch):
+def test_backend_c_refuses_a_method_it_does_not_run_with_exit_2(tmp_path, monkeypatch):
+    """An expression law runs in C (issue 14); a CasADi method does not: exit 2, no trace."""
     from symdyn.compiled import has_compiler
 
     if not has_compiler():
@@ -434,5 +435,8 @@ def test_backend_c_refuses_an_expression_law_with_exit_2(tmp_path, monkeypatch):
     monkeypatch.setenv("SYMDYN_CACHE", str(tmp_path / "cache"))
     result = run("quadrotor", "--at", "hover", "--t-final", "0.01", "--dt", "0.001",
                  "--backend", "c", "--u", "T1=0.1*y")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    result = run("quadrotor", "--at", "hover", "--t-final", "0.01", "--dt", "0.001",
+                 "--backend", "c", "--method", "cvodes")  # fmt: skip
     assert result.exit_code == 2
-    assert "backend 'c' takes constants" in result.output and "Traceback" not in result.output
+    assert "backend 'c' runs the methods" in result.output and "Traceback" not in result.output

@@ -276,9 +276,7 @@ def test_zoh_matches_the_exact_zoh_at_30_digits(compiled):
     (by 2e-12 relative), not the generated code."""
     lib = compiled("quadrotor")
     dt = sp.Symbol("dt", positive=True)
-    exact = symdyn.discretize_linearization(
-        symdyn.linearize_symbolic(lib.model, "hover"), dt, budget=None
-    )
+    exact = symdyn.discretize_linearization(symdyn.linearize_symbolic(lib.model, "hover"), dt)
     for step in (1e-4, 1.0, 100.0):
         expected = exact.evaluate({**lib.model.defaults, "dt": step})
         got = lib.zoh(dt=step)

@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import pytest
 
 from symdyn.compiled import has_compiler
-from symdyn.compiled.library_cache import CACHE_ENTRIES, cached_library, prune
+from symdyn.compiled.library_cache import CACHE_ENTRIES, cached_library, default_cache, prune
 
 
 def _entry(cache: Path, i: int, used_ns: int) -> Path:
@@ -56,3 +56,19 @@ def test_a_hit_marks_the_library_used_and_a_new_build_prunes(tmp_path: Path) -> 
     cached_library(tmp_path, [other], "one.c", ["-O0"], fast=False)
     prune(tmp_path, keep=2)  # the two newest: the one just built and the one just used
     assert first.is_file() and not any(f.exists() for f in stale)
+
+
+def test_default_cache_follows_the_environment(tmp_path: Path, monkeypatch) -> None:
+    """``$SYMDYN_CACHE`` first, then ``$XDG_CACHE_HOME/symdyn``, then ``~/.cache/symdyn``;
+    the simulator module re-exports the same function."""
+    from symdyn.compiled import simulator
+
+    monkeypatch.setenv("SYMDYN_CACHE", str(tmp_path / "own"))
+    assert default_cache() == tmp_path / "own" / "sim-c"
+    monkeypatch.delenv("SYMDYN_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert default_cache() == tmp_path / "xdg" / "symdyn" / "sim-c"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert default_cache() == tmp_path / "home" / ".cache" / "symdyn" / "sim-c"
+    assert simulator.default_cache is default_cache

@@ -3,12 +3,23 @@
 References are the NumPy path of :func:`symdyn.simulate` (the same lowering, the same tableau,
 the same order of operations) and closed forms. Tolerances:
 
-- fast build against NumPy, 1e-12 relative (each state against its own largest magnitude over
-  the run): the fast build contracts products into FMAs and may merge ``sin``/``cos`` into
-  ``sincos``, which changes roundings (about 1e-16 per operation), never the method;
 - strict build against NumPy, open loop: bit-equal (IEEE, no contraction, libm called as the
-  ``math`` code of the NumPy path calls it); with feedback 1e-14: NumPy's ``@`` sums the
-  gain's dot products in another order than the C loop.
+  ``math`` code of the NumPy path calls it: the same operations in the same order); with
+  feedback 1e-14: NumPy's ``@`` sums the gain's dot products in another order than the C loop;
+- fast build (what ``backend="c"`` runs) against NumPy, 1e-12 relative (each state against its
+  own largest magnitude over the run), every built-in model and every fixed-step method: the
+  fast build contracts products into FMAs and may merge ``sin``/``cos`` into ``sincos``,
+  which changes roundings (about 1e-16 per operation, ~1e-14 after 1000 steps of these
+  well-conditioned runs), never the method;
+- backward Euler, the same 1e-12: both stop Newton's iteration by the same rule
+  (``max|dy| <= 1e-12 (1 + max|y|)``) from the same predictor, so they take the same
+  iterations (``n_evals`` is asserted equal: a different count would be a different stopping
+  decision, not rounding) and end at the same iterate up to rounding; the C solves
+  ``(I - dt J) dy = -G`` by its own LU with partial pivoting, NumPy by LAPACK's ``dgesv``
+  (another order of operations). Were an iteration to stop one step apart, the states would
+  differ by at most the last update, bounded by the tolerance 1e-12 (1 + max|y|);
+- event times, 1e-9 s (the issue's bound), against the NumPy path and, for the double
+  integrator, the closed form.
 """
 
 from __future__ import annotations
@@ -39,17 +50,22 @@ try:
 except CompilerNotFoundError as exc:
     NO_COMPILER = str(exc)
 
-pytestmark = pytest.mark.skipif(
+#: The mark of every test that runs the C simulator (the other test_sim_c files share it).
+NEEDS_COMPILER = pytest.mark.skipif(
     bool(NO_COMPILER), reason=f"the C simulator is compiled C: {NO_COMPILER}"
 )
+pytestmark = NEEDS_COMPILER
 
 METHODS = ("euler", "rk2", "rk4")
+#: Every fixed-step method the C simulator runs.
+ALL_METHODS = (*METHODS, "backward-euler")
 STEPS = 1000
 
 
 @pytest.fixture(autouse=True, scope="module")
-def _private_cache(tmp_path_factory):
-    """Compiled simulators go to a temporary cache, not the user's."""
+def private_cache(tmp_path_factory):
+    """Compiled simulators go to a temporary cache, not the user's (autouse, module scope:
+    the other test_sim_c files import it, and each module gets its own)."""
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("SYMDYN_CACHE", str(tmp_path_factory.mktemp("sim-c-cache")))
         yield
@@ -108,9 +124,10 @@ def test_every_built_in_model_has_a_scenario():
 
 
 @pytest.mark.filterwarnings("ignore::symdyn.SaturationWarning")  # the same on both paths
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ALL_METHODS)
 @pytest.mark.parametrize("name", list(scenarios()))
 def test_c_backend_agrees_with_numpy(name, method):
+    """Every built-in model (and a sampled and a feedback law), every method, 1000 steps."""
     model, x0, u, dt = scenarios()[name]
     kwargs = dict(t_final=STEPS * dt, dt=dt, method=method)
     with np.errstate(all="ignore"):
@@ -202,10 +219,12 @@ def test_unstable_step_is_refused_as_on_numpy():
 def test_what_the_c_backend_refuses():
     model, x0, u, dt = scenarios()["quadrotor"]
     run = dict(t_final=0.01, dt=dt, backend="c")
-    with pytest.raises(InputSpecError, match="LinearFeedback"):
-        symdyn.simulate(model, x0, {"T1": "2.4 + 0.1 * t"}, **run)
-    for method in ("backward-euler", "cvodes"):
-        with pytest.raises(UnknownMethodError, match=f"euler, rk2, rk4, not '{method}'"):
+    with pytest.raises(InputSpecError, match="LinearFeedback and Expression"):
+        symdyn.simulate(model, x0, lambda t: u, **run)
+    for method in ("casadi-rk", "cvodes"):
+        with pytest.raises(
+            UnknownMethodError, match=f"euler, rk2, rk4, backward-euler, not '{method}'"
+        ):
             symdyn.simulate(model, x0, u, method=method, **run)
     with pytest.raises(ModelError, match="post_step"):
         symdyn.simulate(model, x0, u, post_step=lambda t, x: x, **run)
@@ -213,10 +232,10 @@ def test_what_the_c_backend_refuses():
         symdyn.simulate(model, np.tile(x0, (2, 1)), u, **run)
     with pytest.raises(UnknownMethodError, match="did you mean 'c'|'c'"):
         symdyn.simulate(model, x0, u, t_final=0.01, dt=dt, backend="cc")
-    assert backend_names()[:2] == ("numpy", "c")
+    assert backend_names() == ("numpy", "c", "auto")
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ALL_METHODS)
 def test_terminal_event_detected_in_c_agrees_with_numpy(method):
     """mars_entry's parachute deployment: C stops after the crossing step, which the NumPy
     driver's Hermite location then places; the time agrees to 1e-9 s (the issue's bound; it
@@ -230,6 +249,31 @@ def test_terminal_event_detected_in_c_agrees_with_numpy(method):
     np.testing.assert_array_equal(got.t[:-1], ref.t[:-1])
     assert_agrees(got.x, ref.x, 1e-12)
     assert got.n_evals == ref.n_evals
+
+
+@pytest.mark.parametrize("method", ALL_METHODS)
+def test_event_of_a_pushed_double_integrator(method):
+    """A terminal event added to the double integrator: x rises through 1 under u = 0.3 from
+    rest. RK2 and RK4 are exact for the quadratic x = u t^2 / 2 and the Hermite location is
+    exact for it, so the time is the closed form sqrt(2 / u) to rounding (1e-12 s: a few
+    roundings of t ~ 2.6 through the location's iteration); every method agrees with the
+    NumPy path's location to the issue's 1e-9 s (it is bit-equal here)."""
+    import dataclasses
+
+    from symdyn.model.events import Event
+
+    base = symdyn.load_model("double_integrator")
+    model = dataclasses.replace(
+        base, events=(Event("mark", base.symbol("x") - 1, direction=1, terminal=True),)
+    )
+    run = dict(t_final=5.0, dt=1e-2, method=method, event="mark")
+    ref = symdyn.simulate(model, [0.0, 0.0], [0.3], **run)
+    got = symdyn.simulate(model, [0.0, 0.0], [0.3], backend="c", **run)
+    assert got.notes == ref.notes and got.x.shape == ref.x.shape
+    assert abs(got.t[-1] - ref.t[-1]) <= 1e-9
+    assert_agrees(got.x, ref.x, 1e-12)
+    if method in ("rk2", "rk4"):
+        assert abs(got.t[-1] - np.sqrt(2 / 0.3)) <= 1e-12
 
 
 def test_event_that_does_not_happen_and_one_already_past():

@@ -25,7 +25,7 @@ from symdyn.linear.discretize import (
     discretize,
     discretize_symbolic,
 )
-from symdyn.linear.expm import SymbolicBudgetExceeded, SymbolicMatrixError, UnknownMethodError
+from symdyn.linear.expm import NoStructuralRuleError, SymbolicMatrixError, UnknownMethodError
 
 DT = 0.05
 SCIPY_NAME = {
@@ -192,10 +192,9 @@ def test_symbolic_zoh_double_integrator_is_the_lecture_closed_form():
 
 def test_symbolic_zoh_hover_matches_numeric():
     """Exact ZOH of the 12x12 hover model at the default values and dt = 0.05 equals the
-    numeric (Van Loan) ZOH to 1e-12. budget=None: it takes seconds (3 s measured on a
-    loaded 2-core machine), and how many is no part of this test's verdict."""
+    numeric (Van Loan) ZOH to 1e-12."""
     A, B = hover_AB()
-    d = discretize_symbolic(A, B, dt, "zoh", budget=None)
+    d = discretize_symbolic(A, B, dt, "zoh")
     values = HOVER_VALUES | {dt: sp.Rational(1, 20)}
     ref = discretize(numeric(A, HOVER_VALUES), numeric(B, HOVER_VALUES), DT)
     np.testing.assert_allclose(numeric(d.Ad, values), ref.Ad, rtol=0, atol=1e-12)
@@ -218,18 +217,40 @@ def test_symbolic_foh_matches_numeric():
     numeric (scipy-convention) one, Bd1 included."""
     c = sp.Symbol("c", positive=True)
     A, B = sp.Matrix([[0, 1], [0, -c]]), sp.Matrix([0, 1 / m])
-    d = discretize_symbolic(A, B, dt, "foh", budget=None)  # takes ~1.6 s on a loaded machine
+    d = discretize_symbolic(A, B, dt, "foh")
     values = {c: sp.Rational(3, 10), m: sp.Rational(13, 10), dt: sp.Rational(1, 20)}
     ref = discretize(numeric(A, values), numeric(B, values), DT, "foh")
     for exact, approx in [(d.Ad, ref.Ad), (d.Bd, ref.Bd), (d.Bd1, ref.Bd1)]:
         np.testing.assert_allclose(numeric(exact, values), approx, rtol=0, atol=1e-14)
 
 
-def test_symbolic_budget_applies():
-    """A dense symbolic 4x4 A cannot be exponentiated in 0.3 s."""
+def fields_of(d) -> list:
+    """The fields of a Discretization, each compared with == (sympy matrices, numbers)."""
+    return [getattr(d, f.name) for f in dataclasses.fields(d)]
+
+
+@pytest.mark.parametrize("method", ["zoh", "foh"])
+def test_a_dense_symbolic_a_is_refused_by_structure(method):
+    """A dense symbolic 4x4 A (a quartic characteristic polynomial with symbolic coefficients)
+    has no exact hold: refused up front, naming the coupled states and the numeric
+    alternative, whatever the machine's speed (no timer is involved)."""
     A = sp.Matrix(4, 4, lambda i, j: sp.Symbol(f"a{i}{j}"))
-    with pytest.raises(SymbolicBudgetExceeded, match="use discretize at numeric values"):
-        discretize_symbolic(A, sp.ones(4, 1), dt, budget=0.3)
+    with pytest.raises(
+        NoStructuralRuleError, match=r"the states \[0, 1, 2, 3\] are coupled"
+    ) as info:
+        discretize_symbolic(A, sp.ones(4, 1), dt, method)
+    assert "discretize(..., method='zoh')" in str(info.value)
+
+
+def test_budget_is_deprecated_and_changes_nothing():
+    """budget= of the exact discretisations warns (DeprecationWarning) and has no effect, even
+    a microsecond or a value that used to be refused."""
+    A, B = sp.Matrix([[0, 1], [0, -m]]), sp.Matrix([0, 1])
+    expected = discretize_symbolic(A, B, dt, "foh")
+    for budget in (1e-6, None, 0):
+        with pytest.warns(DeprecationWarning, match="budget no longer has an effect"):
+            got = discretize_symbolic(A, B, dt, "foh", budget=budget)
+        assert fields_of(got) == fields_of(expected)
 
 
 # -------------------------------------------------------------------------------- bad input

@@ -42,9 +42,7 @@ def test_symbolic_hover_zoh_evaluates_to_the_numeric_one():
     """The headline: exact Ad(dt, p), Bd(dt, p) of the quadrotor hover model."""
     model = load_model("quadrotor")
     dt = sp.Symbol("dt", positive=True)
-    # budget=None: the exact 12x12 ZOH takes seconds (3 s measured on a loaded 2-core
-    # machine, a sixth of the default budget), and how many is no part of the verdict
-    d = discretize_linearization(linearize_symbolic(model, "hover"), dt, budget=None)
+    d = discretize_linearization(linearize_symbolic(model, "hover"), dt)
     assert d.offset is None and d.Ad.free_symbols <= {dt, *model.p}
     values = {s: sp.Rational(repr(v)) for s, v in zip(model.p, model.defaults.values())}
     values[dt] = sp.Rational(1, 50)
@@ -62,6 +60,16 @@ def test_double_integrator_model_zoh_equals_lecture():
     d = discretize_linearization(linearize_symbolic(model, "rest"), dt)
     assert sp.simplify(d.Ad - sp.Matrix([[1, dt], [0, 1]])) == sp.zeros(2, 2)
     assert sp.simplify(d.Bd - sp.Matrix([dt**2 / (2 * m), dt / m])) == sp.zeros(2, 1)
+
+
+def test_budget_of_discretize_linearization_is_deprecated_and_changes_nothing():
+    """budget= warns (DeprecationWarning) and has no effect, even a microsecond."""
+    lin = linearize_symbolic(load_model("double_integrator"), "rest")
+    dt = sp.Symbol("dt", positive=True)
+    with pytest.warns(DeprecationWarning, match="budget no longer has an effect"):
+        d = discretize_linearization(lin, dt, budget=1e-6)
+    expected = discretize_linearization(lin, dt)
+    assert all(getattr(d, f.name) == getattr(expected, f.name) for f in dataclasses.fields(d))
 
 
 @pytest.mark.parametrize("method", ["zoh", "foh", "tustin", "euler", "backward-euler"])
@@ -140,9 +148,7 @@ def test_evaluating_the_exact_hover_zoh_and_its_generic_singularity():
     """Ad(dt, p) holds m/D terms: valid for D != 0; at D = 0 evaluate() refuses instead of nan."""
     model = load_model("quadrotor")
     dt = sp.Symbol("dt", positive=True)
-    # budget=None: the exact 12x12 ZOH takes seconds (3 s measured on a loaded 2-core
-    # machine, a sixth of the default budget), and how many is no part of the verdict
-    d = discretize_linearization(linearize_symbolic(model, "hover"), dt, budget=None)
+    d = discretize_linearization(linearize_symbolic(model, "hover"), dt)
     numeric = d.evaluate({**model.defaults, "dt": 0.02})
     lin = linearize(model, "hover")
     ref = discretize(lin.A, lin.B, 0.02)

@@ -8,11 +8,6 @@ the defining ODE d/dt e^{At} = A e^{At}, e^{A 0} = I.
 
 from __future__ import annotations
 
-import re
-import signal
-import threading
-import time
-
 import numpy as np
 import pytest
 import scipy.linalg
@@ -24,6 +19,7 @@ from symdyn.linear.expm import (
     BudgetError,
     ExpmBlock,
     NoClosedFormError,
+    NoStructuralRuleError,
     SymbolicBudgetExceeded,
     SymbolicMatrixError,
     UnknownMethodError,
@@ -124,12 +120,15 @@ def test_lower_triangular_is_permuted_to_upper():
 
 
 def test_rotation_generator_gives_rotation_matrix():
-    """Textbook: e^{[[0, -w], [w, 0]] t} = [[cos wt, -sin wt], [sin wt, cos wt]]."""
+    """Textbook: e^{[[0, -w], [w, 0]] t} = [[cos wt, -sin wt], [sin wt, cos wt]]: a symbolic
+    2x2 block, the smallest case of the block-triangular method (its adjugate over s^2 + w^2,
+    inverted term by term), exactly the textbook form; sympy's general path agrees."""
     A = sp.Matrix([[0, -w], [w, 0]])
-    assert [blk.method for blk in expm_plan(A)] == ["sympy"]
+    assert [blk.method for blk in expm_plan(A)] == ["block-triangular"]
     E = expm_symbolic(A, t)
     expected = sp.Matrix([[sp.cos(w * t), -sp.sin(w * t)], [sp.sin(w * t), sp.cos(w * t)]])
-    assert is_zero(E - expected)
+    assert E == expected
+    assert is_zero(expm_symbolic(A, t, method="sympy") - expected)
     np.testing.assert_allclose(at_values(E, VALUES), scipy_reference(A, VALUES), atol=1e-14)
 
 
@@ -142,7 +141,7 @@ def test_block_diagonal_mix_is_decoupled():
     A[2, 2], A[2, 5], A[5, 5] = a, 1, a  # Jordan block on states (2, 5)
     assert expm_plan(A) == (
         ExpmBlock((0, 3), "nilpotent"),
-        ExpmBlock((1, 4), "sympy"),
+        ExpmBlock((1, 4), "block-triangular"),
         ExpmBlock((2, 5), "triangular"),
     )
     E = expm_symbolic(A, t)
@@ -152,10 +151,9 @@ def test_block_diagonal_mix_is_decoupled():
 
 def test_hover_quadrotor_12x12_is_exact():
     """The linearised quadrotor at hover with drag (eigenvalues 0 and -D/m): against scipy at
-    D = 0.1, m = 1, g = 9.81, t = 0.37, and the defining ODE. budget=None: how long sympy
-    takes depends on the machine and its load, and is no part of this test's verdict."""
+    D = 0.1, m = 1, g = 9.81, t = 0.37, and the defining ODE."""
     A = hover_A(D, m, g)
-    E = expm_symbolic(A, t, budget=None)
+    E = expm_symbolic(A, t)
     values = {D: 0.1, m: 1.0, g: 9.81}
     np.testing.assert_allclose(at_values(E, values), scipy_reference(A, values), atol=1e-12)
     assert is_zero(E.diff(t) - A * E)
@@ -173,7 +171,16 @@ def test_forced_methods_agree_or_refuse():
         expm_symbolic(rotation, t, method="nilpotent")
     with pytest.raises(NoClosedFormError, match="not triangular"):
         expm_symbolic(rotation, t, method="triangular")
-    with pytest.raises(UnknownMethodError, match="auto, nilpotent, triangular, spectral, sympy"):
+    with pytest.raises(NoClosedFormError, match="holds symbols"):
+        expm_symbolic(rotation, t, method="spectral")
+    assert is_zero(
+        expm_symbolic(rotation, t, method="block-triangular") - expm_symbolic(rotation, t)
+    )
+    with pytest.raises(NoClosedFormError, match="strongly coupled sub-block of 3 or more"):
+        expm_symbolic(dense_symbolic(3), t, method="block-triangular")
+    with pytest.raises(
+        UnknownMethodError, match="auto, nilpotent, triangular, spectral, block-triangular, sympy"
+    ):
         expm_symbolic(rotation, t, method="pade")
 
 
@@ -266,102 +273,71 @@ def test_errors_share_the_symdyn_base():
     assert issubclass(UnknownMethodError, ValueError) and issubclass(BudgetError, ValueError)
 
 
-# ------------------------------------------------------------------------------------ budget
+# ------------------------------------------------------------ decided by structure, no timer
 
 
 def dense_symbolic(n: int) -> sp.Matrix:
     return sp.Matrix(n, n, lambda i, j: sp.Symbol(f"a{i}{j}"))
 
 
-def test_budget_stops_a_hard_case_and_restores_the_previous_handler():
-    """A dense 5x5 symbolic matrix (a quintic characteristic polynomial) cannot finish; with
-    budget=0.5 it is stopped, and the caller's SIGALRM handler and timer are back in place
-    afterwards (the timer resumed, charged with the time that passed).
+@pytest.mark.parametrize(("n", "detail"), [(4, "irreducible quartic factor"), (5, "")])
+def test_a_dense_symbolic_block_is_refused_before_any_work(n, detail, monkeypatch):
+    """A dense symbolic 4x4 or 5x5 (a quartic or quintic characteristic polynomial with
+    symbolic coefficients, whose roots are no closed form; the 5x5 ran for hours in sympy) meets
+    no structural rule: NoStructuralRuleError names the block, the rule it fails and the
+    alternatives, and no exponential is attempted (each method is replaced by one that fails
+    this test if it is called)."""
+    import symdyn.linear.expm as expm_module
 
-    Robust on a slow or loaded machine: the stop is checked by what the error reports and
-    by the state of the handler and timer, and the only bound on elapsed time is a generous
-    one (below)."""
-    fired = []
+    def attempted(*args):
+        raise AssertionError("an exponential was attempted for a refused block")
 
-    def previous_handler(signum, frame):
-        fired.append(signum)
-
-    caller_delay = 600.0  # the caller's own timer: far longer than this test can take
-    old = signal.signal(signal.SIGALRM, previous_handler)
-    try:
-        start = time.monotonic()
-        signal.setitimer(signal.ITIMER_REAL, caller_delay)
-        with pytest.raises(
-            SymbolicBudgetExceeded,
-            match=r"expm_symbolic ran \d+\.\d\d s and was stopped at its budget of 0\.5 s: "
-            r"use expm_numeric",
-        ) as info:
-            expm_symbolic(dense_symbolic(5), t, budget=0.5)
-        remaining, _ = signal.getitimer(signal.ITIMER_REAL)
-        elapsed = time.monotonic() - start
-        # the reported run time: not before the budget (SIGALRM never comes early), and no
-        # longer than the call took (0.005: the message's rounding to 2 decimals)
-        reported = float(re.search(r"ran (\d+\.\d\d) s", str(info.value)).group(1))
-        assert 0.5 - 0.005 <= reported <= elapsed + 0.005
-        # Promptness is the feature, so it keeps a bound, sized for any machine: unguarded,
-        # this case runs for hours; guarded, the alarm lands at 0.5 s and is acted on at the
-        # next bytecode (a long C call inside sympy can delay that). 60 s = 120 budgets is
-        # crossed only by a guard that failed, never by a slow or loaded machine.
-        assert elapsed < 60.0
-        assert signal.getsignal(signal.SIGALRM) is previous_handler
-        # resumed, not restarted: charged at least the budget's 0.5 s; and not charged more
-        # than the time that passed (2 * elapsed covers the few statements between the
-        # module's clock reading and its pause of the timer, however the machine stretches
-        # them); 0.01 s for the timer's and the clock's granularity
-        assert caller_delay - 2 * elapsed - 0.01 <= remaining <= caller_delay - 0.5 + 0.01
-        assert fired == []
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+    for name in ("expm_nilpotent", "expm_triangular", "expm_spectral", "expm_block_triangular",
+                 "expm_sympy"):  # fmt: skip
+        monkeypatch.setattr(expm_module, name, attempted)
+    (block,) = expm_plan(dense_symbolic(n))
+    assert block.method == "refused" and block.indices == tuple(range(n))
+    with pytest.raises(NoStructuralRuleError) as info:
+        expm_symbolic(dense_symbolic(n), t)
+    message = str(info.value)
+    assert f"the states {list(range(n))} are coupled in a cycle" in message
+    assert f"strongly connected block of size {n}" in message and detail in message
+    assert "use expm_numeric" in message and "method='sympy'" in message
+    assert isinstance(info.value, NoClosedFormError)  # callers catching the old error still do
 
 
-def test_budget_is_not_enforced_outside_the_main_thread():
-    """Documented: SIGALRM belongs to the main thread, so a worker thread runs unbounded (here a
-    quick case, which must still work)."""
-    results = []
-    worker = threading.Thread(
-        target=lambda: results.append(expm_symbolic(sp.Matrix([[0, v], [0, 0]]), t, budget=0.5))
-    )
-    worker.start()
-    worker.join(timeout=30)
-    assert results == [sp.Matrix([[1, t * v], [0, 1]])]
+def test_a_refusal_names_only_the_block_no_rule_covers():
+    """A rational 3-cycle with the irreducible cubic s^3 - s - 1 next to a bicycle block: the
+    refusal names states 1..3 and the cubic over the rationals, not the bicycle's states."""
+    A = sp.zeros(5, 5)
+    A[0, 4] = v
+    A[1, 2], A[2, 3], A[3, 1], A[3, 2] = 1, 1, 1, 1  # companion of s^3 - s - 1
+    assert [blk.method for blk in expm_plan(A)] == ["nilpotent", "refused"]
+    with pytest.raises(NoStructuralRuleError, match=r"states \[1, 2, 3\] are coupled") as info:
+        expm_symbolic(A, t)
+    assert "irreducible factor of degree 3 or more over the rationals" in str(info.value)
+    assert "[0, 4]" not in str(info.value)
 
 
-@pytest.mark.parametrize("budget", [0, -1.0, float("nan"), "fast", True])
-def test_bad_budgets_are_refused(budget):
-    with pytest.raises(BudgetError, match="positive number of seconds"):
-        expm_symbolic(sp.eye(2), t, budget=budget)
+def test_sympy_general_path_is_still_available_on_request():
+    """method='sympy' runs sympy's Matrix.exp on a refused structure where it can: the rational
+    3-cycle with the reducible s^3 - s = s (s - 1) (s + 1) is spectral under 'auto', and
+    sympy's path gives the same (by the defining ODE and at t = 0)."""
+    A = sp.Matrix([[0, 1, 0], [0, 0, 1], [0, 1, 0]])
+    assert expm_plan(A, method="sympy") == (ExpmBlock((0, 1, 2), "sympy"),)
+    E = expm_symbolic(A, t, method="sympy")
+    assert is_zero(E - expm_symbolic(A, t))
+    assert is_zero(E.diff(t) - A * E) and E.subs(t, 0) == sp.eye(3)
 
 
-def test_no_budget_means_no_limit():
-    assert expm_symbolic(sp.Matrix([[a]]), t, budget=None) == sp.Matrix([[sp.exp(a * t)]])
-    assert expm_symbolic(sp.Matrix([[a]]), t, budget=float("inf")) == sp.Matrix([[sp.exp(a * t)]])
-
-
-def test_a_caller_timer_due_during_the_computation_fires_just_after():
-    """The caller's timer is paused while the budget runs, then resumed: one that fell due in
-    the meantime fires right after the call, into the caller's own handler."""
-    fired = []
-    old = signal.signal(signal.SIGALRM, lambda signum, frame: fired.append(signum))
-    try:
-        signal.setitimer(signal.ITIMER_REAL, 1e-3)
-        # A finite budget, so that the guard (which pauses the caller's timer) is in force,
-        # but one that no machine runs out of: this test is about the caller's timer, not
-        # speed. The hover case takes far longer than 1 ms: were the timer not paused, it
-        # would fall due into the guard's handler and end the call with
-        # SymbolicBudgetExceeded.
-        E = expm_symbolic(hover_A(D, m, g), t, budget=3600)
-        # resumed with at least 1 ms left: wait for it (the 60 s only bounds a broken timer)
-        deadline = time.monotonic() + 60.0
-        while not fired and time.monotonic() < deadline:
-            time.sleep(1e-3)
-        assert fired == [signal.SIGALRM]
-        assert E[0, 0] == 1
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+@pytest.mark.parametrize("budget", [None, 1e-6, 0.5, 3600, float("inf"), 0, "fast"])
+def test_budget_is_deprecated_and_changes_nothing(budget):
+    """budget= is accepted with a DeprecationWarning and has no effect, whatever its value (one
+    that used to be refused, or a microsecond that used to stop the 12x12 hover): the same
+    result as without it."""
+    A = hover_A(D, m, g)
+    with pytest.warns(DeprecationWarning, match="budget no longer has an effect"):
+        E = expm_symbolic(A, t, budget=budget)
+    assert E == expm_symbolic(A, t)
+    with pytest.warns(DeprecationWarning, match="decided by structure"):
+        assert expm_plan(A, budget=budget) == expm_plan(A)

@@ -1,5 +1,6 @@
-"""Exact exponentials by structure: the spectral closed form of rational matrices, and the ZOH
-and FOH built on it.
+"""Exact exponentials by structure: the spectral closed form of rational matrices, the
+resolvent of symbolic triangular and block-triangular ones (evaluated at random rational values
+of their symbols), and the ZOH and FOH built on them.
 
 References: the textbook closed form of a 2x2 with eigenvalues a +- i b,
 e^{At} = e^{at} (cos(bt) I + sin(bt) / b (A - a I)); mpmath's expm at 50 digits (an
@@ -17,7 +18,13 @@ import scipy.linalg
 import sympy as sp
 
 from symdyn.linear.discretize import discretize, discretize_symbolic
-from symdyn.linear.expm import ExpmBlock, NoClosedFormError, expm_plan, expm_symbolic
+from symdyn.linear.expm import (
+    ExpmBlock,
+    NoClosedFormError,
+    NoStructuralRuleError,
+    expm_plan,
+    expm_symbolic,
+)
 from symdyn.linear.expm_closed_form import collect_exponentials, spectral_factors
 
 R = sp.Rational
@@ -85,16 +92,19 @@ def test_rational_cyclic_blocks_get_the_spectral_method(name):
 
 
 def test_what_the_spectral_method_refuses():
-    """Symbols (left to sympy, as before), floats, and an irreducible cubic over Q
-    (s^3 - 2: Cardano's radicals are no useful closed form) are not spectral."""
+    """Symbols (a 2x2 block: the block-triangular method instead), floats, and an irreducible
+    cubic over Q (s^3 - 2: Cardano's radicals are no useful closed form, and no other rule
+    covers a 3-cycle: refused up front) are not spectral."""
     a = sp.Symbol("a")
     rotation = sp.Matrix([[0, -a], [a, 0]])
     assert spectral_factors(rotation) is None
-    assert expm_plan(rotation) == (ExpmBlock((0, 1), "sympy"),)
+    assert expm_plan(rotation) == (ExpmBlock((0, 1), "block-triangular"),)
     assert spectral_factors(sp.Matrix([[0, 1.0], [-4.0, -0.2]])) is None
     companion = sp.Matrix([[0, 1, 0], [0, 0, 1], [2, 0, 0]])  # s^3 - 2
     assert spectral_factors(companion) is None
-    assert expm_plan(companion)[0].method == "sympy"
+    assert expm_plan(companion)[0].method == "refused"
+    with pytest.raises(NoStructuralRuleError, match="irreducible factor of degree 3 or more"):
+        expm_symbolic(companion, t)
     with pytest.raises(NoClosedFormError, match="degree 3 or more"):
         expm_plan(companion, method="spectral")
 
@@ -145,6 +155,64 @@ def test_against_scipy(name):
         exact = np.array(E.xreplace({t: sp.nsimplify(time_)}).evalf(30), dtype=float)
         error = np.linalg.norm(exact - reference, 1) / np.linalg.norm(reference, 1)
         assert error < 1e-12
+
+
+# ------------------------------------------------------------- symbolic blocks (resolvent)
+
+pa, pb, pc, pd, pe = sp.symbols("a b c d e")
+pk = sp.Symbol("k", positive=True)
+
+#: Symbolic blocks, one per kind the resolvent methods handle, and the method each gets.
+SYMBOLIC = {
+    "triangular, repeated eigenvalues a, a, d, d": (
+        sp.Matrix([[pa, 1, pb, 0], [0, pa, 1, pc], [0, 0, pd, 1], [0, 0, 0, pd]]),
+        "triangular",
+    ),
+    "oscillator, complex pair": (sp.Matrix([[0, 1], [-pk, -pe]]), "block-triangular"),
+    "real pair +- sqrt(k)": (sp.Matrix([[0, 1], [pk, 0]]), "block-triangular"),
+    "oscillator driven by a state (Van Loan shape)": (
+        sp.Matrix([[0, 1, 0], [-pk, -pe, pb], [0, 0, pa]]),
+        "block-triangular",
+    ),
+    "two coupled oscillators, repeated complex pair, defective": (
+        sp.Matrix([[0, 1, 1, 0], [-pk, 0, 0, 1], [0, 0, 0, 1], [0, 0, -pk, 0]]),
+        "block-triangular",
+    ),
+    "a state feeding an oscillator": (
+        sp.Matrix([[pa, 1, 0], [0, 0, 1], [0, -pk, pe]]),
+        "block-triangular",
+    ),
+}
+
+
+def random_values(rng: np.random.Generator) -> dict[sp.Symbol, sp.Rational]:
+    """Random rationals (fixed seed): a, b, c, d in [-2, 2], e (damping) in [0, 1/2], k in
+    [1, 5], so that the oscillators stay oscillators (e^2 < 4 k) and every value is exact."""
+
+    def rational(low: float, high: float) -> sp.Rational:
+        return sp.Rational(int(rng.integers(round(low * 64), round(high * 64) + 1)), 64)
+
+    values = {x: rational(-2, 2) for x in (pa, pb, pc, pd)}
+    return values | {pe: rational(0, 0.5), pk: rational(1, 5)}
+
+
+@pytest.mark.parametrize("name", list(SYMBOLIC))
+def test_symbolic_blocks_against_mpmath_at_50_digits(name):
+    """Each symbolic case at three random rational points (fixed seed) and the random times:
+    the closed form evaluated at 60 digits against mpmath's 50-digit expm of the same exact
+    matrix (|A t|_1 <= 18). 1e-40, as for the spectral cases: both sides hold ~50 digits, and
+    10 are left for the cancellation inside either evaluation."""
+    A, method = SYMBOLIC[name]
+    assert [blk.method for blk in expm_plan(A)] == [method]
+    E = expm_symbolic(A, t)
+    assert not E.has(sp.I, sp.cosh, sp.sinh)
+    rng = np.random.default_rng(1414)
+    for _ in range(3):
+        values = random_values(rng)
+        point, at_point = A.xreplace(values), E.xreplace(values)
+        for time_ in TIMES:
+            error = relative_difference(closed_at(at_point, time_), mp_reference(point, time_))
+            assert error < 1e-40, (values, time_, error)
 
 
 # -------------------------------------------------------------------------- ZOH and FOH
@@ -206,3 +274,23 @@ def test_double_integrator_foh_is_the_polynomial_closed_form():
     numeric = discretize([[0.0, 1.0], [0.0, 0.0]], [0.0, 1.0], 0.37, "foh")
     # 1e-15: scipy's expm of a nilpotent 4x4 is its truncated series, within an ulp or two
     np.testing.assert_allclose(numeric.Bd.ravel(), [0.37**2, 0.37], rtol=1e-15)
+
+
+@pytest.mark.parametrize("hold", ["zoh", "foh"])
+def test_symbolic_oscillator_hold_against_mpmath(hold):
+    """The oscillator with symbolic stiffness k and damping e (a symbolic 2x2 block inside
+    Van Loan's matrix: the block-triangular method), at three random rational (k, e) and
+    dt = 37/100 and 2: to 1e-40 relative of mpmath's 50-digit Van Loan exponential (both
+    ~50 digits, as above)."""
+    A, B = sp.Matrix([[0, 1], [-pk, -pe]]), sp.Matrix([0, 1])
+    d = discretize_symbolic(A, B, dt, hold)
+    exact = [d.Ad, d.Bd] + ([d.Bd1] if hold == "foh" else [])
+    assert not any(X.has(sp.I, sp.cosh, sp.sinh) for X in exact)
+    rng = np.random.default_rng(2718)
+    for _ in range(3):
+        values = random_values(rng)
+        for step in (R(37, 100), R(2)):
+            reference = mp_van_loan(A.xreplace(values), B, step, hold)
+            for X, Y in zip(exact, reference):
+                value = to_mp(X.xreplace(values | {dt: step}))
+                assert relative_difference(value, to_mp(Y)) < 1e-40, (values, step)

@@ -170,6 +170,18 @@ def test_never_less_accurate_than_scipy(name):
     assert ours <= margin, (ours, theirs, margin)
 
 
+@pytest.mark.parametrize("name", list(CASES))
+def test_within_ten_times_scipy_or_rounding(name):
+    """The plain form of the claim, without condition numbers: at most 10 times scipy's error
+    or 1e-15 (4.5 u: the last roundings of a well conditioned result's entries). 10x covers
+    the general (one-block) cases, where both errors are rounding luck at the u kappa level
+    and one squaring more or less moves them by up to 10x (Ward 3: 3e-14 to 4e-13); measured
+    at most 3x (Ward 4, 1.1e-16 against 3.7e-17, below the floor) and 1.35x above it (Ward 3)."""
+    ours = relative_error(expm_numeric(CASES[name]), reference(name))
+    theirs = relative_error(scipy.linalg.expm(CASES[name]), reference(name))
+    assert ours <= max(10 * theirs, 1e-15), (ours, theirs)
+
+
 #: The issue's cases: scipy 1.35e-9 and 9.3e-13.
 TARGETS = ["Al-Mohy-Higham [[1, 1e8], [0, 1 + 1e-8]]", "NAG F01ECF"]
 

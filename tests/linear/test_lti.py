@@ -19,6 +19,7 @@ from symdyn.errors import (
     BudgetError,
     ModelError,
     NoClosedFormError,
+    NoStructuralRuleError,
     ShapeError,
     SymbolicBudgetExceeded,
     SymbolicMatrixError,
@@ -344,6 +345,14 @@ def test_input_without_closed_form_integral_raises():
     # to a hypergeometric function)
     with pytest.raises(NoClosedFormError, match="no closed form"):
         lti_response(sp.Matrix([[0, 1], [0, 0]]), sp.Matrix([0, 1]), [0, 0], sp.sin(sp.sin(t)), t)
+
+
+def test_a_structure_no_rule_covers_is_refused_before_any_integral():
+    """A dense symbolic 3x3 A (a cubic characteristic polynomial in its entries): e^{A t} is
+    refused by structure (NoStructuralRuleError), not by the budget, whatever its size."""
+    A = sp.Matrix(3, 3, lambda i, j: sp.Symbol(f"a{i}{j}"))
+    with pytest.raises(NoStructuralRuleError, match="irreducible cubic"):
+        lti_response(A, sp.Matrix([0, 0, 1]), [0, 0, 0], sp.sin(t), t, budget=None)
 
 
 def test_budget_stops_a_long_computation(reduced):

@@ -1,12 +1,13 @@
 """Same inputs, same outputs, same verdicts on every machine, fast or slow, with any thread count.
 
 No wall-clock budget may decide what symdyn generates, commits, returns or tests: where an
-exact computation might be slow, the choice is made by structure (the C target's ZOH by the
-block structure of Van Loan's matrix, the quadrotor's hover by 50-digit rank tests, trim by
-whether the equations are linear in the unknowns). These tests prove it by making every
-remaining timer expire at once (``SYMDYN_TEST_EXPIRE_TIMERS=1``, see conftest.py), which is
-what a machine infinitely slower than this one would see, and by running the golden and
-generated-code checks with one and with two BLAS/OpenMP threads.
+exact computation might be slow, the choice is made by structure (exact exponentials by the
+blocks of the matrix, the C target's ZOH by the block structure of Van Loan's matrix, the
+quadrotor's hover by 50-digit rank tests, trim by whether the equations are linear in the
+unknowns). These tests prove it by making every remaining timer expire at once
+(``SYMDYN_TEST_EXPIRE_TIMERS=1``, see conftest.py), which is what a machine infinitely slower
+than this one would see, and by running the golden and generated-code checks with one and
+with two BLAS/OpenMP threads.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from conftest import EXPIRE_TIMERS
 
 import symdyn
 import symdyn._budget
-from symdyn import SymbolicBudgetExceeded, load_model
+from symdyn import NoClosedFormError, SymbolicBudgetExceeded, load_model
 
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "tests" / "golden" / "linearization"
@@ -55,14 +56,54 @@ def expired(monkeypatch):
 
 def test_the_expiry_switch():
     """With SYMDYN_TEST_EXPIRE_TIMERS=1 (the subprocesses below) a budget of an hour expires at
-    once; without it, budgets are symdyn's own and a quick exact exponential completes."""
-    A, t = sp.Matrix([[0, 1], [0, 0]]), sp.Symbol("t")
+    once; without it, budgets are symdyn's own and a quick exact response completes. (The
+    budgets left are lti_response's, for sympy's integrals of an input, and trim's.)"""
+    A, B, t = sp.Matrix([[0, 1], [0, 0]]), sp.Matrix([0, 1]), sp.Symbol("t")
+    expected = sp.Matrix([t**2 / 2, t])  # the double integrator's unit-force response
     if os.environ.get(EXPIRE_TIMERS) == "1":
         with pytest.raises(SymbolicBudgetExceeded, match=EXPIRE_TIMERS):
-            symdyn.expm_symbolic(A, t, budget=3600)
+            symdyn.lti_response(A, B, [0, 0], 1, t, budget=3600)
     else:
-        assert symdyn.expm_symbolic(A, t, budget=3600) == sp.Matrix([[1, t], [0, 1]])
-    assert symdyn.expm_symbolic(A, t, budget=None) == sp.Matrix([[1, t], [0, 1]])
+        assert symdyn.lti_response(A, B, [0, 0], 1, t, budget=3600) == expected
+    assert symdyn.lti_response(A, B, [0, 0], 1, t, budget=None) == expected
+
+
+def test_exact_exponentials_never_consult_a_timer(monkeypatch):
+    """expm_symbolic, expm_plan and the exact ZOH and FOH give the same results with every
+    timer expired as without (the lecture's bicycle, a symbolic rotation, a rational
+    oscillator's FOH, the 12x12 hover), and refuse a dense symbolic 5x5 the same way: no timer
+    is ever started (the guard is replaced by one that records any call and expires)."""
+    t, w = sp.Symbol("t"), sp.Symbol("w")
+    dt = sp.Symbol("dt", positive=True)
+    hover = symdyn.linearize_symbolic(load_model("quadrotor"), "hover")
+    oscillator = sp.Matrix([[0, 1], [-4, -sp.Rational(1, 5)]])
+    dense = sp.Matrix(5, 5, lambda i, j: sp.Symbol(f"a{i}{j}"))
+
+    def results() -> list:
+        out = [
+            symdyn.expm_symbolic(sp.Matrix([[0, w], [0, 0]]), t),
+            symdyn.expm_symbolic(sp.Matrix([[0, -w], [w, 0]]), t),
+            symdyn.expm_plan(hover.A),
+            symdyn.discretize_symbolic(oscillator, sp.Matrix([0, 1]), dt, "foh").Bd1,
+            symdyn.discretize_linearization(hover, dt).Ad,
+        ]
+        try:
+            symdyn.expm_symbolic(dense, t)
+        except NoClosedFormError as exc:  # NoStructuralRuleError, before any work
+            out.append(str(exc))
+        return out
+
+    before = results()
+    calls = []
+
+    def expired(compute, seconds, what, numeric_alternative):
+        calls.append(what)
+        raise SymbolicBudgetExceeded(f"{what} was stopped at its budget of {seconds} s")
+
+    monkeypatch.setattr(symdyn._budget, "run_within_budget", expired)
+    assert results() == before
+    assert calls == []
+    assert "coupled in a cycle" in before[-1]
 
 
 @pytest.mark.slow

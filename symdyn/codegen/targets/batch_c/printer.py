@@ -182,8 +182,9 @@ class GuardCode:
     descriptions: tuple[str, ...]
 
 
-def _printer(model: Model) -> tuple[Any, dict[sp.Symbol, sp.Symbol]]:
-    """The expression printer of the kernel for ``model`` and the safe -> C names."""
+def _printer(model: Model, target: str = "batch-c") -> tuple[Any, dict[sp.Symbol, sp.Symbol]]:
+    """The expression printer of the kernel for ``model`` and the safe -> C names (``target``
+    names the generated code in the error)."""
     lowered = lower(model)
     names = {lowered.names[s]: c for s, c in c_names(model).items()}
     printer = BatchCPrinter({s: str(c) for s, c in names.items()})
@@ -194,7 +195,7 @@ def _printer(model: Model) -> tuple[Any, dict[sp.Symbol, sp.Symbol]]:
         except PrintMethodNotImplementedError as exc:
             reason = str(exc).splitlines()[0].rpartition(": ")[2]
             raise UnsupportedExpressionError(
-                f"model {model.name!r}: the batch-c target cannot print {reason}: C99 has no "
+                f"model {model.name!r}: the {target} target cannot print {reason}: C99 has no "
                 "such function"
             ) from None
 

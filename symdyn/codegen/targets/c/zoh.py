@@ -97,12 +97,12 @@ def symbolic_zoh(model: Model) -> SymbolicZoh | str:
     lin = linearize_symbolic(model, point.name, warn=False)
     offset = any(sp.simplify(e) != 0 for e in sp.Matrix(lin.f0))
     M = _augmented(lin, offset)
-    blocks = expm_plan(M, budget=None)
+    blocks = expm_plan(M)
     coupled = [b for b in blocks if b.method not in CLOSED_FORM_METHODS]
     if coupled:
         return SymbolicZoh(point, lin, None, offset, _why_no_closed_form(model, M, coupled))
     try:
-        zoh = discretize_linearization(lin, DT, budget=None)
+        zoh = discretize_linearization(lin, DT)
     except NoClosedFormError as exc:
         return SymbolicZoh(point, lin, None, offset, f"sympy found no closed form ({exc})")
     return SymbolicZoh(point, lin, zoh, offset)

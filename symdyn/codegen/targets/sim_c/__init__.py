@@ -28,25 +28,39 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from symdyn.codegen.render import render
 from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.model.model import Model
 from symdyn.model.params import BoundParams
 from symdyn.simulation.integrators.explicit import EULER, HEUN, RK4
+from symdyn.simulation.integrators.implicit import BackwardEuler
 from symdyn.simulation.integrators.tableau import ButcherTableau
 
 from ..batch_c import STRICT_FLAGS
 from ..batch_c import fast_flags as _batch_fast_flags
 from ..batch_c.printer import GuardCode, RhsCode, event_code, guard_code, rhs_code, rhs_reads
+from .blocks import jacobian_code, law_code
 
-__all__ = ["METHODS", "STRICT_FLAGS", "TARGET", "build", "fast_flags", "file_name", "prefix",
-           "symbol"]  # fmt: skip
+__all__ = ["ALL_METHODS", "IMPLICIT", "METHODS", "STAGE_TIMES", "STRICT_FLAGS", "TARGET",
+           "build", "fast_flags", "file_name", "prefix", "symbol"]  # fmt: skip
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 
 #: The methods of the generated file, by name.
 METHODS: Mapping[str, ButcherTableau] = {t.name: t for t in (EULER, HEUN, RK4)}
+#: The implicit method of the generated file: its Newton iteration's tolerance and limit are
+#: those of :class:`~symdyn.simulation.integrators.implicit.BackwardEuler`'s defaults.
+IMPLICIT: Mapping[str, BackwardEuler] = {"backward-euler": BackwardEuler()}
+#: Every method of the generated file, by name.
+ALL_METHODS: tuple[str, ...] = (*METHODS, *IMPLICIT)
+#: The ``c`` of each method's stages (backward Euler: the predictor at t, Newton at t + dt),
+#: as the C indexes an input table by stage.
+STAGE_TIMES: Mapping[str, tuple[float | None, ...]] = {
+    **{name: tuple(c for c, _ in t.step_plan) for name, t in METHODS.items()},
+    "backward-euler": (0.0, None),
+}
 
 #: Flags of the batch kernel's fast build that serve only its vectorised, threaded loops.
 _BATCH_ONLY = frozenset({"-fopenmp", "-fno-builtin-sin", "-fno-builtin-cos",
@@ -64,8 +78,8 @@ def prefix(model: Model) -> str:
 
 
 def symbol(model: Model, method: str) -> str:
-    """The C name of one method's loop, ``<model>_sim_<method>``."""
-    return f"{prefix(model)}_sim_{method}"
+    """The C name of one method's loop, ``<model>_sim_<method>`` (``-`` as ``_``)."""
+    return f"{prefix(model)}_sim_{method.replace('-', '_')}"
 
 
 def file_name(model: Model) -> str:
@@ -118,9 +132,19 @@ def _unused(rhs: RhsCode, guards: GuardCode, reads: list[tuple[str, str, int]]) 
 
 
 def build(
-    model: Model, params: BoundParams | Mapping[str, float] | None, header: list[str]
+    model: Model,
+    params: BoundParams | Mapping[str, float] | None,
+    header: list[str],
+    *,
+    law: Mapping[str, Any] | None = None,
 ) -> list[GeneratedFile]:
-    """The simulator's source for ``model``; it takes every parameter at run time."""
+    """The simulator's source for ``model``; it takes every parameter at run time.
+
+    ``law`` (every input name -> a sympy expression of ``t`` and the states, as
+    :attr:`Expression.expressions <symdyn.simulation.inputs.Expression.expressions>`) adds
+    that expression law as the input mode ``SYMDYN_SIM_INPUT_LAW``: the source is then the
+    simulator of this (model, law).
+    """
     rhs = rhs_code(model)
     guards = guard_code(model)
     reads, term_reads = rhs_reads(rhs)
@@ -138,6 +162,18 @@ def build(
         **_unused(rhs, guards, reads),
         "methods": [_method(t) for t in METHODS.values()],
         "events": event_code(model),
+        "jacobian": jacobian_code(model),
+        "newton": {
+            "tol": repr(IMPLICIT["backward-euler"].tol),
+            "max_iter": IMPLICIT["backward-euler"].max_iter,
+        },
+        "law": None if law is None else law_code(model, law),
+        "law_text": []
+        if law is None
+        else [
+            f"{name} = {law[name]}".replace("\\", "\\\\").replace('"', '\\"')
+            for name in model.input_names
+        ],
         "calls": ", ".join(f"{fn} {len(rhs.calls(fn))}" for fn in sorted(rhs.functions)),
     }
     return [GeneratedFile(file_name(model), render(TEMPLATES, "simulator.c.j2", **context))]
@@ -148,5 +184,6 @@ TARGET = CodeTarget(
     templates=TEMPLATES,
     build=build,
     comment={".c": "//"},
-    description="one trajectory, the whole fixed-step loop (euler, rk2, rk4) in scalar C",
+    description="one trajectory, the whole fixed-step loop (euler, rk2, rk4, backward-euler) "
+    "in scalar C",
 )
