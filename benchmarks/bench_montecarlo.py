@@ -27,10 +27,15 @@ largest folder (the reader, which holds all rows in memory, in its own process).
 4096, the batch kernel, ``compute_chunk``: sampling and propagation, no files) on today's path
 (``KernelEngine(events_in_kernel=False)``: 32-step segments, the event located in NumPy)
 and on the kernel that locates the event itself (one call per chunk), checks that both give
-every sample the same status and times to 1e-9, and compares the new path's throughput in
-trajectory steps per second (the steps each sample needs to its event) with the kernel's own
-fixed-step throughput (``BatchKernel.run`` of the same samples for their mean number of
-steps, the same input mode).
+every sample the same status, and its time and end state to 1e-9 (``tables_agree``), and
+compares the new path's throughput in trajectory steps per second (the steps each sample
+needs to its event) with the kernel's own fixed-step throughput (``BatchKernel.run`` of the
+same samples for their mean number of steps, the same input mode). The profile: the time
+inside the kernel's calls on each path (their ``wall_time``) and the Python around them, and
+``speedup_bound``, the old path's time over the least the new one could take (every sample's
+steps at the fixed-step throughput, nothing else). Timing: chunk by chunk, the two paths
+alternating, each chunk's best of the repeats, summed (the shared VM's speed drifts within
+seconds; cases timed apart are not comparable).
 
 Results are written, with the machine they ran on, to
 ``benchmarks/results/<date>-montecarlo-<host>.json`` (not with ``--quick``).
@@ -387,26 +392,62 @@ def events(n: int, repeats: int) -> dict:
         if section in places:
             places[section][0][:, places[section][1].index(name)] = values
     mean_steps = int(round(float(np.mean(first["t_end"] / spec.dt))))
-    kernel = engines["in_kernel"].kernel
-    best = {k: float("inf") for k in ("segments", "in_kernel", "chunk0", "fixed0")}
-    tables: dict[str, list[dict]] = {}
-    for _ in range(repeats):  # interleaved, so that a change of load hits every case alike
-        for key, ctx in contexts.items():
+    fixed_run = engines["in_kernel"].kernel.run  # unwrapped: not a campaign's call
+    # the time inside the kernel's calls (their wall_time) on each path, for the profile: the
+    # segments call kernel.run per 32-step segment, the in-kernel path run_to_event per chunk
+    inside = {"segments": 0.0, "in_kernel": 0.0}
+
+    def timed(key: str, call):
+        def wrapped(*args, **kwargs):
+            result = call(*args, **kwargs)
+            inside[key] += result.wall_time
+            return result
+
+        return wrapped
+
+    for key, method in (("segments", "run"), ("in_kernel", "run_to_event")):
+        target = engines[key].kernel
+        setattr(target, method, timed(key, getattr(target, method)))
+    kernel_s = dict(inside)
+    # chunk by chunk, the paths alternating, the best of `repeats` of each chunk summed: the
+    # VM's speed drifts by 2x within seconds (shared cores), so the cases compared are timed
+    # next to each other (the fixed-step reference right after the new path's chunk 0)
+    per_chunk = {k: [float("inf")] * len(tasks) for k in inside}
+    kernel_chunk = {k: [0.0] * len(tasks) for k in inside}
+    best = {"chunk0": float("inf"), "fixed0": float("inf")}
+    tables: dict[str, list[dict]] = {k: [{}] * len(tasks) for k in inside}
+    for _ in range(repeats):
+        for i, task in enumerate(tasks):
+            for key, ctx in contexts.items():
+                inside[key] = 0.0
+                t0 = time.perf_counter()
+                tables[key][i] = compute_chunk(ctx, task)
+                elapsed = time.perf_counter() - t0
+                if elapsed < per_chunk[key][i]:  # the kernel's share of the best repeat
+                    per_chunk[key][i], kernel_chunk[key][i] = elapsed, inside[key]
+            if i:
+                continue
+            best["chunk0"] = min(best["chunk0"], per_chunk["in_kernel"][0])
             t0 = time.perf_counter()
-            tables[key] = [compute_chunk(ctx, task) for task in tasks]
-            best[key] = min(best[key], time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        compute_chunk(contexts["in_kernel"], tasks[0])
-        best["chunk0"] = min(best["chunk0"], time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        kernel.run(X, P, dt=spec.dt, n_steps=mean_steps, feedback=(U, np.zeros((1, 4)),
-                   np.zeros(4)), bounds=False, n_threads=1, allow_unstable=True)  # fmt: skip
-        best["fixed0"] = min(best["fixed0"], time.perf_counter() - t0)
+            fixed_run(X, P, dt=spec.dt, n_steps=mean_steps, feedback=(U, np.zeros((1, 4)),
+                      np.zeros(4)), bounds=False, n_threads=1, allow_unstable=True)  # fmt: skip
+            best["fixed0"] = min(best["fixed0"], time.perf_counter() - t0)
+    for key in inside:
+        best[key], kernel_s[key] = sum(per_chunk[key]), sum(kernel_chunk[key])
     old, new = (
         {c: np.concatenate([t[c] for t in tables[k]]) for c in tables[k][0]}
         for k in ("segments", "in_kernel")
     )
+    states = list(model.state_names)
+    same_nan = all(np.array_equal(np.isnan(old[c]), np.isnan(new[c])) for c in states)
+    a, b = np.stack([old[c] for c in states]), np.stack([new[c] for c in states])
+    max_rel_x = float(np.nanmax(np.abs(b - a) / np.maximum(np.abs(a), np.finfo(float).tiny)))
+    max_t = float(np.nanmax(np.abs(old["t_end"] - new["t_end"])))
     steps0 = float(np.ceil(first["t_end"][first["status"] == 0] / spec.dt).sum())
+    # the steps of every sample (to its end), at the fixed-step kernel's rate: the least time
+    # the one-call path could take, and so the most it could gain over the segments
+    steps_all = float(np.ceil(new["t_end"][np.isfinite(new["t_end"])] / spec.dt).sum())
+    least = steps_all / (X.shape[0] * mean_steps / best["fixed0"])
     new_rate = steps0 / best["chunk0"]
     fixed_rate = X.shape[0] * mean_steps / best["fixed0"]
     return {
@@ -417,7 +458,22 @@ def events(n: int, repeats: int) -> dict:
         "in_kernel_s": best["in_kernel"],
         "speedup_in_kernel_over_segments": best["segments"] / best["in_kernel"],
         "status_equal": bool(np.array_equal(old["status"], new["status"])),
-        "max_abs_t_end_diff_s": float(np.nanmax(np.abs(old["t_end"] - new["t_end"]))),
+        "max_abs_t_end_diff_s": max_t,
+        "max_rel_x_end_diff": max_rel_x,
+        # the done-when: every sample's status equal, its time and end state to 1e-9
+        "tables_agree": bool(
+            np.array_equal(old["status"], new["status"])
+            and same_nan
+            and max_t <= 1e-9
+            and max_rel_x <= 1e-9
+        ),  # fmt: skip
+        # the profile: the time inside the kernel's calls, and the Python around them
+        "segments_kernel_s": kernel_s["segments"],
+        "segments_python_s": best["segments"] - kernel_s["segments"],
+        "in_kernel_kernel_s": kernel_s["in_kernel"],
+        "in_kernel_python_s": best["in_kernel"] - kernel_s["in_kernel"],
+        "in_kernel_least_s": least,
+        "speedup_bound": best["segments"] / least,
         "chunk0_mean_steps": mean_steps,
         "steps_per_s_in_kernel_whole_chunk": new_rate,
         "steps_per_s_fixed_step_kernel": fixed_rate,
@@ -455,7 +511,7 @@ def main() -> None:
     if args.events:
         load = os.getloadavg()[0]
         result = {"machine": machine(), "loadavg_1min_before": load,
-                  "events": events(*((8_192, 1) if args.quick else (32_768, 3)))}  # fmt: skip
+                  "events": events(*((8_192, 1) if args.quick else (32_768, 5)))}  # fmt: skip
         text = json.dumps(result, indent=2)
         print(text)
         if not args.quick:

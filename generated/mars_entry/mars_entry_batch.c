@@ -32,7 +32,9 @@
 // every new grid state; the first step across which it crosses zero in the event's direction
 // stops the trajectory, the crossing located on the step's cubic Hermite interpolant by the
 // Illinois method with bisection safeguards, as symdyn.simulation.event_location does (the
-// same interpolant, iterations and tolerance). A block stops once all its trajectories have.
+// same interpolant, iterations and tolerance). Such a run keeps BLOCK lanes per thread, each
+// carrying one trajectory to its end and then the next one not yet taken (advance_pool), so
+// that an ended trajectory costs no further steps.
 //
 // Build: see symdyn.codegen.targets.batch_c (strict: IEEE, scalar, one thread; fast: OpenMP,
 // -fno-math-errno, vector sin/cos from glibc's libmvec with -DSYMDYN_BATCH_VECTOR_MATH).
@@ -370,13 +372,41 @@ static void store_block(double (*restrict src)[BLOCK], int rows, int64_t stride,
             dst[j * stride + i] = src[j][i];
 }
 
-/* How the trajectories of a block ended so far (a run that watches for an event). */
-struct ends {
+/* A lane pool: BLOCK lanes, each advancing one trajectory at a time (its own step count) to
+ * its end, then taking the next trajectory not yet taken (a shared counter): a finished lane
+ * costs nothing, it carries the next trajectory instead of idling until the slowest one of a
+ * fixed block ends. Every loop still runs over all BLOCK lanes (fixed trip counts: each lane
+ * goes through the same vector code, whatever its neighbours), so a trajectory's numbers do
+ * not depend on which lane holds it, on the others in the pool, or on the threads. Lanes with
+ * nothing left to carry hold their last finite state until the pool ends.
+ * f does not depend on t: a lane is refilled as soon as its trajectory ends. */
+#define REFILL 1
+struct pool {
+    _Alignas(64) double x[NX][BLOCK], xs[NX][BLOCK], k[NX][BLOCK], slope[NX][BLOCK];
+    double u[NU > 0 ? NU : 1][BLOCK], p[NP > 0 ? NP : 1][BLOCK], q[NQ > 0 ? NQ : 1][BLOCK];
+    double u0[NU > 0 ? NU : 1][BLOCK], K[NU > 0 ? NU * NX : 1][BLOCK], x_ref[NX][BLOCK];
+    unsigned char live[BLOCK], singular[BLOCK], clipped[BLOCK];
+    unsigned char busy[BLOCK]; /* the lane carries a trajectory not stored yet */
+    int64_t lane[BLOCK];       /* the trajectory of each lane (an idle lane: its last one) */
+    int64_t start[BLOCK];      /* the clock when that trajectory started (its step: the
+                                * clock minus start) */
+    int64_t clock;             /* the pool's steps (REFILL 0: since the lanes were filled) */
+    int64_t horizon;           /* the clock at which the first busy lane takes its last step */
+    /* how the lanes' trajectories ended so far */
     unsigned char state[BLOCK]; /* RUNNING or END_* */
     double g[BLOCK];            /* g at the last grid state */
-    double t[BLOCK];            /* the end time */
-    double x[NX][BLOCK];        /* the end state (event, started past it) */
+    double t_end[BLOCK];        /* the end time */
+    double x_end[NX][BLOCK];    /* the end state (event, started past it) */
 };
+
+/* Column i of rows x N values (or `rows` values shared by every trajectory) from trajectory
+ * `which`. */
+static void load_lane(const double *restrict src, int rows, int64_t N, int shared, int64_t which,
+                      int i, double (*restrict dst)[BLOCK])
+{
+    for (int j = 0; j < rows; ++j)
+        dst[j][i] = shared ? src[j] : src[j * N + which];
+}
 
 /* The inputs at state x for the event (the step's table row or zero; feedback at x). */
 static void event_inputs(const struct batch *a, double (*restrict x)[BLOCK],
@@ -393,96 +423,224 @@ static void event_inputs(const struct batch *a, double (*restrict x)[BLOCK],
                 out[j][i] = u[j][i];
 }
 
-/* Before the first step: g at the initial states; those past the event end there. */
-static void start_ends(const struct batch *a, double (*restrict x)[BLOCK],
-                       double (*restrict u)[BLOCK], double (*restrict u0)[BLOCK],
-                       double (*restrict K)[BLOCK], double (*restrict x_ref)[BLOCK],
-                       double (*restrict p)[BLOCK], unsigned char *restrict live,
-                       struct ends *restrict e)
+/* u = u_table[step of each lane], clipped (and `clipped` set where it was): table_block with
+ * one step per lane (an idle lane reads the last row). */
+static void table_lanes(const struct batch *a, const struct pool *restrict s,
+                        double (*restrict u)[BLOCK], unsigned char *restrict clipped)
 {
-    double ua[NU > 0 ? NU : 1][BLOCK];
-    event_inputs(a, x, u, u0, K, x_ref, ua);
-    event_block(a->event, x, ua, p, e->g);
+    for (int j = 0; j < NU; ++j)
+        for (int i = 0; i < BLOCK; ++i) {
+            const int64_t step = s->clock - s->start[i];
+            const int64_t k = step < 0 ? 0 : step < a->n_steps ? step : a->n_steps - 1;
+            const int64_t at = (j * a->n_steps + k) * (a->shared ? 1 : a->N);
+            const double raw = a->u_table[at + (a->shared ? 0 : s->lane[i])];
+            clipped[i] |= outside(raw, a->lower[j], a->upper[j]);
+            u[j][i] = clip(raw, a->lower[j], a->upper[j]);
+        }
+}
+
+/* Start the trajectories just put in the lanes marked `fresh` (lane[i] set): load them, and
+ * end those past the event or singular at their initial state. The terms, inputs, event and
+ * guards are computed for the whole block (the same vector code for every lane) and kept for
+ * the fresh lanes only. */
+static void start_lanes(const struct batch *a, struct pool *restrict s,
+                        const unsigned char *restrict fresh)
+{
+    double q[NQ > 0 ? NQ : 1][BLOCK], u[NU > 0 ? NU : 1][BLOCK], ua[NU > 0 ? NU : 1][BLOCK];
+    double g[BLOCK];
+    unsigned char live[BLOCK], singular[BLOCK], clipped[BLOCK];
+    const int feedback = NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK;
     for (int i = 0; i < BLOCK; ++i) {
-        const unsigned char past = past_event(e->g[i], event_direction[a->event]);
-        e->state[i] = past ? END_STARTED_PAST_EVENT : RUNNING;
-        e->t[i] = past ? 0.0 : (double)a->n_steps * a->dt;
+        live[i] = 1;
+        singular[i] = clipped[i] = 0;
+        if (!fresh[i])
+            continue;
+        s->start[i] = s->clock;
+        load_lane(a->x, NX, a->N, 0, s->lane[i], i, s->x);
+        if (NP > 0)
+            load_lane(a->p, NP, a->N, 0, s->lane[i], i, s->p);
+        if (feedback) {
+            load_lane(a->u0, NU, a->N, a->shared, s->lane[i], i, s->u0);
+            load_lane(a->K, NU * NX, a->N, a->shared, s->lane[i], i, s->K);
+            load_lane(a->x_ref, NX, a->N, a->shared, s->lane[i], i, s->x_ref);
+        }
+    }
+    parameter_terms(s->p, q);
+    for (int j = 0; j < NU; ++j) /* feedback: set at every stage */
+        for (int i = 0; i < BLOCK; ++i) {
+            const unsigned char out = outside(0.0, a->lower[j], a->upper[j]);
+            clipped[i] |= (unsigned char)(feedback ? 0 : out);
+            u[j][i] = clip(0.0, a->lower[j], a->upper[j]);
+        }
+    if (NU > 0 && a->n_steps > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
+        table_lanes(a, s, u, clipped);
+    event_inputs(a, s->x, u, s->u0, s->K, s->x_ref, ua);
+    event_block(a->event, s->x, ua, s->p, g);
+    /* the initial state, with the inputs of step 0 */
+    if (feedback)
+        feedback_block(a, s->x, s->u0, s->K, s->x_ref, u, clipped);
+    guard_block(s->x, u, s->p, live, singular);
+    for (int i = 0; i < BLOCK; ++i) {
+        if (!fresh[i])
+            continue;
+        for (int l = 0; l < NQ; ++l)
+            s->q[l][i] = q[l][i];
+        for (int j = 0; j < NU; ++j)
+            s->u[j][i] = u[j][i];
+        const unsigned char past = past_event(g[i], event_direction[a->event]);
+        s->state[i] = past ? END_STARTED_PAST_EVENT : !live[i] ? END_SINGULAR : RUNNING;
+        s->t_end[i] = past || !live[i] ? 0.0 : (double)a->n_steps * a->dt;
+        s->g[i] = g[i];
         for (int j = 0; j < NX; ++j)
-            e->x[j][i] = x[j][i];
-        live[i] &= (unsigned char)!past;
+            s->x_end[j][i] = s->x[j][i]; /* and x stays finite (see advance_pool) */
+        s->live[i] = (unsigned char)(live[i] & !past);
+        s->singular[i] = (unsigned char)(singular[i] & !past);
+        s->clipped[i] = clipped[i];
     }
 }
 
-/* After step `step` (x -> xs, live updated): end the trajectories that became non-finite or
- * singular, and those whose g crossed zero, at the located crossing. Returns whether any of
- * the block's first len trajectories still runs. */
-static int watch_step(const struct batch *a, int64_t step, double (*restrict x)[BLOCK],
-                      double (*restrict xs)[BLOCK], double (*restrict u)[BLOCK],
-                      double (*restrict u0)[BLOCK], double (*restrict K)[BLOCK],
-                      double (*restrict x_ref)[BLOCK], double (*restrict p)[BLOCK],
-                      double (*restrict q)[BLOCK], unsigned char *restrict live,
-                      const unsigned char *restrict singular, struct ends *restrict e, int len)
+/* After a step of the lanes (x -> xs, live updated): end the trajectories that became
+ * non-finite or singular, and those whose g crossed zero, at the located crossing. Returns
+ * whether any trajectory ended. */
+static int watch_step(const struct batch *a, struct pool *restrict s, double t)
 {
-    const double dt = a->dt, t = (double)step * dt;
+    const double dt = a->dt;
     double g[BLOCK], ub[NU > 0 ? NU : 1][BLOCK];
     unsigned char hit[BLOCK];
-    int any_hit = 0, running = 0;
-    event_inputs(a, xs, u, u0, K, x_ref, ub);
-    event_block(a->event, xs, ub, p, g);
+    int any_hit = 0, ended = 0;
+    event_block(a->event, s->xs, s->u, s->p, g); /* no event reads u */
+    const int direction = event_direction[a->event];
+    unsigned char change = 0; /* branch-free over the lanes: an end is rare */
     for (int i = 0; i < BLOCK; ++i) {
-        hit[i] = 0;
-        if (e->state[i] != RUNNING)
-            continue;
-        if (!live[i]) {
-            e->state[i] = singular[i] ? END_SINGULAR : END_DIVERGED;
-            e->t[i] = (double)(step + 1) * dt;
-            continue;
+        const unsigned char running = s->state[i] == RUNNING;
+        hit[i] = (unsigned char)(running & s->live[i] & crosses(s->g[i], g[i], direction));
+        change |= (unsigned char)(running & !s->live[i]) | hit[i];
+    }
+    if (!change) {
+        for (int i = 0; i < BLOCK; ++i)
+            s->g[i] = g[i];
+        return 0;
+    }
+    for (int i = 0; i < BLOCK; ++i) {
+        if (s->state[i] == RUNNING && !s->live[i]) {
+            s->state[i] = s->singular[i] ? END_SINGULAR : END_DIVERGED;
+            s->t_end[i] = (double)(s->clock - s->start[i] + 1) * dt;
+            ended = 1;
         }
-        hit[i] = crosses(e->g[i], g[i], event_direction[a->event]);
         any_hit |= hit[i];
     }
     if (any_hit) { /* f at both ends of the step, for the interpolant */
         double fa[NX][BLOCK], fb[NX][BLOCK], xh[NX][BLOCK], ua[NU > 0 ? NU : 1][BLOCK];
-        event_inputs(a, x, u, u0, K, x_ref, ua);
-        rhs_block(t, x, ua, p, q, fa);
-        rhs_block(t + dt, xs, ub, p, q, fb);
+        event_inputs(a, s->xs, s->u, s->u0, s->K, s->x_ref, ub);
+        event_inputs(a, s->x, s->u, s->u0, s->K, s->x_ref, ua);
+        rhs_block(t, s->x, ua, s->p, s->q, fa);
+        rhs_block(t + dt, s->xs, ub, s->p, s->q, fb);
         for (int i = 0; i < BLOCK; ++i) {
             if (!hit[i])
                 continue;
-            const double theta = locate(a->event, dt, i, e->g[i], x, fa, xs, fb, ua, p, xh);
-            e->state[i] = END_EVENT;
-            e->t[i] = t + theta * dt;
+            const double theta = locate(a->event, dt, i, s->g[i], s->x, fa, s->xs, fb, ua,
+                                        s->p, xh);
+            s->state[i] = END_EVENT;
+            s->t_end[i] = (double)(s->clock - s->start[i]) * dt + theta * dt;
             for (int j = 0; j < NX; ++j)
-                e->x[j][i] = isnan(theta) ? (double)NAN : xh[j][i];
-            live[i] = 0;
+                s->x_end[j][i] = isnan(theta) ? (double)NAN : xh[j][i];
+            s->live[i] = 0;
         }
     }
-    for (int i = 0; i < BLOCK; ++i) {
-        e->g[i] = g[i];
-        running |= (i < len) & (e->state[i] == RUNNING);
-    }
-    return running;
+    for (int i = 0; i < BLOCK; ++i)
+        s->g[i] = g[i];
+    return ended | any_hit;
 }
 
-/* The ends of a block's first len trajectories into the outputs. */
-static void store_ends(const struct batch *a, int64_t i0, int len, double (*restrict x)[BLOCK],
-                       const unsigned char *restrict clipped, const struct ends *restrict e)
+/* The end of the trajectory in lane i into the outputs. */
+static void store_lane(const struct batch *a, const struct pool *restrict s, int i)
 {
-    for (int i = 0; i < len; ++i) {
-        const unsigned char state = e->state[i];
-        const int lost = state == END_DIVERGED || state == END_SINGULAR;
-        for (int j = 0; j < NX; ++j)
-            a->x[j * a->N + i0 + i] = state == RUNNING ? x[j][i] : lost ? (double)NAN : e->x[j][i];
-        a->t_end[i0 + i] = e->t[i];
-        a->status[i0 + i] = state == RUNNING ? END_NO_EVENT : state;
-        a->flags[i0 + i] = (uint8_t)((state == END_DIVERGED   ? SYMDYN_BATCH_DIVERGED
-                                      : state == END_SINGULAR ? SYMDYN_BATCH_SINGULAR
-                                                              : 0) |
-                                     (clipped[i] ? SYMDYN_BATCH_CLIPPED : 0));
+    const int64_t which = s->lane[i];
+    const unsigned char state = s->state[i];
+    const int lost = state == END_DIVERGED || state == END_SINGULAR;
+    for (int j = 0; j < NX; ++j)
+        a->x[j * a->N + which] = state == RUNNING ? s->x[j][i] : lost ? (double)NAN
+                                                                       : s->x_end[j][i];
+    a->t_end[which] = s->t_end[i];
+    a->status[which] = state == RUNNING ? END_NO_EVENT : state;
+    a->flags[which] = (uint8_t)((state == END_DIVERGED   ? SYMDYN_BATCH_DIVERGED
+                                 : state == END_SINGULAR ? SYMDYN_BATCH_SINGULAR
+                                                         : 0) |
+                                (s->clipped[i] ? SYMDYN_BATCH_CLIPPED : 0));
+}
+
+/* The next trajectory nobody has taken, or -1. */
+static int64_t take(int64_t *next, int64_t N)
+{
+    int64_t which;
+#if defined(_OPENMP)
+#pragma omp atomic capture
+#endif
+    which = (*next)++;
+    return which < N ? which : -1;
+}
+
+/* Store the lanes whose trajectory has ended (or taken all n_steps), give them the next ones
+ * (with REFILL 0: only once every lane has ended) and start those. Returns whether any lane
+ * carries a trajectory. `first`: the pool is empty (never filled). */
+static int refill_lanes(const struct batch *a, struct pool *restrict s, int64_t *next, int first)
+{
+    for (;;) {
+        int busy = 0;
+        for (int i = 0; i < BLOCK; ++i) {
+            if (s->busy[i] && (s->state[i] != RUNNING || s->clock - s->start[i] >= a->n_steps)) {
+                store_lane(a, s, i);
+                s->busy[i] = 0;
+                s->live[i] = 0; /* idle: holds its state */
+                s->state[i] = s->state[i] == RUNNING ? END_NO_EVENT : s->state[i];
+            }
+            busy |= s->busy[i];
+        }
+        if (busy && !REFILL)
+            return 1;
+        unsigned char fresh[BLOCK];
+        int any = 0;
+        for (int i = 0; i < BLOCK; ++i) {
+            fresh[i] = 0;
+            if (s->busy[i])
+                continue;
+            const int64_t which = take(next, a->N);
+            if (which >= 0) {
+                s->lane[i] = which;
+                s->busy[i] = fresh[i] = 1;
+                any = 1;
+            }
+        }
+        if (first) { /* lanes left empty repeat lane 0's trajectory: computed, never stored */
+            if (!any)
+                return 0;
+            for (int i = 0; i < BLOCK; ++i)
+                if (!fresh[i]) {
+                    s->lane[i] = s->lane[0];
+                    fresh[i] = 1;
+                }
+            first = 0;
+        }
+        if (!any)
+            return busy;
+        if (!busy && !REFILL)
+            s->clock = 0;
+        start_lanes(a, s, fresh);
     }
 }
 
-/* Advance trajectories b*BLOCK ... (those below N) all n_steps, or to their ends (event). */
+/* refill_lanes, and the pool's horizon. */
+static int refill(const struct batch *a, struct pool *restrict s, int64_t *next, int first)
+{
+    const int busy = refill_lanes(a, s, next, first);
+    s->horizon = INT64_MAX;
+    for (int i = 0; i < BLOCK; ++i)
+        if (s->busy[i] && s->start[i] + a->n_steps < s->horizon)
+            s->horizon = s->start[i] + a->n_steps;
+    return busy;
+}
+
+/* Advance trajectories b*BLOCK ... (those below N) all n_steps. */
 static void advance_block(const struct batch *a, int64_t b)
 {
     const int64_t i0 = b * BLOCK;
@@ -516,14 +674,6 @@ static void advance_block(const struct batch *a, int64_t b)
                 u[j][i] = clip(0.0, a->lower[j], a->upper[j]);
             }
     }
-    struct ends e;
-    const int watch = a->event >= 0;
-    int running = 1;
-    if (watch) {
-        if (NU > 0 && a->n_steps > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
-            table_block(a, 0, lane, u, clipped);
-        start_ends(a, x, u, u0, K, x_ref, p, live, &e);
-    }
     /* the initial state, with the inputs of step 0 */
     if (NU > 0 && a->n_steps > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
         table_block(a, 0, lane, u, clipped);
@@ -531,24 +681,6 @@ static void advance_block(const struct batch *a, int64_t b)
         feedback_block(a, x, u0, K, x_ref, u, clipped);
     guard_block(x, u, p, live, singular);
     freeze_block(x, live);
-    if (watch)
-        for (int i = 0; i < BLOCK; ++i)
-            if (e.state[i] == RUNNING && !live[i]) { /* singular at the start */
-                e.state[i] = END_SINGULAR;
-                e.t[i] = 0.0;
-            }
-    if (watch) {
-        running = 0;
-        for (int i = 0; i < len; ++i)
-            running |= e.state[i] == RUNNING;
-        for (int j = 0; j < NX; ++j) /* the ended hold a finite state (see `hold` below) */
-            for (int i = 0; i < BLOCK; ++i)
-                x[j][i] = live[i] ? x[j][i] : e.x[j][i];
-    }
-    /* An ended trajectory of such a run keeps its last finite state instead of NaN: its end is
-     * recorded already, and NaN would send libmvec's sin, cos and exp down their slow path
-     * for the whole vector at every later step of the block. */
-    const int hold = watch;
     if (a->x_min || a->x_max)
         for (int j = 0; j < NX; ++j)
             for (int i = 0; i < BLOCK; ++i)
@@ -558,8 +690,6 @@ static void advance_block(const struct batch *a, int64_t b)
 
     const double dt = a->dt;
     for (int64_t step = 0; step < a->n_steps; ++step) {
-        if (!running) /* every trajectory of the block has ended: the block is done */
-            break;
         const double t = (double)step * dt;
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
             table_block(a, step, lane, u, clipped);
@@ -626,12 +756,10 @@ static void advance_block(const struct batch *a, int64_t b)
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
             feedback_block(a, xs, u0, K, x_ref, u, clipped);
         guard_block(xs, u, p, live, singular);
-        if (watch)
-            running = watch_step(a, step, x, xs, u, u0, K, x_ref, p, q, live, singular, &e, len);
         for (int j = 0; j < NX; ++j) {
             SYMDYN_SIMD
             for (int i = 0; i < BLOCK; ++i)
-                x[j][i] = live[i] ? xs[j][i] : hold ? x[j][i] : (double)NAN;
+                x[j][i] = live[i] ? xs[j][i] : (double)NAN;
         }
         if (a->x_min || a->x_max)
             for (int j = 0; j < NX; ++j) {
@@ -645,10 +773,6 @@ static void advance_block(const struct batch *a, int64_t b)
         if (a->samples && (step + 1) % a->out_stride == 0)
             store_block(x, NX, a->n_samples * a->N, len,
                         a->samples + (step + 1) / a->out_stride * a->N + i0);
-    }
-    if (watch) {
-        store_ends(a, i0, len, x, clipped, &e);
-        return;
     }
 
     store_block(x, NX, a->N, len, a->x + i0);
@@ -666,6 +790,108 @@ static void advance_block(const struct batch *a, int64_t b)
         if (a->x_max)
             store_block(x_max, NX, a->N, len, a->x_max + i0);
     }
+}
+
+/* Advance the trajectories taken from `next` in a pool of lanes, each to its end: the steps
+ * of advance_block, on the pool's arrays. A lane that has ended (live = 0) holds its last
+ * finite state instead of NaN: its end is recorded already, and NaN would send libmvec's sin,
+ * cos and exp down their slow path for the whole vector at every later step. */
+static void advance_pool(const struct batch *a, int64_t *next)
+{
+    struct pool s;
+    for (int i = 0; i < BLOCK; ++i) {
+        s.busy[i] = 0;
+        s.lane[i] = s.start[i] = 0;
+    }
+    s.clock = 0;
+    if (!refill(a, &s, next, 1))
+        return;
+    double (*restrict x)[BLOCK] = s.x, (*restrict xs)[BLOCK] = s.xs;
+    double (*restrict k)[BLOCK] = s.k, (*restrict slope)[BLOCK] = s.slope;
+    double (*restrict u)[BLOCK] = s.u, (*restrict p)[BLOCK] = s.p, (*restrict q)[BLOCK] = s.q;
+    double (*restrict u0)[BLOCK] = s.u0, (*restrict K)[BLOCK] = s.K;
+    double (*restrict x_ref)[BLOCK] = s.x_ref;
+    unsigned char *restrict live = s.live, *restrict singular = s.singular;
+    unsigned char *restrict clipped = s.clipped;
+    (void)singular;
+    const double dt = a->dt;
+    int ended;
+    do {
+        const double t = (double)s.clock * dt; /* only with REFILL 0 the lanes' common time */
+        if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
+            table_lanes(a, &s, u, clipped);
+        /* stage 1: the state x at t + 0.0 dt */
+        if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
+            feedback_block(a, x, u0, K, x_ref, u, clipped);
+        rhs_block(t + 0.0 * dt, x, u, p, q, k);
+        for (int j = 0; j < NX; ++j) {
+            const double h = 0.5 * dt;
+            SYMDYN_SIMD
+            for (int i = 0; i < BLOCK; ++i) {
+                slope[j][i] = 0.16666666666666666 * k[j][i];
+                xs[j][i] = x[j][i] + h * k[j][i];
+            }
+        }
+        /* stage 2: the state xs at t + 0.5 dt */
+        if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
+            feedback_block(a, xs, u0, K, x_ref, u, clipped);
+        rhs_block(t + 0.5 * dt, xs, u, p, q, k);
+        for (int j = 0; j < NX; ++j) {
+            const double h = 0.5 * dt;
+            SYMDYN_SIMD
+            for (int i = 0; i < BLOCK; ++i) {
+                slope[j][i] = slope[j][i] + 0.3333333333333333 * k[j][i];
+                xs[j][i] = x[j][i] + h * k[j][i];
+            }
+        }
+        /* stage 3: the state xs at t + 0.5 dt */
+        if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
+            feedback_block(a, xs, u0, K, x_ref, u, clipped);
+        rhs_block(t + 0.5 * dt, xs, u, p, q, k);
+        for (int j = 0; j < NX; ++j) {
+            const double h = 1.0 * dt;
+            SYMDYN_SIMD
+            for (int i = 0; i < BLOCK; ++i) {
+                slope[j][i] = slope[j][i] + 0.3333333333333333 * k[j][i];
+                xs[j][i] = x[j][i] + h * k[j][i];
+            }
+        }
+        /* stage 4: the state xs at t + 1.0 dt */
+        if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
+            feedback_block(a, xs, u0, K, x_ref, u, clipped);
+        rhs_block(t + 1.0 * dt, xs, u, p, q, k);
+        for (int j = 0; j < NX; ++j) {
+            SYMDYN_SIMD
+            for (int i = 0; i < BLOCK; ++i) {
+                slope[j][i] = slope[j][i] + 0.16666666666666666 * k[j][i];
+            }
+        }
+        /* x + dt slope; a trajectory with a non-finite component is frozen at NaN */
+        for (int j = 0; j < NX; ++j) {
+            SYMDYN_SIMD
+            for (int i = 0; i < BLOCK; ++i)
+                xs[j][i] = x[j][i] + dt * slope[j][i];
+        }
+        SYMDYN_SIMD
+        for (int i = 0; i < BLOCK; ++i) {
+            unsigned char finite = live[i];
+            for (int j = 0; j < NX; ++j)
+                finite &= (unsigned char)(isfinite(xs[j][i]) != 0);
+            live[i] = finite;
+        }
+        /* ... and one at a declared singularity, with the inputs at its new state */
+        if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
+            feedback_block(a, xs, u0, K, x_ref, u, clipped);
+        guard_block(xs, u, p, live, singular);
+        ended = watch_step(a, &s, t);
+        for (int j = 0; j < NX; ++j) {
+            SYMDYN_SIMD
+            for (int i = 0; i < BLOCK; ++i)
+                x[j][i] = live[i] ? xs[j][i] : x[j][i];
+        }
+        ++s.clock;
+        ended |= s.clock >= s.horizon; /* a lane has taken its n_steps */
+    } while (!ended || refill(a, &s, next, 0)); /* nothing ended: every lane goes on */
 }
 
 int mars_entry_batch_f(int64_t N, double t, const double *x, const double *u, const double *p,
@@ -722,6 +948,16 @@ static int run_batch(int64_t N, int64_t n_steps, double dt, double *x, const dou
     for (int j = 0; j < NU; ++j) {
         a.lower[j] = u_lower ? u_lower[j] : -INFINITY;
         a.upper[j] = u_upper ? u_upper[j] : INFINITY;
+    }
+    if (event >= 0) { /* a pool of lanes per thread, the trajectories taken in turn */
+        int64_t next = 0;
+#if defined(_OPENMP)
+#pragma omp parallel num_threads(n_threads > 0 ? n_threads : 1)
+#else
+        (void)n_threads;
+#endif
+        advance_pool(&a, &next);
+        return 0;
     }
     const int64_t n_blocks = (N + BLOCK - 1) / BLOCK;
 #if defined(_OPENMP)

@@ -268,7 +268,7 @@ static void store_block(double (*restrict src)[BLOCK], int rows, int64_t stride,
             dst[j * stride + i] = src[j][i];
 }
 
-/* Advance trajectories b*BLOCK ... (those below N) all n_steps, or to their ends (event). */
+/* Advance trajectories b*BLOCK ... (those below N) all n_steps. */
 static void advance_block(const struct batch *a, int64_t b)
 {
     const int64_t i0 = b * BLOCK;
@@ -309,7 +309,6 @@ static void advance_block(const struct batch *a, int64_t b)
         feedback_block(a, x, u0, K, x_ref, u, clipped);
     guard_block(x, u, p, live, singular);
     freeze_block(x, live);
-    const int hold = 0;
     if (a->x_min || a->x_max)
         for (int j = 0; j < NX; ++j)
             for (int i = 0; i < BLOCK; ++i)
@@ -388,7 +387,7 @@ static void advance_block(const struct batch *a, int64_t b)
         for (int j = 0; j < NX; ++j) {
             SYMDYN_SIMD
             for (int i = 0; i < BLOCK; ++i)
-                x[j][i] = live[i] ? xs[j][i] : hold ? x[j][i] : (double)NAN;
+                x[j][i] = live[i] ? xs[j][i] : (double)NAN;
         }
         if (a->x_min || a->x_max)
             for (int j = 0; j < NX; ++j) {

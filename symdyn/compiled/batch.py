@@ -435,8 +435,12 @@ class BatchKernel:
         trajectory, its crossing located in C on the step's cubic Hermite interpolant by the
         method of :func:`~symdyn.simulation.event_location.locate_crossings` (the same
         interpolant, root finder and tolerance). A trajectory whose initial state is past the
-        event ends there (``started_past_event``). A block of trajectories stops once all of
-        its trajectories have ended.
+        event ends there (``started_past_event``). Each thread keeps a pool of the kernel's
+        BLOCK lanes; a lane whose trajectory has ended takes the next one not yet taken, so an
+        ended trajectory costs no further steps (for an ``f`` that depends on ``t``, whose
+        lanes share the step's time, the pool is refilled once all of its lanes have ended).
+        A trajectory's numbers do not depend on its lane, its neighbours, the order of the
+        trajectories or the threads.
 
         Parameters
         ----------

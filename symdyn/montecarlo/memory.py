@@ -4,13 +4,24 @@ A chunk of N samples holds, at its peak, arrays of N rows (8 bytes a number): th
 initial states, inputs and parameters (and the engine's contiguous copies of them), RK4's
 stages, the temporaries of the right-hand side (at most one per operation of ``f``), the
 driver's end states, the chunk's columns with the bytes of its file, and, with a terminal
-event, the segment of :data:`~symdyn.montecarlo.propagate.SEGMENT` + 1 states that the event
-check needs with the work of locating crossings on it. :func:`chunk_bytes` adds these up, a
-deterministic function of the model, the spec and N (the interpreter's own overheads are not
-counted: they do not grow with N). Measured (``tracemalloc``, N = 20000, NumPy backend) the
-peaks of mars_entry with and without its event, quadrotor and a one-state decay were 0.68 to
-0.82 of it. A run on ``workers`` local processes needs that per worker, and the parent holds
-up to twice as many finished chunks' columns as it has workers.
+event located between segments (NumPy, or ``KernelEngine(events_in_kernel=False)``), the
+segment of :data:`~symdyn.montecarlo.propagate.SEGMENT` + 1 states that the event check needs
+with the work of locating crossings on it. An engine that runs the chunk to its event in one
+call of the batch kernel (``engine.events_in_kernel``, the kernel's default) holds neither
+stages nor segment for N samples (it steps BLOCK lanes at a time): only the samples' rows
+(and, where some are rejected, copies of the others), the kernel's structure-of-arrays copies
+of them (the constant inputs as per-sample feedback of zero gain: an m x n gain and a
+reference state a sample), the end states and times; the columns and the file's bytes come
+after the kernel's arrays are gone. :func:`chunk_bytes` adds these up, a deterministic
+function of the model, the spec, the engine's kind and N (the interpreter's own overheads are
+not counted: they do not grow with N). Measured (``tracemalloc`` over ``compute_chunk`` and
+the chunk file's bytes, N = 20000), the peaks of mars_entry with and without its event,
+quadrotor and a one-state decay on the NumPy backend were 0.68 to 0.82 of it (mars_entry's
+EDL campaign 0.75 again on 2026-12-25, on NumPy and on the kernel's segments); on the kernel
+with the event located in it, 0.66 of it (361 of 544 bytes a sample; 0.89 with a tenth of
+the samples rejected, whose other rows are copied). A run on ``workers`` local processes
+needs that per worker, and the parent holds up to twice as many finished chunks' columns as
+it has workers.
 :func:`check_chunk_memory` refuses a chunk size whose need exceeds the memory available
 (:func:`available_memory`: ``MemAvailable`` of ``/proc/meminfo``, bounded by a cgroup's
 limit, else the physical memory), and suggests one that fits.
@@ -45,8 +56,23 @@ def _column_numbers(model: Model, spec: Spec) -> int:
     return 3 + n + d  # index, status, t_end, the end states, the dispersed values
 
 
-def chunk_bytes(model: Model, spec: Spec, samples: int) -> int:
+def chunk_bytes(model: Model, spec: Spec, samples: int, *, in_kernel: bool = False) -> int:
     """The bytes of the arrays one chunk of ``samples`` samples holds at its peak.
+
+    Parameters
+    ----------
+    model, spec
+    samples : int
+        The chunk's samples.
+    in_kernel : bool, optional
+        Whether the engine runs the chunk to the spec's event in one call of the batch kernel
+        (:attr:`~symdyn.montecarlo.engines.AbstractEngine.events_in_kernel`): no segment of
+        states and no RK4 stages are held for the samples. Without an event it changes
+        nothing. Default False, the segments' count (the larger one).
+
+    Returns
+    -------
+    int
 
     Examples
     --------
@@ -55,29 +81,49 @@ def chunk_bytes(model: Model, spec: Spec, samples: int) -> int:
     >>> spec = load_spec({"seed": 1, "simulation": {"dt": 0.1, "t_final": 1.0}})
     >>> chunk_bytes(load_model("mars_entry"), spec, 1000)
     960000
+    >>> edl = load_spec({"seed": 1, "simulation": {"dt": 0.1, "t_final": 1.0, "event": "deploy"}})
+    >>> chunk_bytes(load_model("mars_entry"), edl, 1000)
+    4128000
+    >>> chunk_bytes(load_model("mars_entry"), edl, 1000, in_kernel=True)
+    496000
     """
-    n, m, q, _ = _sizes(model, spec)
+    n, m, q, d = _sizes(model, spec)
+    rows = 2 * (n + m + q)  # initial states, inputs, parameters, and the engine's copies
+    columns = 2 * _column_numbers(model, spec)  # the chunk's columns, and its file's bytes
+    if spec.event and in_kernel:
+        during_call = (
+            rows  # (the copies: of the rows integrated, where some samples are rejected)
+            + (n + m + q)  # the kernel's structure-of-arrays copies of them
+            + (2 * m * n + n)  # the zero-gain feedback holding the inputs: gain (made twice), x_ref
+            + (2 * (n + 1) + 1)  # the kernel's end states and times, the outcome's, its rows
+            + d  # the dispersed values, kept for the columns
+        )
+        after_call = (n + m + q) + columns  # the kernel's arrays are gone when these are made
+        return 8 * max(during_call, after_call) * samples
     operations = sum(int(sp.count_ops(expr)) for expr in model.f)
     numbers = (
-        2 * (n + m + q)  # initial states, inputs, parameters, and the engine's copies
+        rows
         + 6 * n  # RK4's four stages and two temporaries
         + operations
         + n  # the right-hand side's temporaries, and its result
         + 2 * n  # the driver's end states and the running rows' states
-        + 2 * _column_numbers(model, spec)  # the chunk's columns, and its file's bytes
+        + columns
     )
     if spec.event:  # the segment's states, and the event function and crossings on them
         numbers += (SEGMENT + 1) * (2 * n + 4)
     return 8 * numbers * samples
 
 
-def required_memory(model: Model, spec: Spec, chunk: int, workers: int) -> int:
-    """The bytes a run needs: a chunk per worker, and in a pool's parent the columns of the
-    chunks in flight (twice the workers)."""
+def required_memory(
+    model: Model, spec: Spec, chunk: int, workers: int, *, in_kernel: bool = False
+) -> int:
+    """The bytes a run needs: a chunk per worker (:func:`chunk_bytes`, ``in_kernel`` as
+    there), and in a pool's parent the columns of the chunks in flight (twice the workers)."""
+    per_chunk = chunk_bytes(model, spec, chunk, in_kernel=in_kernel)
     if workers <= 1:
-        return chunk_bytes(model, spec, chunk)
+        return per_chunk
     in_flight = 2 * workers * 8 * _column_numbers(model, spec) * chunk
-    return workers * chunk_bytes(model, spec, chunk) + in_flight
+    return workers * per_chunk + in_flight
 
 
 def _cgroup_room() -> int | None:
@@ -111,7 +157,13 @@ def _gib(nbytes: float) -> str:
 
 
 def check_chunk_memory(
-    model: Model, spec: Spec, chunk: int, workers: int, available: int | None = None
+    model: Model,
+    spec: Spec,
+    chunk: int,
+    workers: int,
+    available: int | None = None,
+    *,
+    in_kernel: bool = False,
 ) -> None:
     """Refuse a chunk size whose run needs more memory than is available.
 
@@ -124,6 +176,9 @@ def check_chunk_memory(
         Local processes computing chunks at once (1: this process).
     available : int, optional
         The bytes available; default :func:`available_memory` (no check where unknown).
+    in_kernel : bool, optional
+        Whether the engine locates the event inside the batch kernel (see
+        :func:`chunk_bytes`).
 
     Raises
     ------
@@ -135,10 +190,10 @@ def check_chunk_memory(
         available = available_memory()
     if available is None:
         return
-    need = required_memory(model, spec, chunk, workers)
+    need = required_memory(model, spec, chunk, workers, in_kernel=in_kernel)
     if need <= available:
         return
-    per_sample = required_memory(model, spec, 1, workers)
+    per_sample = required_memory(model, spec, 1, workers, in_kernel=in_kernel)
     fits = int(available // 2 // per_sample)
     suggest = max(fits // BLOCK * BLOCK, min(fits, BLOCK), 1)
     who = "a chunk" if workers <= 1 else f"{workers} workers, a chunk each,"

@@ -148,19 +148,23 @@ def _in_kernel(
     engine: AbstractEngine, x0: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float,
     n_steps: int, event: Event, rejected: np.ndarray | None,
 ) -> Outcome:  # fmt: skip
-    """The batch to ``event`` in one call of the engine, rejected samples left out."""
+    """The batch to ``event`` in one call of the engine, rejected samples left out.
+
+    The samples go in the order given: the kernel's lanes take them in turn, each lane the
+    next one as soon as its own has ended, so no order wastes steps (nor changes a bit of a
+    sample's numbers).
+    """
     N, n = x0.shape
+    if N and (rejected is None or not np.any(rejected)):  # every row: no copies of the samples
+        t_end, x_end, status = engine.run_to_event(x0, u, p, dt, n_steps, event)
+        return Outcome(t_end=t_end, x_end=x_end, status=np.asarray(status, dtype=np.int8))
     status = np.full(N, REJECTED, dtype=np.int8)
     t_end = np.full(N, np.nan)
     x_end = np.full((N, n), np.nan)
-    rows = np.arange(N) if rejected is None else np.flatnonzero(~np.asarray(rejected, dtype=bool))
+    rows = np.flatnonzero(
+        np.ones(N, dtype=bool) if rejected is None else ~np.asarray(rejected, dtype=bool)
+    )
     if rows.size:
-        # alike samples side by side: a block of the kernel runs until its last sample ends,
-        # so blocks of similar end times waste fewer steps (each sample's numbers are its own:
-        # the order changes no bit of them)
-        keys = np.hstack([u[rows], p[rows]]).T[::-1]
-        if keys.shape[0]:  # a model with neither inputs nor parameters has nothing to sort by
-            rows = rows[np.lexsort(keys)]
         t_end[rows], x_end[rows], status[rows] = engine.run_to_event(
             x0[rows], u[rows], p[rows], dt, n_steps, event
         )

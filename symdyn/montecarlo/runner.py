@@ -283,11 +283,12 @@ def _settle(
         chunk, backend = resumed_settings(out, fingerprint, spec, n, chunk, backend)
     else:
         chunk = min(chunk or DEFAULT_CHUNK, n)
-    if workers:
-        check_chunk_memory(model, spec, chunk, workers)
     # One kernel thread per process: OpenMP's barriers cost more than they give on the short
     # segments of event detection (and on busy cores); parallelism comes from processes.
-    return chunk, select_engine(model, backend, n_threads=1, params=params)
+    engine = select_engine(model, backend, n_threads=1, params=params)
+    if workers:  # the engine first: what a chunk holds depends on where the event is located
+        check_chunk_memory(model, spec, chunk, workers, in_kernel=engine.events_in_kernel)
+    return chunk, engine
 
 
 def _finished(out: Path, manifest: dict[str, Any]) -> set[int]:

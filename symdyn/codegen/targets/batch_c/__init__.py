@@ -175,6 +175,7 @@ def build(
     values = model.bind(params).values  # bound by render_files: not checked again
     rhs = rhs_code(model)
     guards = guard_code(model)
+    events = event_code(model)
     reads, term_reads = rhs_reads(rhs)
     arrays_read = {array for _, array, _ in reads}
     unused = [name for name in ("u", "p", "q") if name not in arrays_read]
@@ -190,7 +191,8 @@ def build(
         "block": BLOCK,
         "rhs": rhs,
         "guards": guards,
-        "events": event_code(model),
+        "events": events,
+        "events_read_u": any(array == "u" for ev in events for _, array, _ in ev.reads),
         "guard_unused": [a for a in ("x", "u", "p") if a not in {r[1] for r in guards.reads}],
         "reads": reads,
         "term_reads": term_reads,
