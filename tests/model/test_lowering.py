@@ -117,8 +117,16 @@ def _assert_agree(actual: np.ndarray, reference: np.ndarray, exact: bool, what: 
             f"{what}: {different.size} of {POINTS} points differ, first row {different[:1]}"
         )
     else:
-        scale = np.abs(reference).max(axis=0)
-        np.testing.assert_allclose(actual, reference, rtol=0.0, atol=SIMD_RTOL * (1.0 + scale))
+        # per component: SIMD_RTOL of that component's largest magnitude (plus 1, for
+        # components near zero); compared by hand, because np.testing.assert_allclose formats
+        # its atol with ':g' and so refuses an array of tolerances (a TypeError on NumPy 2.4)
+        tolerance = SIMD_RTOL * (1.0 + np.abs(reference).max(axis=0))
+        error = np.abs(actual - reference)
+        worst = np.unravel_index(np.argmax(error / tolerance), error.shape)
+        assert (error <= tolerance).all(), (
+            f"{what}: largest error {error[worst]:.3g} at point {worst[0]}, component "
+            f"{worst[1]}, over its tolerance {tolerance[worst[1]]:.3g}"
+        )
 
 
 # ---------------------------------------------------------------------------- bit for bit
