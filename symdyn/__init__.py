@@ -112,6 +112,7 @@ if TYPE_CHECKING:
     from .physics.eom import EquationsOfMotion as EquationsOfMotion
     from .physics.eom import point_mass as point_mass
     from .physics.eom import rigid_body_6dof as rigid_body_6dof
+    from .physics.planar import rigid_body_3dof as rigid_body_3dof
     from .physics.rigid_body import RigidBody as RigidBody
     from .physics.rigid_body import inertia_tensor as inertia_tensor
     from .physics.rigid_body import transport_theorem as transport_theorem
@@ -183,6 +184,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "Thruster", "Wrench", "rotor_orientation", "total_wrench",
     ),
     ".physics.eom": ("EquationsOfMotion", "point_mass", "rigid_body_6dof"),
+    ".physics.planar": ("rigid_body_3dof",),
     ".physics.rigid_body": ("RigidBody", "inertia_tensor", "transport_theorem"),
     ".physics.rotations": ("R1", "R2", "R3", "dcm_321", "euler_rate_matrix"),
     ".physics.steering": (
@@ -259,7 +261,8 @@ __all__ = [
     "NonFiniteError", "numpy_rhs", "NumpyRHS",
     "OpenLoop", "OperatingPoint", "Parameter", "ParameterError", "parametric_rhs",
     "ParametricRHS", "parse_expression", "planar_velocity", "point_mass", "R1", "R2", "R3",
-    "rigid_body_6dof", "RigidBody", "Rotor", "rotor_orientation", "Sampled", "Saturated",
+    "rigid_body_3dof", "rigid_body_6dof", "RigidBody", "Rotor", "rotor_orientation", "Sampled",
+    "Saturated",
     "SaturationWarning", "ShapeError", "simulate", "Singularity", "SingularityError", "State",
     "steering_to_curvature", "steering_to_turn_rate", "stiffness_hint", "superposition_gap",
     "SymbolicBudgetExceeded", "SymbolicMatrixError", "SymdynError", "TableauError", "Thruster",

@@ -1,4 +1,4 @@
-"""The ``symdyn`` command line: models, show, linearize, discretize, envelope, simulate,
+"""The ``symdyn`` command line: models, show, linearize, trim, discretize, envelope, simulate,
 compare, generate, pipeline, cache and montecarlo.
 
 Each command lives in its own module and only parses arguments and prints; the rendering is
@@ -33,6 +33,10 @@ COMMANDS: dict[str, LazyCommand] = {
     "linearize": LazyCommand(
         ".linearize_cmd", "linearize_command",
         "Linearise MODEL at an operating point (--at NAME and/or --x0, --u values).",
+    ),
+    "trim": LazyCommand(
+        ".trim_cmd", "trim_command",
+        "Trim MODEL: the inputs (and --free states) with f = 0, in closed form where possible.",
     ),
     "discretize": LazyCommand(
         ".discretize_cmd", "discretize_command",

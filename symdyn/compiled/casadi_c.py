@@ -75,11 +75,11 @@ class _Buffered:
         # The buffer keeps raw pointers into these arrays: they live as long as self does
         # and are only ever written in place.
         for i, array in enumerate(self.inputs):
-            self.buffer.set_arg(i, memoryview(array))
+            self.buffer.set_arg(i, array.data)  # a memoryview of the array
         for j, array in enumerate(self.outputs):
-            self.buffer.set_res(j, memoryview(array))
+            self.buffer.set_res(j, array.data)
 
-    def __call__(self, t: float, *args: np.ndarray) -> list[np.ndarray]:
+    def __call__(self, t: float, *args: np.ndarray | float) -> list[np.ndarray]:
         """Evaluate at ``(t, *args)`` (checked by the caller); returns :attr:`outputs`.
 
         The outputs are overwritten by the next call: copy what is kept. The return code

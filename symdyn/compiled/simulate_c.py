@@ -364,7 +364,8 @@ def simulate_c(run: BackendRun) -> Trajectory:
     stepper = get_stepper(method)
     law, lower, upper = run.law, None, None
     if isinstance(law, Saturated):
-        law, lower, upper = law.law, law.lower, law.upper
+        lower, upper = law.lower, law.upper
+        law = law.law
     inputs = _inputs(run, method, law)
     hint = _check_start(run, stepper, run.law)
     event = _event(run, law, inputs)
@@ -377,7 +378,8 @@ def simulate_c(run: BackendRun) -> Trajectory:
                             growth=growth, **inputs)  # fmt: skip
     if result.status not in ("ok", "event"):
         raise _stop_error(run, stepper, result, hint)
-    grid, X, notes = np.arange(result.steps_done + 1) * run.dt, result.x, ()
+    grid, X = np.arange(result.steps_done + 1) * run.dt, result.x
+    notes: tuple[str, ...] = ()
     if event is not None and result.status == "event":
         grid[-1], X[-1] = _located(run, event[0], X, result.steps_done)
         notes = (f"event {run.event!r} at t = {grid[-1]:.9g} (terminal; the last point)",)

@@ -22,7 +22,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import sympy as sp
@@ -40,6 +40,9 @@ from .library_cache import cached_library, default_cache
 #: ``default_cache`` lives in :mod:`.library_cache` (``symdyn cache`` reads it without loading
 #: this module); it stays importable from here.
 __all__ = ["CSimResult", "CSimulator", "default_cache", "simulator_for"]
+
+#: A feedback law ``u = u0 - K (x - x_ref)``: ``(u0, K, x_ref)``.
+_Feedback = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 #: The loop's return values (SYMDYN_SIM_* in the generated C).
 OK, DIVERGED, SINGULAR, EVENT, GROWN = 0, 1, 2, 3, 4
@@ -270,10 +273,11 @@ class CSimulator:
             table = np.ascontiguousarray(table.T)
         elif inputs["u0"] is None:  # no inputs: zero, one row for every step
             table = np.zeros(max(model.n_inputs, 1))
+        # without a table, kernel_inputs gave the feedback law: u0, K and x_ref are arrays
+        gains = cast(_Feedback, (inputs["u0"], inputs["K"], inputs["x_ref"]))
         return self.call(method, x, time_step(dt), n_steps, P[:, 0].copy(), table=table,
                          strides=(model.n_inputs if mode & TABLE else 0, 0),
-                         feedback=None if table is not None else
-                         (inputs["u0"], inputs["K"], inputs["x_ref"]),
+                         feedback=None if table is not None else gains,
                          bounds=(lower, upper), every=every)  # fmt: skip
 
     def call(

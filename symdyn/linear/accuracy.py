@@ -87,7 +87,9 @@ def _taylor_order(
     return None
 
 
-def _remainder_noise(nonlinear: np.ndarray, lin: Linearization, index, kind, eps) -> float:
+def _remainder_noise(
+    nonlinear: np.ndarray, lin: Linearization, index: int, kind: str, eps: float
+) -> float:
     """The rounding noise floor of ``max |f(x0 + eps d) - (f0 + eps A d)|``."""
     column = lin.A[:, index] if kind == "state" else lin.B[:, index]
     size = (np.max(np.abs(nonlinear), initial=0.0) + np.max(np.abs(lin.f0), initial=0.0)
@@ -223,6 +225,7 @@ def _direction(
         room_up, room_down = upper[index] - base, base - lower[index]
         sides = [s for s, room in ((1.0, room_up), (-1.0, room_down)) if room > 0]
         eps_max = min(eps_max, *(r for r in (room_up, room_down) if r > 0))
+    uncaptured: set[int]
     limit, where, uncaptured = (math.inf, None, set())
     if order is not None and sides:
         limit, where, uncaptured = envelope(sweep, threshold, sides, eps_max)

@@ -97,16 +97,19 @@ class Responses:
         from scipy.integrate import solve_ivp
 
         model, params, t0 = self.model, self.params, self.lin.t0
-        model.evaluate(x0, u, params, t=t0)  # the first call's warnings and errors, as before
+        # the first call's warnings and errors, as before
+        model.evaluate(x0, u, params, t=t0)
         fast = self.rhs
 
         def rhs(t: float, x: np.ndarray) -> np.ndarray:
             try:
                 out = fast(t0, x, u)
             except SingularityError:
-                return model.evaluate(x, u, params, t=t0)  # its check decides, and words it
+                # its check decides, and words it
+                return model.evaluate(x, u, params, t=t0)
             if not np.isfinite(out).all():
-                return model.evaluate(x, u, params, t=t0)  # raises NonFiniteError
+                # raises NonFiniteError
+                return model.evaluate(x, u, params, t=t0)
             return out
 
         return solve_ivp(rhs, (0.0, self.horizon), x0, method="DOP853", t_eval=self.times,

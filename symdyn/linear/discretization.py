@@ -4,7 +4,8 @@
 :func:`~symdyn.linear.discretize.discretize_symbolic` and
 :func:`~symdyn.linear.discretize.discretize_linearization` return (the maths lives in
 :mod:`symdyn.linear.discretize`, which re-exports this class); it renders itself as text,
-LaTeX, JSON and CSV (``to_text``, ``to_latex``, ``to_dict``, ``to_csv``).
+LaTeX, JSON and CSV (``to_text``, ``to_latex``, ``to_dict``, ``to_csv``), and as HTML in
+Jupyter with a short ``repr`` (:mod:`symdyn.linear.display`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from ..tables import (
     scalar_json,
     vector_json,
 )
+from .display import discretization_html, discretization_repr
 from .linearize import Linearization
 
 __all__ = ["Discretization", "read_only"]
@@ -40,7 +42,7 @@ def read_only(array: np.ndarray) -> np.ndarray:
     return array
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Discretization:
     """A discretised LTI state equation ``x_{k+1} = Ad x_k + Bd u_k``.
 
@@ -168,6 +170,16 @@ class Discretization:
         return read_only(np.array(exact.evalf(30), dtype=float))
 
     # ------------------------------------------------------------------ rendering
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """The state names: those of :attr:`linearization`, else ``x1, ..., xn``."""
+        return self._names()[0]
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        """The input names: those of :attr:`linearization`, else ``u1, ..., um``."""
+        return self._names()[1]
+
     def _names(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
         if self.linearization is not None:
             return self.linearization.state_names, self.linearization.input_names
@@ -202,7 +214,8 @@ class Discretization:
         title += "x_{k+1} = Ad x_k + Bd u_k" + (" + offset" if self.offset is not None else "")
         lines = [title + " (deviations from x0, u0)\n"]
         labels = {"Bd1": "Bd1 (foh: xi = x - Bd1 u)"}
-        lines += [matrix_text(labels.get(name, name), *table) for name, *table in self._tables()]
+        lines += [matrix_text(labels.get(name, name), m, rows, cols)
+                  for name, m, rows, cols in self._tables()]  # fmt: skip
         return "".join(lines).removesuffix("\n")
 
     def to_dict(self) -> dict[str, Any]:
@@ -238,3 +251,9 @@ class Discretization:
 
     def __str__(self) -> str:
         return self.to_text()
+
+    def __repr__(self) -> str:
+        return discretization_repr(self)  # method, dt, shapes and names (symdyn.linear.display)
+
+    def _repr_html_(self) -> str:
+        return discretization_html(self)  # Jupyter's rich display

@@ -76,7 +76,8 @@ def expm_triangular(U: sp.Matrix, t: sp.Expr) -> sp.Matrix | None:
 
 def _diagonal_blocks(M: sp.Matrix) -> list[tuple[int, ...]]:
     """The diagonal blocks of a block upper triangular ``M`` whose blocks have size <= 2."""
-    blocks, i = [], 0
+    blocks: list[tuple[int, ...]] = []
+    i = 0
     while i < M.rows:
         if i + 1 < M.rows and M[i + 1, i].is_zero is not True:
             blocks.append((i, i + 1))

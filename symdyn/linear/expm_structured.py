@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -277,7 +278,7 @@ class _Powers:
             self._log2_abs_norms[p] = value
         return self._log2_abs_norms[p]
 
-    def _row_times_powers(self, p: int, power) -> np.ndarray:
+    def _row_times_powers(self, p: int, power: Callable[[int], np.ndarray]) -> np.ndarray:
         """``1^T`` times ``power(k)`` for the binary digits ``k`` of ``p``."""
         row, k = np.ones(self.T.shape[0]), 0
         while p >> k:
@@ -412,10 +413,10 @@ class _ExactBlocks:
             t12 = scale * self.T[k, k + 1]
             dd = _divided_difference(scale * self.diagonal[k], scale * self.diagonal[k + 1])
             X[k, k + 1] = np.where(t12 == 0, 0.0, t12 * dd)
-        for k in self.twos:
-            block = _expm_2x2(scale * self.T[k : k + 2, k : k + 2])
+        for j in self.twos:
+            block = _expm_2x2(scale * self.T[j : j + 2, j : j + 2])
             if block is not None:
-                X[k : k + 2, k : k + 2] = block
+                X[j : j + 2, j : j + 2] = block
 
 
 def _divided_difference(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:

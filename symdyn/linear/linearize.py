@@ -48,6 +48,7 @@ from ..tables import (
     matrix_text,
     vector_json,
 )
+from .display import linearization_html
 
 __all__ = ["Linearization", "NonEquilibriumWarning", "linearize", "linearize_symbolic"]
 
@@ -186,6 +187,9 @@ class Linearization:
 
     def __str__(self) -> str:
         return self.to_text()
+
+    def _repr_html_(self) -> str:
+        return linearization_html(self)  # Jupyter's rich display (symdyn.linear.display)
 
     def reduce(self, states: Sequence[str]) -> Linearization:
         """The sub-model of some states, valid when they do not depend on the others.

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numbers
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, TypeAlias, cast
 
 import numpy as np
 import sympy as sp
@@ -47,7 +47,7 @@ _NUMERIC_ALTERNATIVE = "a numeric simulation (scipy.integrate.solve_ivp)"
 _NON_FINITE = (sp.nan, sp.zoo, sp.oo, -sp.oo)
 
 #: An input signal ``u(t)``: one expression (one input) or one expression per input.
-InputSignal = sp.Expr | float | Sequence[sp.Expr | float] | sp.MatrixBase
+InputSignal: TypeAlias = sp.Expr | float | Sequence[sp.Expr | float] | sp.MatrixBase
 
 
 def lti_response(
@@ -434,7 +434,8 @@ def _is_non_finite_number(value: Any) -> bool:
     if isinstance(value, sp.Basic):
         return value.has(*_NON_FINITE)
     try:
-        return isinstance(value, numbers.Number) and not np.isfinite(complex(value))
+        # numbers.Number declares no __complex__; complex() refuses what has none (TypeError).
+        return isinstance(value, numbers.Number) and not np.isfinite(complex(cast(Any, value)))
     except (TypeError, ValueError):
         return False
 
@@ -449,7 +450,9 @@ def _combine(inputs: Sequence[Any], weights: Sequence[float]) -> Any:
     if all(functions):
 
         def combined(time_: float) -> np.ndarray:
-            return sum(w * np.asarray(u(time_), dtype=float) for w, u in zip(weights, inputs))
+            # an array, not sum()'s start 0: superposition_gap passes at least one input
+            terms = (w * np.asarray(u(time_), dtype=float) for w, u in zip(weights, inputs))
+            return cast(np.ndarray, sum(terms))
 
         return combined
     if any(functions):

@@ -1,7 +1,8 @@
 """Trim: inputs (and optionally some states) that make the state derivatives vanish.
 
 ``trim(model, x={...}, free_states=[...])`` solves ``f(x, u) = 0`` for the inputs and the
-named free states, the other states held at given values (0 by default). Where the equations
+named free states, the other states held at given values (0 by default, and said so in the
+result's notes, as a start of 0 for an unknown nobody gave a value). Where the equations
 are linear in the unknowns, sympy solves them exactly and symbolically in the parameters (the
 quadrotor's hover gives ``T_i = m g / 4``); otherwise scipy's bounded least squares does. The
 choice is made by that structure alone, never by how long sympy takes, so a trim is the same
@@ -18,7 +19,6 @@ not converge each raise :class:`~symdyn.errors.TrimError` with the reason.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -30,63 +30,20 @@ from .._budget import check_budget
 from ..checks import point_text
 from ..errors import ModelError, TrimError, UnknownMethodError
 from ..model.lowering import numeric_function
-from ..model.model import TIME, Model, OperatingPoint
+from ..model.model import TIME, Model
 from ..model.operating_point import PointValues, resolve_point
 from ..model.params import BoundParams
 from ..model.point_guards import check_finite, check_singularities_exact
 from ..suggest import with_hint
+from .trim_result import Trim, default_start_note
+
+#: Lower or upper limits of the unknowns (inputs' bounds; -inf, inf for the rest).
+_Limits = Mapping[sp.Symbol, float]
 
 __all__ = ["Trim", "trim"]
 
 #: A trim is accepted when ``max |f| <= RESIDUAL_TOLERANCE * (1 + max |x|, |u|)``.
 RESIDUAL_TOLERANCE = 1e-9
-
-
-@dataclass(frozen=True, eq=False)
-class Trim:
-    """A trimmed operating point.
-
-    Attributes
-    ----------
-    model : str
-    x, u : dict of str to float
-        Every state and input at the trim, at the parameter values used.
-    params : dict of str to float
-    method : {"symbolic", "numeric"}
-    residual : float
-        ``max |f|`` over the rows that were required to vanish, evaluated independently of
-        the solver.
-    expressions : dict of str to sympy expression, or None
-        The solved unknowns in closed form (symbolic in the parameters), when sympy found them.
-    at_lower_bound : tuple of str
-        Unknowns the equations left free, set to their lower bound (or 0 if unbounded).
-    """
-
-    model: str
-    x: Mapping[str, float]
-    u: Mapping[str, float]
-    params: Mapping[str, float]
-    method: Literal["symbolic", "numeric"]
-    residual: float
-    expressions: Mapping[str, sp.Expr] | None = None
-    at_lower_bound: tuple[str, ...] = ()
-
-    @property
-    def x0(self) -> np.ndarray:
-        """The trimmed states as an array, in the model's order."""
-        return np.array(list(self.x.values()))
-
-    @property
-    def u0(self) -> np.ndarray:
-        """The trimmed inputs as an array, in the model's order."""
-        return np.array(list(self.u.values()))
-
-    def operating_point(self, name: str = "trim", description: str = "") -> OperatingPoint:
-        """The trim as an :class:`OperatingPoint`, in closed form where it was solved so."""
-        exprs = dict(self.expressions or {})
-        x = {n: exprs.get(n, v) for n, v in self.x.items()}
-        u = {n: exprs.get(n, v) for n, v in self.u.items()}
-        return OperatingPoint(name, x, u, description)
 
 
 def _unknowns(
@@ -108,10 +65,12 @@ def _unknowns(
     return unknowns
 
 
-def _bounds(model: Model, unknowns: list[sp.Symbol], params: BoundParams):
+def _bounds(
+    model: Model, unknowns: list[sp.Symbol], params: BoundParams
+) -> tuple[dict[sp.Symbol, float], dict[sp.Symbol, float]]:
     lower, upper = model.input_bounds(params)
-    lo = {s: -np.inf for s in unknowns}
-    hi = {s: np.inf for s in unknowns}
+    lo: dict[sp.Symbol, float] = {s: -np.inf for s in unknowns}
+    hi: dict[sp.Symbol, float] = {s: np.inf for s in unknowns}
     for sym, a, b in zip(model.u, lower, upper):
         if sym in lo:
             lo[sym], hi[sym] = float(a), float(b)
@@ -170,8 +129,11 @@ def trim(
     at : str, optional
         Operating point whose values fix the states (and start the numeric search).
     x, u : mapping of name to value, optional
-        Values of the fixed states (and initial guesses of the unknowns); states and inputs
-        not given are 0.
+        Values of the fixed states, and the start of the unknowns (the numeric search's
+        initial guess; among several closed-form solutions, the one closest to it is taken).
+        States and inputs that neither ``at`` nor ``x``/``u`` give are 0: a fixed state is held
+        there, an unknown starts there, and the result says so (``Trim.start_defaulted`` and a
+        note in ``Trim.notes``). ``Trim.start`` records the start of every unknown.
     free_states : sequence of str
         States solved for as well (e.g. the pitch angle of a quadrotor in forward flight).
     free_inputs : sequence of str, optional
@@ -221,6 +183,7 @@ def trim(
     psubs = {sp.Symbol(k): sp.Float(v) for k, v in values.items()}
     x_fixed, u_fixed = resolve_point(model, at, x, u, default=0, exact=True)
     unknowns = _unknowns(model, free_states, free_inputs)
+    given = _given_names(model, at, x, u)
     row_names = list(model.state_names if rows is None else rows)
     bad_rows = [r for r in row_names if r not in model.state_names]
     if bad_rows:
@@ -231,6 +194,7 @@ def trim(
 
     solved: dict[sp.Symbol, sp.Expr] | None = None
     free: list[sp.Symbol] = []
+    solutions: list[dict[sp.Symbol, sp.Expr]] = []
     linear = _is_linear(eqs, unknowns)
     if method == "symbolic" or (method == "auto" and linear):
         solutions = _budget.run_within_budget(
@@ -267,11 +231,31 @@ def trim(
     scale = 1.0 + max(map(abs, point.values()), default=0.0)
     if residual > RESIDUAL_TOLERANCE * scale:
         raise TrimError(f"trim of {model.name!r} left a residual max|f| = {residual:.3g}")
+    defaulted = tuple(str(s) for s in unknowns if str(s) not in given)
+    unique = used == "symbolic" and len(solutions) == 1
     return Trim(
         model.name, xt, ut, values, used, residual,
         {str(s): v for s, v in solved.items()} if solved is not None else None,
         tuple(str(s) for s in free),
+        start={str(s): guess[s] for s in unknowns},
+        start_defaulted=defaulted,
+        notes=(default_start_note(defaulted, unique),) if defaulted else (),
+        units={**{v.name: v.unit for v in model.states}, **{v.name: v.unit for v in model.inputs}},
     )  # fmt: skip
+
+
+def _given_names(
+    model: Model, at: str | None, x: PointValues | None, u: PointValues | None
+) -> set[str]:
+    """The states and inputs whose value ``at`` or ``x``/``u`` gives (a sequence gives all)."""
+    names: set[str] = set()
+    if at is not None:
+        op = model.operating_point(at)
+        names |= {*op.x, *op.u}
+    for values, pool in ((x, model.state_names), (u, model.input_names)):
+        if values is not None:
+            names |= set(values) if isinstance(values, Mapping) else set(pool)
+    return names
 
 
 def _equations(
@@ -302,7 +286,8 @@ def _equations(
         raise TrimError(
             f"no trim of {model.name!r}: {', '.join(stuck)} does not depend on the unknowns "
             f"({', '.join(map(str, unknowns))}) and is not zero; leave such states out with "
-            "rows=[...] (e.g. positions in steady flight) or free more states"
+            "rows=[...] (symdyn trim: --row NAME for each row to keep; e.g. leave out positions in "
+            "steady flight) or free more states"
         )
     return [e for e in eqs if e.free_symbols & set(unknowns)]
 
@@ -337,13 +322,15 @@ def _closest_feasible(
     return filled, free
 
 
-def _within(numbers: Mapping[sp.Symbol, float], lo, hi) -> bool:
+def _within(numbers: Mapping[sp.Symbol, float], lo: _Limits, hi: _Limits) -> bool:
     tol = 1e-12
     return all(lo[s] - tol * (1 + abs(v)) <= v <= hi[s] + tol * (1 + abs(v))
                for s, v in numbers.items())  # fmt: skip
 
 
-def _bounds_message(model: Model, numbers, lo, hi) -> str:
+def _bounds_message(
+    model: Model, numbers: Mapping[sp.Symbol, float], lo: _Limits, hi: _Limits
+) -> str:
     bad = [
         f"{s} = {v:.6g} {'<' if v < lo[s] else '>'} {lo[s] if v < lo[s] else hi[s]:g}"
         for s, v in numbers.items()
@@ -355,7 +342,15 @@ def _bounds_message(model: Model, numbers, lo, hi) -> str:
     )
 
 
-def _solve_numeric(model, eqs, unknowns, psubs, guess, lo, hi) -> dict[sp.Symbol, float]:
+def _solve_numeric(
+    model: Model,
+    eqs: list[sp.Expr],
+    unknowns: list[sp.Symbol],
+    psubs: Mapping[Any, Any],
+    guess: Mapping[sp.Symbol, float],
+    lo: _Limits,
+    hi: _Limits,
+) -> dict[sp.Symbol, float]:
     residual = numeric_function(unknowns, [e.xreplace(psubs) for e in eqs])
     x0 = np.array([guess[s] for s in unknowns])
     lower = np.array([lo[s] for s in unknowns])
@@ -367,7 +362,7 @@ def _solve_numeric(model, eqs, unknowns, psubs, guess, lo, hi) -> dict[sp.Symbol
     def fun(z: np.ndarray) -> np.ndarray:
         return np.asarray(residual(*z), dtype=float)
 
-    def solve(lb: np.ndarray, ub: np.ndarray, start: np.ndarray):
+    def solve(lb: np.ndarray, ub: np.ndarray, start: np.ndarray) -> Any:  # scipy's OptimizeResult
         return least_squares(fun, start, bounds=(lb, ub), xtol=1e-15, ftol=1e-15, gtol=1e-15)
 
     result = solve(lower, upper, x0)

@@ -91,7 +91,7 @@ def _declared(model: Model) -> _Declared:
     return found
 
 
-def bound_values(model: Model, p: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+def bound_values(model: Model, p: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The numeric lower and upper bounds, shape (m,) each, at the parameter vector ``p``.
 
     ``-inf`` / ``inf`` where an input is unbounded; ``p`` in the model's parameter order (e.g.
@@ -125,7 +125,9 @@ def bound_values(model: Model, p: Sequence[float]) -> tuple[np.ndarray, np.ndarr
     return lower, upper
 
 
-def outside_bounds(model: Model, u: Sequence[float], p: Sequence[float]) -> list[Violation]:
+def outside_bounds(
+    model: Model, u: Sequence[float] | np.ndarray, p: Sequence[float] | np.ndarray
+) -> list[Violation]:
     """The inputs of ``u`` outside their bounds at ``p``, each as a :data:`Violation`."""
     if _declared(model).block is None:
         return []
@@ -157,7 +159,11 @@ def _is_number(text: str) -> bool:
 
 
 def warn_outside_bounds(
-    model: Model, u: Sequence[float], p: Sequence[float], where: str, stacklevel: int = 1
+    model: Model,
+    u: Sequence[float] | np.ndarray,
+    p: Sequence[float] | np.ndarray,
+    where: str,
+    stacklevel: int = 1,
 ) -> None:
     """Rule 1: an :class:`InputBoundsWarning` if ``u`` leaves the bounds at ``p``.
 

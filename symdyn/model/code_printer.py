@@ -248,7 +248,7 @@ def compile_block(
     lines.append(f"    return [{returned}]")
     source = "\n".join(lines) + "\n"
     filename = f"<symdyn lowered {next(_SOURCES)}>"
-    namespace = dict(_NAMESPACE)
+    namespace: dict[str, Any] = dict(_NAMESPACE)
     exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - our own printed code
     linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
     fn = namespace[_identifier(block.name)]
@@ -263,7 +263,7 @@ def _term_values(
     source = "def terms():\n    return [" + ", ".join(
         _print(printer, e, block.name) for _, e in terms
     ) + "]\n"  # fmt: skip
-    namespace = dict(_NAMESPACE)
+    namespace: dict[str, Any] = dict(_NAMESPACE)
     exec(compile(source, "<symdyn parameter terms>", "exec"), namespace)  # noqa: S102
     try:
         return [float(v) for v in namespace["terms"]()]

@@ -35,12 +35,13 @@ from .declaration_checks import (
     check_expression,
     check_expressions,
 )
+from .display import model_html, model_latex
 from .events import Event
 from .expressions import parse_expression
 from .lowering import lower
 from .operating_point import OperatingPoint
 from .params import BoundParams, _real_number, bind
-from .path_guards import check_point_singularities
+from .path_guards import PointLike, check_point_singularities
 from .point_guards import check_finite, model_point_text, rate_labels
 from .variables import Input, Parameter, State
 from .vectors import VectorLike, as_vector
@@ -248,7 +249,7 @@ class Model:
     @property
     def latex_names(self) -> dict[sp.Symbol, str]:
         """Symbol -> LaTeX name, for ``sympy.latex(..., symbol_names=...)``."""
-        decls = (*self.states, *self.inputs, *self.params)
+        decls: tuple[State | Input | Parameter, ...] = (*self.states, *self.inputs, *self.params)
         return {d.symbol: d.latex for d in decls if d.latex}
 
     def parse(self, text: str) -> sp.Expr:
@@ -324,9 +325,7 @@ class Model:
         Raises
         ------
         ParameterError
-            For an unknown name, a non-numeric or non-finite value, a non-positive value of a
-            positive parameter, or a violated model constraint (e.g. an inertia tensor that
-            is not positive definite).
+            For bad values, as :meth:`bind`.
         """
         return dict(self.bind(overrides).values)
 
@@ -429,7 +428,7 @@ class Model:
         """
         return as_vector(self, value, kind)
 
-    def check_singularities(self, x: np.ndarray, u: np.ndarray, p: Sequence[float]) -> None:
+    def check_singularities(self, x: PointLike, u: PointLike, p: PointLike) -> None:
         """Raise the declared error if ``(x, u, p)`` lies at a declared singularity
         (:func:`symdyn.model.path_guards.check_point_singularities`)."""
         check_point_singularities(self, x, u, p)
@@ -438,7 +437,7 @@ class Model:
         self,
         x: VectorLike,
         u: VectorLike | None = None,
-        params: Mapping[str, Any] | None = None,
+        params: Mapping[str, Any] | BoundParams | None = None,
         t: float = 0.0,
     ) -> np.ndarray:
         """Numeric ``f(t, x, u, p)``.
@@ -491,6 +490,8 @@ class Model:
         return out
 
     # ------------------------------------------------------------------ printing
+    _repr_html_, _repr_latex_ = model_html, model_latex  # Jupyter's (symdyn.model.display)
+
     def __repr__(self) -> str:
         return (
             f"Model({self.name!r}: {self.n_states} states {list(self.state_names)}, "

@@ -47,8 +47,9 @@ class OperatingPoint:
     """
 
     name: str
-    x: Mapping[str, sp.Expr | float]
-    u: Mapping[str, sp.Expr | float]
+    # Given as numbers or expressions; stored sympified (read-only), so always sympy values.
+    x: Mapping[str, sp.Expr]
+    u: Mapping[str, sp.Expr]
     description: str = ""
 
     def __post_init__(self) -> None:

@@ -90,15 +90,15 @@ def _validate(model: Model, overrides: Mapping[str, Any] | None) -> dict[str, fl
                 f"parameter {p.name!r} ({p.description or p.unit}) must be positive, "
                 f"got {values[p.name]!r}"
             )
-    key = tuple(values.values())
+    point = tuple(values.values())
     passed = _PASSED.setdefault(model, set())
-    if key not in passed:
+    if point not in passed:
         by_symbol = {sp.Symbol(k): v for k, v in values.items()}
         for c in model.constraints:
             c.check(by_symbol)
         if len(passed) >= _CACHE_SIZE:
             passed.clear()
-        passed.add(key)
+        passed.add(point)
     return values
 
 

@@ -25,11 +25,17 @@ from .lowering import lower
 if TYPE_CHECKING:  # the model imports the lowering: an annotation only here
     from .model import Model
 
-__all__ = ["check_path_singularities", "check_point_singularities", "first_singular"]
+__all__ = ["PointLike", "check_path_singularities", "check_point_singularities", "first_singular"]
+
+#: One point's states, inputs or parameter values, in declaration order.
+PointLike = Sequence[float] | np.ndarray
 
 
 def check_point_singularities(
-    model: Model, x: Sequence[float], u: Sequence[float], p: Sequence[float]
+    model: Model,
+    x: PointLike,
+    u: PointLike,
+    p: PointLike,
 ) -> None:
     """Raise the declared error if ``(x, u, p)`` lies at one of the model's singularities.
 
@@ -48,7 +54,9 @@ def check_point_singularities(
             sing.check(dict(zip((*model.x, *model.u, *model.p), point)))
 
 
-def first_singular(model: Model, X: np.ndarray, U: np.ndarray, p: Sequence[float]) -> int | None:
+def first_singular(
+    model: Model, X: np.ndarray, U: np.ndarray, p: Sequence[float] | np.ndarray
+) -> int | None:
     """The first row of ``X`` (K, n), with inputs ``U`` (K, m), at a declared singularity.
 
     ``p`` (np,) are the parameters in the model's order. None when no row is, or the model
@@ -73,7 +81,7 @@ def check_path_singularities(
     t: np.ndarray,
     X: np.ndarray,
     U: np.ndarray,
-    p: Sequence[float],
+    p: Sequence[float] | np.ndarray,
     where: str,
 ) -> None:
     """Raise the declared error at the first grid point of a path at a singularity.

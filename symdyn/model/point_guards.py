@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import sympy as sp
 
 from ..checks import finite_entries, point_text
@@ -56,7 +57,9 @@ def jacobian_labels(model: Model) -> tuple[list[str], list[str]]:
     return a, b
 
 
-def model_point_text(model: Model, x: Sequence[Any], u: Sequence[Any], t: Any) -> str:
+def model_point_text(
+    model: Model, x: Sequence[Any] | np.ndarray, u: Sequence[Any] | np.ndarray, t: Any
+) -> str:
     """``"x = 0, v = 1 (u = 2, t = 0)"``: a point of the model, for messages."""
     inputs = point_text(model.input_names, u) if model.inputs else "no inputs"
     return f"{point_text(model.state_names, x)} ({inputs}, {point_text(['t'], [t])})"

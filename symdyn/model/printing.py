@@ -10,17 +10,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import sympy as sp
 
-from .model import Model
 from .variables import Input, Parameter, State
 
-__all__ = ["model_to_dict", "model_to_latex", "model_to_text"]
+if TYPE_CHECKING:  # the model shows itself with these (symdyn.model.display): annotations only
+    from .model import Model
+
+__all__ = ["EVENT_CROSSINGS", "equations_latex", "model_to_dict", "model_to_latex", "model_to_text"]
 
 _INDENT = "  "
 _WIDTH = 96
+
+#: How an event's function crosses zero, by its ``direction``, as the printouts word it.
+EVENT_CROSSINGS: dict[int, str] = {-1: "falls through 0", 1: "rises through 0", 0: "crosses 0"}
 
 
 def _number(value: float) -> float | None:
@@ -160,9 +165,8 @@ def model_to_text(model: Model) -> str:
         f"{_INDENT}|{s.expr}| < {s.tolerance:g}: {s.description}" for s in model.singularities
     ]
     lines += _section("Singularities (evaluation raises)", singular)
-    direction = {-1: "falls through 0", 1: "rises through 0", 0: "crosses 0"}
     events = [
-        f"{_INDENT}{e.name}: {e.expr} {direction[e.direction]}"
+        f"{_INDENT}{e.name}: {e.expr} {EVENT_CROSSINGS[e.direction]}"
         f"{' (terminal)' if e.terminal else ''}{': ' + e.description if e.description else ''}"
         for e in model.events
     ]
@@ -182,6 +186,27 @@ def _dot(latex_name: str) -> str:
     return rf"\dot{{{latex_name}}}"
 
 
+def equations_latex(model: Model) -> list[str]:
+    r"""The LaTeX rows ``\dot{x} &= ...`` of a model's equations, one per state.
+
+    Parameters
+    ----------
+    model : Model
+        The model to write.
+
+    Returns
+    -------
+    list of str
+        ``sympy.latex`` of each ``f_i``, with the LaTeX names the model declares
+        (``model.latex_names``), aligned at ``&=``; :func:`model_to_latex` joins them.
+    """
+    names = model.latex_names
+    return [
+        f"{_dot(names.get(sym) or sp.latex(sym))} &= {sp.latex(expr, symbol_names=names)}"
+        for sym, expr in zip(model.x, model.f)
+    ]
+
+
 def model_to_latex(model: Model) -> str:
     r"""The equations of a model as a LaTeX ``align*`` block, ``\dot{x} &= ...`` per state.
 
@@ -196,11 +221,7 @@ def model_to_latex(model: Model) -> str:
         A ``%`` comment line with the model's name, then the ``align*`` environment; symbols
         use the LaTeX names the model declares (``model.latex_names``).
     """
-    names = model.latex_names
-    rows = [
-        f"{_dot(names.get(sym) or sp.latex(sym))} &= {sp.latex(expr, symbol_names=names)}"
-        for sym, expr in zip(model.x, model.f)
-    ]
+    rows = equations_latex(model)
     comment = f"% {model.name}: {model.description}" if model.description else f"% {model.name}"
     body = " \\\\\n".join(rows)
     return f"{comment}\n\\begin{{align*}}\n{body}\n\\end{{align*}}\n"

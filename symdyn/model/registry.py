@@ -213,7 +213,7 @@ def load_model(name_or_path: str | Path, **options: Any) -> Model:
     if not isinstance(model, Model):
         raise ModelError(f"build() in {path} returned {type(model).__name__}, not a Model")
     # one replace: each one builds the model again, and its checks cost a tenth of a second
-    found: dict[str, str] = {}
+    found: dict[str, Any] = {}  # replace() checks each field's type
     if model.source is None:
         found["source"] = str(path)
     if not model.description:

@@ -229,7 +229,11 @@ class KernelEngine(AbstractEngine):
             every=1 if path else None, n_threads=self.n_threads, views=True,
             allow_unstable=True,
         )  # fmt: skip
-        states = result.samples if path else result.final[None]
+        if path:
+            assert result.samples is not None  # every=1 records them
+            states = result.samples
+        else:
+            states = result.final[None]
         return Segment(states=states, diverged=result.diverged, singular=result.singular)
 
 

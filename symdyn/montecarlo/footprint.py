@@ -173,7 +173,7 @@ class Ellipse:
         # eigenvector's sign or the choice between equal eigenvalues would be arbitrary.
         angle = 0.5 * math.atan2(2.0 * cov[0, 1], cov[0, 0] - cov[1, 1])
         semi_axes = (radius * math.sqrt(major_var), radius * math.sqrt(minor_var))
-        return cls(center, cov, sigma, probability, radius, semi_axes, angle)
+        return cls(_readonly(center), cov, sigma, probability, radius, semi_axes, angle)
 
     @property
     def half_widths(self) -> tuple[float, float]:

@@ -191,7 +191,7 @@ def plot_histograms(
             # edges that rounding merges are merged: a column resolved by a few ulps gets
             # fewer bins than asked instead of numpy's "Too many bins for data range"
             edges = np.unique(np.linspace(values.min(), values.max(), bins + 1))
-            ax.hist(values, bins=edges, color="C0", alpha=0.8)
+            ax.hist(values, bins=edges.tolist(), color="C0", alpha=0.8)
             mean = values.mean()
             ax.axvline(mean, color="k", ls="--", lw=1)
             spread = f", std {values.std(ddof=1):.4g}" if values.size > 1 else ""

@@ -247,6 +247,11 @@ class Summary:
     def __str__(self) -> str:
         return self.to_text()
 
+    def _repr_html_(self) -> str:
+        from .display import summary_html
+
+        return summary_html(self)
+
 
 def _status_table(
     status: np.ndarray, status_names: Mapping[int, str]

@@ -230,6 +230,11 @@ def remove_campaign(out: Path) -> None:
 class CampaignData:
     """A campaign read back: one table in sample order, and its manifest.
 
+    A table by column, as a DataFrame is: ``data["h"]`` is a column (a :class:`KeyError`
+    listing the columns for an unknown name), ``data.keys()`` and ``for name in data`` give
+    the column names, ``len(data)`` the number of samples, and :meth:`to_dataframe` a pandas
+    DataFrame with the units in ``attrs``.
+
     Attributes
     ----------
     columns : dict of str to ndarray, shape (N,)
@@ -257,6 +262,60 @@ class CampaignData:
     def units(self) -> dict[str, str]:
         """Column -> unit, from the manifest."""
         return {c["name"]: c.get("unit", "") for c in self.manifest["columns"]}
+
+    def keys(self) -> list[str]:
+        """The column names, in the table's order (``for name in data`` gives them too)."""
+        return list(self.columns)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.columns)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.columns
+
+    def __len__(self) -> int:
+        """The number of samples (rows), as ``len`` of a DataFrame."""
+        return len(self.columns["index"]) if "index" in self.columns else 0
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """One column, shape (N,), e.g. ``data["h"]`` or ``data["x0.h"]``.
+
+        Raises
+        ------
+        KeyError
+            ``name`` is not a column; the message lists the columns.
+        """
+        if name not in self.columns:
+            raise KeyError(
+                f"campaign has no column {name!r}; columns are {', '.join(self.columns)}"
+            )
+        return self.columns[name]
+
+    def to_dataframe(self) -> Any:
+        """The table as a pandas DataFrame (``pip install 'symdyn[data]'``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per campaign column, in order (``index`` and ``status`` included, with
+            their dtypes), indexed by the sample number (named ``sample``); ``attrs``:
+            ``units`` (column -> unit), ``status_names`` (code -> name), ``model`` (its name)
+            and ``complete``.
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+        """
+        from ..simulation.trajectory_export import import_optional
+
+        pd = import_optional("pandas")
+        index = pd.Index(np.array(self.columns.get("index", ())), name="sample")
+        frame = pd.DataFrame({k: np.array(v) for k, v in self.columns.items()}, index=index)
+        frame.attrs = {"units": self.units, "status_names": self.status_names,
+                       "model": str((self.manifest.get("model") or {}).get("name", "")),
+                       "complete": self.complete}  # fmt: skip
+        return frame
 
 
 def load_campaign(out: Path | str, *, allow_partial: bool = False) -> CampaignData:

@@ -245,7 +245,8 @@ def _unsupported(expr: sp.Basic) -> str:
     return f"cannot translate {what} in {shown} to CasADi exactly; supported: {supported_names}"
 
 
-def to_casadi(expr: Any, symbols: Mapping[sp.Symbol, Any]) -> casadi.SX | casadi.MX:
+# Returns Any: SX or MX as the symbols are, and casadi's stubs take no union of the two.
+def to_casadi(expr: Any, symbols: Mapping[sp.Symbol, Any]) -> Any:
     """A sympy expression or matrix as the same CasADi expression, node by node.
 
     Parameters

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ShapeError
+from ..model.code_printer import Module
 from ..model.constraints import Singularity
 from ..model.lowering import Block, Lowered, lower
 from ..model.model import Model
@@ -66,7 +67,7 @@ class _Entries:
             values = lowered.point(block, "", (), params=params, outputs=fixed)
             constant[fixed] = values
 
-        def generate(module: str) -> Callable[..., Sequence[Any]]:
+        def generate(module: Module) -> Callable[..., Sequence[Any]]:
             return lowered.function(block, module, args, params=params, outputs=varying)
 
         return cls(
@@ -279,8 +280,8 @@ class NumpyRHS:
                 if abs(value) < tolerance:
                     self._raise(j, x, u, np.zeros(0, dtype=int), None)
             return
-        values = self._guard.batch(0.0, x, u, size)
-        hit = np.abs(values) < self._tolerances
+        batch = self._guard.batch(0.0, x, u, size)
+        hit = np.abs(batch) < self._tolerances
         if hit.any():
             j = int(np.argmax(hit.any(axis=0)))
             self._raise(j, x, u, np.flatnonzero(hit[:, j]), size)

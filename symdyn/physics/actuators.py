@@ -16,7 +16,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import sympy as sp
 
@@ -171,7 +171,8 @@ class Thruster(AbstractLoad):
 
     def wrench(self, kinematics: BodyKinematics) -> Wrench:
         force = sp.Symbol(self.name) * self.direction
-        return Wrench(force, self.position.cross(force), "body")
+        position = cast(sp.Matrix, self.position)  # a Matrix since __post_init__ (_vec3)
+        return Wrench(force, position.cross(force), "body")
 
     def constraints(self) -> tuple[Constraint, ...]:
         """``max_thrust > 0`` where it is an expression of parameters."""
@@ -255,7 +256,8 @@ class Rotor(AbstractLoad):
         thrust = sp.Symbol(self.name)
         force = -thrust * self.axis
         reaction = self.spin * self.torque_coefficient * thrust * self.axis
-        return Wrench(force, reaction + self.position.cross(force), "body")
+        position = cast(sp.Matrix, self.position)  # a Matrix since __post_init__ (_vec3)
+        return Wrench(force, reaction + position.cross(force), "body")
 
     def constraints(self) -> tuple[Constraint, ...]:
         """``max_thrust > 0`` where it is an expression of parameters (the torque

@@ -15,6 +15,8 @@ numbers they refuse the points where the conversion does not exist (``cos(delta)
 
 from __future__ import annotations
 
+from typing import TypeAlias
+
 import sympy as sp
 
 from ..errors import SingularityError
@@ -30,7 +32,7 @@ __all__ = [
     "curvature_to_turn_rate",
 ]
 
-Scalar = sp.Expr | float
+Scalar: TypeAlias = sp.Expr | float
 
 
 def _numeric_zero(value: Scalar, what: str) -> None:

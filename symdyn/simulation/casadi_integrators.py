@@ -54,7 +54,7 @@ def _options(method: str, tolerance: float) -> dict[str, Any]:
     return {"abstol": tolerance, "reltol": tolerance}
 
 
-def _closed_loop_f(model: Model, law: AbstractInput, params: BoundParams):
+def _closed_loop_f(model: Model, law: AbstractInput, params: BoundParams) -> sp.Matrix:
     u_exprs = symbolic_law(model, law, params)
     f = model.f_with_params(params)
     return f.xreplace(dict(zip(model.u, u_exprs)))

@@ -42,7 +42,7 @@ from ..model.model import TIME, Model
 from ..model.params import BoundParams
 from ..numeric.numpy import numpy_rhs
 from ..tables import aligned_rows
-from .inputs import Saturated, as_input, symbolic_law
+from .inputs import AbstractInput, Saturated, as_input, symbolic_law
 from .simulate import (
     CASADI_METHODS,
     HAND_WRITTEN_METHODS,
@@ -213,7 +213,9 @@ def _failure(exc: SymdynError) -> str:
     return type(exc).__name__
 
 
-def _reference(model, x_start, law, grid, params) -> np.ndarray:
+def _reference(
+    model: Model, x_start: np.ndarray, law: AbstractInput, grid: np.ndarray, params: BoundParams
+) -> np.ndarray:
     f = numpy_rhs(model, params)
 
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
@@ -230,7 +232,14 @@ def _reference(model, x_start, law, grid, params) -> np.ndarray:
     return np.stack(runs, axis=1) if x_start.ndim == 2 else runs[0]
 
 
-def _analytic(model, lin_point, x_start, law, grid, params) -> tuple[str, np.ndarray] | None:
+def _analytic(
+    model: Model,
+    lin_point: str | None,
+    x_start: np.ndarray,
+    law: AbstractInput,
+    grid: np.ndarray,
+    params: BoundParams,
+) -> tuple[str, np.ndarray] | None:
     """The exact solution of the (linearised) model on the grid, when it has one."""
     if law.closed_loop or x_start.ndim != 1:
         return None
@@ -241,9 +250,10 @@ def _analytic(model, lin_point, x_start, law, grid, params) -> tuple[str, np.nda
     if any(e.free_symbols - {TIME} for e in u_exprs):
         return None
     # the affine model (f0 kept) is what is compared: a non-equilibrium point is no news here
-    lin = linearize_symbolic(model, lin_point, warn=False) if lin_point is not None else None
-    linear = lin is None
-    if linear:
+    linear = lin_point is None
+    if not linear:
+        lin = linearize_symbolic(model, lin_point, warn=False)
+    else:
         # LTI only if the Jacobians at the general point hold no state, input or time
         general = linearize_symbolic(model)
         varying = set(model.x) | set(model.u) | {TIME}

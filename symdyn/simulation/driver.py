@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -313,6 +314,7 @@ def run_fixed_grid(
         done = np.zeros(rows.size, dtype=bool)
         ended = False
         if event is not None:
+            assert g_last is not None  # _start_past_events gave it: there is an event
             g_last, ended = _stop_at_events(event, rows, states, g_last, k, dt, done, record, path)
         if diverged.any():
             gone = diverged & ~done
@@ -336,7 +338,8 @@ def _start_past_events(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Record the trajectories that start past the event; the others and their ``g``."""
     with np.errstate(all="ignore"):
-        g0 = np.asarray(event.g(rows, np.float64(0.0), x0[rows]), dtype=float)
+        t0 = cast(np.ndarray, np.float64(0.0))  # a NumPy scalar broadcasts as a 0-d array
+        g0 = np.asarray(event.g(rows, t0, x0[rows]), dtype=float)
     if g0.shape != rows.shape:
         raise EventError(f"the event function returned shape {g0.shape} for "
                          f"{rows.size} initial states")  # fmt: skip

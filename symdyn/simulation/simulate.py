@@ -101,7 +101,7 @@ def _warn_saturation(traj: Trajectory) -> None:
     counts = np.atleast_1d(traj.u_saturated)
     if not counts.any():
         return
-    hit = traj.saturated.reshape(-1, len(traj.input_names)).any(axis=0)
+    hit = np.asarray(traj.saturated.reshape(-1, len(traj.input_names)).any(axis=0))
     inputs = ", ".join(n for n, h in zip(traj.input_names, hit) if h)
     if traj.is_batch:
         runs = int(np.count_nonzero(counts))

@@ -1,9 +1,11 @@
 """The result of a simulation: states and applied inputs on a time grid, with their names.
 
 A :class:`Trajectory` holds one run, ``x`` of shape (K+1, n), or a batch of N runs on the same
-grid, ``x`` of shape (K+1, N, n). It writes CSV (long format for a batch) and NPZ files (no
-pickles: names and metadata are stored as string arrays) and reads NPZ back exactly, and
-plots its states grouped by unit.
+grid, ``x`` of shape (K+1, N, n). It writes CSV (long format for a batch, units in the
+header) and NPZ files (no pickles: names and metadata are stored as string arrays) and reads
+NPZ back exactly, plots its states grouped by unit, and goes to pandas, xarray, Parquet and
+netCDF (:mod:`symdyn.simulation.trajectory_export`) and to Jupyter's rich display
+(:mod:`symdyn.simulation.trajectory_display`).
 
 Files are written atomically (:func:`symdyn.files.atomic_write`: a temporary file in the
 target directory, then renamed), so a failed write never leaves a partial file.
@@ -26,6 +28,7 @@ from ..errors import ModelError, ShapeError, TrajectoryFileError
 from ..files import atomic_write, write_npz
 from ..suggest import with_hint
 from ..tables import array_json
+from . import trajectory_export as _export
 
 __all__ = ["Trajectory", "TrajectoryFileError", "NPZ_FORMAT"]
 
@@ -42,7 +45,7 @@ def _json_float(value: float) -> float | None:
 
 
 def _readonly(value: Any, dtype: type) -> np.ndarray:
-    arr = np.array(value, dtype=dtype)  # a copy: the trajectory owns its data
+    arr: np.ndarray = np.array(value, dtype=dtype)  # a copy: the trajectory owns its data
     arr.setflags(write=False)
     return arr
 
@@ -238,10 +241,12 @@ class Trajectory:
     def to_csv(self, path: str | os.PathLike[str]) -> Path: ...
 
     def to_csv(self, path: str | os.PathLike[str] | None = None) -> Path | str:
-        """Write a CSV file: header ``t, states..., inputs...`` (and a first ``run`` for a batch).
+        """Write a CSV file: header ``t [s], states..., inputs...`` (and a first ``run`` for a
+        batch), each title ``name [unit]`` (``name`` where no unit is known).
 
-        A batch is written in long format: the rows of run 0, then run 1, ... Numbers are
-        written with 17 significant digits, so they read back exactly.
+        ``pandas.read_csv(path)`` reads it (its columns are the titles). A batch is written in
+        long format: the rows of run 0, then run 1, ... Numbers are written with 17
+        significant digits, so they read back exactly.
 
         Parameters
         ----------
@@ -253,7 +258,7 @@ class Trajectory:
         pathlib.Path or str
             The file written, or the CSV text when no ``path`` is given.
         """
-        header = ["t", *self.state_names, *self.input_names]
+        header = _export.csv_header(self)
         if self.is_batch:
             N, K1 = self.batch_size, self.t.size
             runs = np.repeat(np.arange(N), K1)[:, None]
@@ -262,7 +267,6 @@ class Trajectory:
             xs = self.x.transpose(1, 0, 2).reshape(N * K1, -1)
             us = self.u.transpose(1, 0, 2).reshape(N * K1, -1)
             table = np.hstack([runs, times, xs, us])
-            header = ["run", *header]
         else:
             table = np.hstack([self.t[:, None], self.x, self.u])
 
@@ -324,6 +328,39 @@ class Trajectory:
         fields |= {name: tuple(contents[name].tolist()) for name in _NAMES}
         fields |= {name: kind(contents[name][()]) for name, kind in _SCALARS.items()}
         return cls(**fields, wall_time=math.nan)  # not stored: see the class docstring
+
+    # ------------------------------------------------------------------ data stack, Jupyter
+    def to_dataframe(self) -> Any:
+        """A pandas DataFrame indexed by ``t`` (``(run, t)`` for a batch), units in ``attrs``;
+        see :func:`~symdyn.simulation.trajectory_export.trajectory_dataframe`."""
+        return _export.trajectory_dataframe(self)
+
+    def to_xarray(self, model: Any = None) -> Any:
+        """An xarray Dataset, dims ``time`` (``run, time`` for a batch), units in ``attrs``;
+        see :func:`~symdyn.simulation.trajectory_export.trajectory_dataset`."""
+        return _export.trajectory_dataset(self, model)
+
+    def to_netcdf(
+        self, path: str | os.PathLike[str], *, model: Any = None, engine: str | None = None
+    ) -> Path:
+        """Write :meth:`to_xarray` to a netCDF file (netCDF-3 through scipy unless netCDF4 or
+        h5netcdf is installed); see :func:`~symdyn.simulation.trajectory_export.write_netcdf`."""
+        return _export.write_netcdf(self, path, model=model, engine=engine)
+
+    def to_parquet(self, path: str | os.PathLike[str]) -> Path:
+        """Write :meth:`to_dataframe` to a Parquet file (pyarrow); see
+        :func:`~symdyn.simulation.trajectory_export.write_parquet`."""
+        return _export.write_parquet(self, path)
+
+    def _repr_html_(self) -> str:
+        from .trajectory_display import trajectory_html
+
+        return trajectory_html(self)
+
+    def _repr_markdown_(self) -> str:
+        from .trajectory_display import trajectory_markdown
+
+        return trajectory_markdown(self)
 
     # ------------------------------------------------------------------ plotting
     def plot(

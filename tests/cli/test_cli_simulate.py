@@ -216,7 +216,7 @@ def test_out_csv_npz_and_plot(tmp_path):
         result = run(*scenario, *extra)
         assert result.exit_code == 0, result.output
     header = csv.read_text(encoding="utf-8").splitlines()[0]
-    assert header == "t,x,y,theta,delta"
+    assert header == "t [s],x [m],y [m],theta [rad],delta [rad]"
     table = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert table.shape == (101, 5)
     np.testing.assert_array_equal(table[:, 0], np.arange(101) * 0.1)
@@ -232,7 +232,7 @@ def test_out_creates_its_missing_folder(tmp_path):
     target = tmp_path / "runs" / "today" / "traj.csv"
     result = run(*DOUBLE_INTEGRATOR, "--out", str(target))
     assert result.exit_code == 0, result.output
-    assert target.read_text(encoding="utf-8").startswith("t,")
+    assert target.read_text(encoding="utf-8").startswith("t [s],")
 
 
 @pytest.mark.parametrize("target", ["adir.csv", "adir.npz"])

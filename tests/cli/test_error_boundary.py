@@ -151,7 +151,7 @@ def test_an_existing_output_needs_force(tmp_path, option):
     forced = cli("simulate", *SCENARIO, option, path, "--force")
     assert forced.exit_code == 0, forced.output
     head = path.read_bytes()[:8]
-    assert head == PNG_SIGNATURE if option == "--plot" else head.startswith(b"t,")
+    assert head == PNG_SIGNATURE if option == "--plot" else head.startswith(b"t [s],")
     assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # no temporary left
 
 

@@ -254,7 +254,7 @@ def test_a_trajectory_csv_text_is_the_file(tmp_path: Path) -> None:
     text = traj.to_csv()
     assert traj.to_csv(tmp_path / "run.csv").read_text(encoding="utf-8") == text
     rows = list(csv.reader(io.StringIO(text)))
-    assert rows[0] == ["t", "x", "v", "u"]
+    assert rows[0] == ["t [s]", "x [m]", "v [m/s]", "u [N]"]  # units in the titles
     table = np.array([[float(c) for c in row] for row in rows[1:]])
     # %.17g round-trips a double: exact
     np.testing.assert_array_equal(table, np.hstack([traj.t[:, None], traj.x, traj.u]))

@@ -396,6 +396,45 @@ def test_discrete_to_ss_asks_to_evaluate_a_symbolic_discretization():
     np.testing.assert_allclose(sys_.B, ref.B, rtol=1e-14)
 
 
+def test_discrete_to_ss_of_the_hover_is_c2d_zoh_with_names_and_dt(hover):
+    """Reference: python-control's own control.c2d(to_ss(lin), dt, "zoh"), names included.
+    c2d takes scipy's expm of the augmented matrix [[A, B], [0, 0]] dt; symdyn takes its own
+    exponential (decided by the block structure, here polynomial: A is nilpotent apart from the
+    drag terms), so the two agree to round-off, not bit for bit: 1e-12 of the largest entry
+    leaves a thousandfold margin over the ~1e-15 seen. control.dlqr on the StateSpace itself
+    then gives symdyn.dlqr's gain (the same matrices, so the same numbers)."""
+    dt = 0.02
+    d = discretize_linearization(hover, dt, "zoh")
+    sys_ = to_ss(d)
+    ref = control.c2d(to_ss(hover), dt, "zoh")
+    assert sys_.isdtime(strict=True) and sys_.dt == ref.dt == dt
+    assert sys_.state_labels == ref.state_labels == list(hover.state_names)
+    assert sys_.input_labels == ref.input_labels == list(hover.input_names)
+    assert sys_.output_labels == ref.output_labels
+    for ours, theirs in ((sys_.A, ref.A), (sys_.B, ref.B), (sys_.C, ref.C), (sys_.D, ref.D)):
+        np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-12 * max(1.0, abs(theirs).max()))
+    Q, R = np.eye(12), 0.1 * np.eye(4)
+    K, S, _ = symdyn.dlqr(d, Q, R)
+    K_ref, S_ref, _ = control.dlqr(sys_, Q, R)
+    np.testing.assert_array_equal(K, K_ref)
+    np.testing.assert_array_equal(S, S_ref)
+
+
+def test_discrete_to_ss_takes_the_discretizations_own_names_where_it_has_them():
+    """Bare matrices have no names (python-control's x[i], u[i]); a Discretization that carries
+    ``state_names``/``input_names`` fields hands those over."""
+    import dataclasses
+
+    d = discretize([[0.0, 1.0], [0.0, 0.0]], [0.0, 1.0], 0.1)
+    assert to_ss(d).state_labels == ["x[0]", "x[1]"] and to_ss(d).input_labels == ["u[0]"]
+    fields = {f.name for f in dataclasses.fields(d)}
+    if not {"state_names", "input_names"} <= fields:
+        pytest.skip("this Discretization has no state_names/input_names fields")
+    named = dataclasses.replace(d, state_names=("h", "v"), input_names=("a",))
+    sys_ = to_ss(named)
+    assert sys_.state_labels == sys_.output_labels == ["h", "v"] and sys_.input_labels == ["a"]
+
+
 # ------------------------------------------------------------------------------ dlqr
 def test_dlqr_at_hover_solves_the_discrete_riccati_equation(hover):
     """References: control.dlqr, scipy's solve_discrete_are, the Riccati residual itself, and

@@ -139,3 +139,68 @@ def test_auto_chooses_by_structure_not_by_time(quad, monkeypatch):
 def test_unknown_trim_method(quad):
     with pytest.raises(UnknownMethodError, match="unknown trim method 'foo'.*auto, symbolic"):
         trim(quad, method="foo")
+
+
+# ------------------------------------------------------------------ the starting point
+def test_a_start_nobody_gave_is_zero_and_said_so(quad):
+    """Reference: hover thrust m g / 4 whatever the start (the linear trim is unique)."""
+    result = trim(quad)
+    inputs = quad.input_names
+    assert result.start == dict.fromkeys(inputs, 0.0)
+    assert result.start_defaulted == inputs
+    assert result.notes == (
+        "started T1, T2, T3, T4 from 0: no start given (by at, x or u); the solution is "
+        "unique, so the start did not matter",
+    )
+    np.testing.assert_allclose(result.u0, 9.81 / 4, rtol=1e-15)  # the numbers did not change
+    assert "note: started T1, T2, T3, T4 from 0" in result.to_text()
+
+
+def test_a_start_from_at_or_u_is_recorded_without_a_note(quad):
+    hover = trim(quad, "hover")
+    assert hover.start == dict.fromkeys(quad.input_names, 9.81 / 4)
+    assert hover.start_defaulted == () and hover.notes == ()
+    partly = trim(quad, u={"T1": 1.0}, method="numeric")
+    assert partly.start == {"T1": 1.0, "T2": 0.0, "T3": 0.0, "T4": 0.0}
+    assert partly.start_defaulted == ("T2", "T3", "T4")
+    assert partly.notes == ("started T2, T3, T4 from 0: no start given (by at, x or u)",)
+    np.testing.assert_allclose(partly.u0, 9.81 / 4, rtol=1e-12)
+    free_pitch = trim(quad, x={"theta": 0.0}, free_states=["theta"], method="numeric")
+    assert list(free_pitch.start) == ["theta", *quad.input_names]
+    assert free_pitch.start_defaulted == quad.input_names  # theta's 0 was given by x
+
+
+def test_the_start_picks_the_root_of_a_nonlinear_trim():
+    """x' = u^2 - 1: roots u = +-1; the numeric search goes to the one its start leads to, and
+    a trim from the default start (0, between the roots) says that it started there."""
+    import sympy as sp
+
+    from symdyn import Input, Model, State
+
+    x, u = sp.symbols("x u")
+    model = Model("roots", [State("x", "m")], [Input("u", "N")], [], [u**2 - 1])
+    assert trim(model, u={"u": 2.0}).u == {"u": pytest.approx(1.0, abs=1e-12)}
+    low = trim(model, u={"u": -0.5})
+    assert low.u == {"u": pytest.approx(-1.0, abs=1e-12)}
+    assert low.start == {"u": -0.5} and low.notes == ()
+    default = trim(model)
+    assert abs(default.u["u"]) == pytest.approx(1.0, abs=1e-12)
+    assert default.start == {"u": 0.0} and default.start_defaulted == ("u",)
+    assert default.notes == ("started u from 0: no start given (by at, x or u)",)
+
+
+def test_trim_renders_as_json_and_html(quad):
+    import json
+
+    result = trim(quad)
+    data = json.loads(json.dumps(result.to_dict()))
+    assert data["u"] == dict(result.u) and data["x"] == dict(result.x)
+    assert data["start"] == dict.fromkeys(quad.input_names, 0.0)
+    assert data["expressions"]["T1"] == "g*m/4" and data["units"]["T1"] == "N"
+    assert data["notes"] == list(result.notes) and data["unknowns"] == list(quad.input_names)
+    page = result._repr_html_()
+    assert page.startswith('<div class="symdyn symdyn-trim">')
+    assert "<caption>states</caption>" in page and "<caption>inputs</caption>" in page
+    assert "<td>T1</td><td>2.4525</td><td>N</td><td>0 (default)</td>" in page
+    assert "<td>vx</td><td>0</td><td>m/s</td><td>fixed</td>" in page
+    assert "residual max|f| = 0" in page and "note: started T1, T2, T3, T4 from 0" in page

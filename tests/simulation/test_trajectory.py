@@ -119,7 +119,7 @@ def test_csv_of_a_single_run(tmp_path):
     path = tr.to_csv(tmp_path / "run.csv")
     with open(path, newline="") as fh:
         header = next(csv.reader(fh))
-    assert header == ["t", "x", "y", "theta", "delta"]
+    assert header == ["t [s]", "x [m]", "y [m]", "theta [rad]", "delta [rad]"]
     table = np.loadtxt(path, delimiter=",", skiprows=1)
     np.testing.assert_array_equal(table, np.hstack([tr.t[:, None], tr.x, tr.u]))
 
@@ -130,7 +130,7 @@ def test_csv_of_a_batch_is_long_format(tmp_path):
     path = tr.to_csv(tmp_path / "batch.csv")
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == ["run", "t", "x", "y", "theta", "delta"]
+    assert rows[0] == ["run", "t [s]", "x [m]", "y [m]", "theta [rad]", "delta [rad]"]
     table = np.array(rows[1:], dtype=float)
     assert table.shape == (3 * K1, 6)
     for r in range(3):

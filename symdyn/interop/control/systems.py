@@ -78,6 +78,23 @@ def _discrete_offset_rows(d: Discretization) -> list[int]:
     return [i for i, v in enumerate(np.asarray(d.offset, dtype=float)) if v != 0.0]
 
 
+def _discrete_names(d: Discretization, n: int, m: int) -> tuple[list[str], list[str]]:
+    """The state and input names of a discretisation: its own (``state_names``,
+    ``input_names``, where it has such fields and they are set), else its linearisation's,
+    else python-control's defaults ``x[i]``, ``u[i]``."""
+    source = d.linearization
+    names = []
+    for attr, count, letter in (("state_names", n, "x"), ("input_names", m, "u")):
+        own = getattr(d, attr, None)
+        if own:
+            names.append(list(own))
+        elif source is not None:
+            names.append(list(getattr(source, attr)))
+        else:
+            names.append([f"{letter}[{i}]" for i in range(count)])
+    return names[0], names[1]
+
+
 def _offset_rows(lin: Linearization) -> list[int]:
     """Rows where ``f0`` is not zero, to the tolerance ``Linearization.is_equilibrium`` uses."""
     scale = 1.0 + float(np.max(np.abs(lin.x0), initial=0.0))
@@ -151,9 +168,9 @@ def to_ss(
     (as ``control.c2d(sys, dt, "foh")``). For ``"tustin"`` and ``"backward-euler"`` the
     output is the state itself with the input held over each step (symdyn's convention, see
     ``Discretization``), where ``control.c2d`` pairs the same ``Ad``, ``Bd`` with another
-    ``C``, ``D``. Names come from the linearisation it was made from
-    (:func:`symdyn.discretize_linearization`); :func:`symdyn.discretize` of bare matrices
-    gets python-control's default names.
+    ``C``, ``D``. Names are the discretisation's own where it carries them, else those of the
+    linearisation it was made from (:func:`symdyn.discretize_linearization`); bare matrices
+    (:func:`symdyn.discretize`) get python-control's default names ``x[i]`` and ``u[i]``.
 
     Parameters
     ----------
@@ -222,10 +239,8 @@ def to_ss(
         A, B = np.array(d.Ad, dtype=float), np.array(d.Bd, dtype=float)
         n, m = B.shape
         D = np.zeros((n, m)) if d.Bd1 is None else np.array(d.Bd1, dtype=float)
-        source = d.linearization
-        model = source.model if source is not None else None
-        states = list(source.state_names) if source is not None else [f"x[{i}]" for i in range(n)]
-        inputs = list(source.input_names) if source is not None else [f"u[{i}]" for i in range(m)]
+        model = d.linearization.model if d.linearization is not None else None
+        states, inputs = _discrete_names(d, n, m)
         offset = np.zeros(n) if d.offset is None else np.asarray(d.offset, dtype=float)
         moving = _discrete_offset_rows(d)
         if moving and not allow_offset:

@@ -20,6 +20,7 @@ from .saturation import Saturated
 
 if TYPE_CHECKING:
     from ...model.model import Model
+    from ...model.params import BoundParams
 
 __all__ = ["symbolic_law"]
 
@@ -27,7 +28,7 @@ __all__ = ["symbolic_law"]
 def symbolic_law(
     model: Model,
     law: AbstractInput,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
     *,
     allow_saturation: bool = True,
 ) -> tuple[sp.Expr, ...]:
@@ -42,7 +43,7 @@ def symbolic_law(
     law : AbstractInput
         An :class:`Expression`, a :class:`LinearFeedback`, constants
         (:meth:`OpenLoop.constant`), or one of these :class:`Saturated`.
-    params : mapping of str to float, optional
+    params : mapping of str to float, or BoundParams, optional
         The parameter values of the simulation; an :class:`Expression` must have been built
         with the same values of the parameters it uses.
     allow_saturation : bool

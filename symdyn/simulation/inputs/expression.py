@@ -28,11 +28,14 @@ from .base import AbstractInput, finite_time, finite_vector, state_array
 
 if TYPE_CHECKING:
     from ...model.model import Model
+    from ...model.params import BoundParams
 
 __all__ = ["Expression", "default_inputs"]
 
 
-def default_inputs(model: Model, defaults: Any, params: Mapping[str, Any] | None) -> np.ndarray:
+def default_inputs(
+    model: Model, defaults: Any, params: Mapping[str, Any] | BoundParams | None
+) -> np.ndarray:
     """The inputs not given: zeros (``None``), an operating point's ``u0`` (its name) or values."""
     if defaults is None:
         return np.zeros(model.n_inputs)
@@ -82,7 +85,7 @@ class Expression(AbstractInput):
     defaults : None, str or array_like, shape (m,)
         Values of the inputs not in ``laws``: zeros, the ``u0`` of the named operating point, or
         the given values.
-    params : mapping of str to float, optional
+    params : mapping of str to float, or BoundParams, optional
         Overrides of the model's default parameter values (checked).
 
     Attributes
@@ -104,7 +107,7 @@ class Expression(AbstractInput):
         laws: Mapping[str, str | sp.Expr | float],
         defaults: None | str | Sequence[float] | np.ndarray = None,
         *,
-        params: Mapping[str, Any] | None = None,
+        params: Mapping[str, Any] | BoundParams | None = None,
     ) -> None:
         unknown = [k for k in laws if k not in model.input_names]
         if unknown:
@@ -113,9 +116,9 @@ class Expression(AbstractInput):
                 f"are {', '.join(model.input_names) or 'none'}"
             )
             raise ModelError(with_hint(message, unknown, model.input_names))
-        params = model.bind(params)  # checked once, for the defaults and the expressions
-        u0 = default_inputs(model, defaults, params)
-        values = params.values
+        bound = model.bind(params)  # checked once, for the defaults and the expressions
+        u0 = default_inputs(model, defaults, bound)
+        values = bound.values
         to_number = {model.namespace[k]: sp.Float(v) for k, v in values.items()}
         names = {"t": TIME, **{k: model.namespace[k] for k in (*model.state_names, *values)}}
         allowed = frozenset(names.values())

@@ -123,7 +123,7 @@ class Sampled(AbstractInput):
         tv = finite_time(t)
         if self.hold == "zoh":
             # side="right": at exactly a sample time, take that sample rather than the one before
-            k = np.searchsorted(self.times, tv, side="right") - 1
+            k = int(np.searchsorted(self.times, tv, side="right")) - 1
             u = self.values[min(max(k, 0), self.times.size - 1)].copy()
         else:
             u = np.array([np.interp(tv, self.times, col) for col in self.values.T])

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numbers
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -20,6 +20,7 @@ from .open_loop import OpenLoop
 
 if TYPE_CHECKING:
     from ...model.model import Model
+    from ...model.params import BoundParams
 
 __all__ = ["as_input"]
 
@@ -29,7 +30,7 @@ def as_input(
     spec: Any,
     *,
     defaults: None | str | Sequence[float] | np.ndarray = None,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | BoundParams | None = None,
 ) -> AbstractInput:
     """An input law for ``model`` from any of the usual shorthands.
 
@@ -42,7 +43,7 @@ def as_input(
         values, shape (m,) (:meth:`OpenLoop.constant`); or ``None``: the defaults.
     defaults : None, str or array_like, shape (m,)
         Inputs not given: zeros, the ``u0`` of the named operating point, or these values.
-    params : mapping of str to float, optional
+    params : mapping of str to float, or BoundParams, optional
         Parameter overrides, used by expressions and operating points.
 
     Raises
@@ -80,7 +81,8 @@ def as_input(
     elif callable(spec):
         law = OpenLoop(spec, m)
     elif isinstance(spec, (Sequence, np.ndarray, numbers.Real)) and not isinstance(spec, bool):
-        law = OpenLoop.constant(model.vector(spec, "u"))
+        # a number is a vector for a one-input model (as_vector); VectorLike has no scalar
+        law = OpenLoop.constant(model.vector(cast(Any, spec), "u"))
     else:
         raise InputSpecError(
             f"cannot make an input law from {type(spec).__name__} {spec!r}: give an "

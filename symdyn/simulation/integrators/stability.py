@@ -5,6 +5,7 @@ from __future__ import annotations
 import cmath
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,12 +20,13 @@ __all__ = ["UnstableMode", "describe_mode", "ray_limit", "stiffness_hint", "unst
 _SCAN_POINTS = 4096
 
 
-def ray_limit(R: Callable[[complex], complex], direction: complex, r_max: float) -> float | None:
+def ray_limit(R: Callable[[Any], Any], direction: complex, r_max: float) -> float | None:
     """The first ``r`` in ``(0, r_max]`` where ``|R(r direction)|`` crosses 1, or None.
 
     The stability region along the ray ``r direction`` (``|direction| = 1``) is taken to be
     the interval from 0 to this ``r``. ``R`` is scanned on a grid, then the crossing is
     refined with Brent's method (to about 1e-15). Returns 0.0 when ``|R| > 1`` right away.
+    ``R`` is called with one complex number and with an array of them (elementwise).
 
     Examples
     --------

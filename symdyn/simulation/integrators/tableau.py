@@ -69,9 +69,10 @@ class ButcherTableau:
     """
 
     name: str
-    a: tuple[tuple[sp.Rational, ...], ...]
-    b: tuple[sp.Rational, ...]
-    c: tuple[sp.Rational, ...]
+    # Given as any sequences of exact numbers; stored as tuples of sympy Rationals.
+    a: Sequence[Sequence[sp.Rational]]
+    b: Sequence[sp.Rational]
+    c: Sequence[sp.Rational]
     order: int
     #: ``gamma_k`` of ``R(z) = sum_k gamma_k z^k = 1 + z b^T (I - z A)^-1 1``, exact.
     stability_coefficients: tuple[sp.Rational, ...] = field(init=False, repr=False, compare=False)
@@ -111,13 +112,13 @@ class ButcherTableau:
                 f"tableau {name!r}: b has {s} entries, c {len(c)} and a {len(rows)} rows; "
                 "they must agree (a is s x s)"
             )
-        a = []
+        a_rows = []
         for i, row in enumerate(rows):
             row = _sequence(row, f"a[{i}]", name)
             if len(row) != s:
                 raise TableauError(f"tableau {name!r}: row a[{i}] has {len(row)} entries, not {s}")
-            a.append(tuple(_exact(v, f"a[{i}][{j}]", name) for j, v in enumerate(row)))
-        a = tuple(a)
+            a_rows.append(tuple(_exact(v, f"a[{i}][{j}]", name) for j, v in enumerate(row)))
+        a = tuple(a_rows)
         _check(name, a, b, c, int(order))
 
         A = sp.Matrix(a)

@@ -150,7 +150,7 @@ def _stages(tableau: ButcherTableau) -> list[dict[str, object]]:
             )
     weights = dict(tableau.weights)
     first_b = tableau.weights[0][0]
-    out = []
+    out: list[dict[str, object]] = []
     for i, stage in enumerate(stages):
         next_a = dict(stages[i + 1].terms).get(i) if i + 1 < len(stages) else None
         out.append({

@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -106,7 +107,7 @@ class _Printer:
         return out
 
     def _check_printed(self) -> None:
-        unsupported = getattr(self.printer, "_not_supported", set())
+        unsupported: set[Any] = getattr(self.printer, "_not_supported", set())
         if unsupported:
             shown = ", ".join(sorted(map(str, unsupported)))
             raise UnsupportedExpressionError(
