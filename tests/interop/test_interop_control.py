@@ -420,19 +420,17 @@ def test_discrete_to_ss_of_the_hover_is_c2d_zoh_with_names_and_dt(hover):
     np.testing.assert_array_equal(S, S_ref)
 
 
-def test_discrete_to_ss_takes_the_discretizations_own_names_where_it_has_them():
-    """Bare matrices have no names (python-control's x[i], u[i]); a Discretization that carries
-    ``state_names``/``input_names`` fields hands those over."""
-    import dataclasses
-
+def test_discrete_to_ss_takes_the_discretizations_own_names(hover):
+    """A Discretization's names (:attr:`Discretization.state_names`) go to the StateSpace:
+    its linearisation's, else x1.., u1.. as its own printout names them."""
     d = discretize([[0.0, 1.0], [0.0, 0.0]], [0.0, 1.0], 0.1)
-    assert to_ss(d).state_labels == ["x[0]", "x[1]"] and to_ss(d).input_labels == ["u[0]"]
-    fields = {f.name for f in dataclasses.fields(d)}
-    if not {"state_names", "input_names"} <= fields:
-        pytest.skip("this Discretization has no state_names/input_names fields")
-    named = dataclasses.replace(d, state_names=("h", "v"), input_names=("a",))
-    sys_ = to_ss(named)
-    assert sys_.state_labels == sys_.output_labels == ["h", "v"] and sys_.input_labels == ["a"]
+    assert d.state_names == ("x1", "x2") and d.input_names == ("u1",)
+    bare = to_ss(d)
+    assert bare.state_labels == bare.output_labels == ["x1", "x2"]
+    assert bare.input_labels == ["u1"]
+    named = to_ss(discretize_linearization(hover, DT))
+    assert named.state_labels == list(hover.state_names)
+    assert named.input_labels == list(hover.input_names)
 
 
 # ------------------------------------------------------------------------------ dlqr

@@ -78,21 +78,11 @@ def _discrete_offset_rows(d: Discretization) -> list[int]:
     return [i for i, v in enumerate(np.asarray(d.offset, dtype=float)) if v != 0.0]
 
 
-def _discrete_names(d: Discretization, n: int, m: int) -> tuple[list[str], list[str]]:
-    """The state and input names of a discretisation: its own (``state_names``,
-    ``input_names``, where it has such fields and they are set), else its linearisation's,
-    else python-control's defaults ``x[i]``, ``u[i]``."""
-    source = d.linearization
-    names = []
-    for attr, count, letter in (("state_names", n, "x"), ("input_names", m, "u")):
-        own = getattr(d, attr, None)
-        if own:
-            names.append(list(own))
-        elif source is not None:
-            names.append(list(getattr(source, attr)))
-        else:
-            names.append([f"{letter}[{i}]" for i in range(count)])
-    return names[0], names[1]
+def _discrete_names(d: Discretization) -> tuple[list[str], list[str]]:
+    """The state and input names of a discretisation
+    (:attr:`~symdyn.linear.discretization.Discretization.state_names`, ``input_names``: its
+    linearisation's, else ``x1..``, ``u1..`` as its printout names them)."""
+    return list(d.state_names), list(d.input_names)
 
 
 def _offset_rows(lin: Linearization) -> list[int]:
@@ -240,7 +230,7 @@ def to_ss(
         n, m = B.shape
         D = np.zeros((n, m)) if d.Bd1 is None else np.array(d.Bd1, dtype=float)
         model = d.linearization.model if d.linearization is not None else None
-        states, inputs = _discrete_names(d, n, m)
+        states, inputs = _discrete_names(d)
         offset = np.zeros(n) if d.offset is None else np.asarray(d.offset, dtype=float)
         moving = _discrete_offset_rows(d)
         if moving and not allow_offset:
