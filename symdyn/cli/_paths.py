@@ -10,6 +10,7 @@ folder is refused) and, for an existing file, ``--force``. Every refusal is a us
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from ._vocabulary import flag_help
 
 __all__ = [
     "FIGURE_SUFFIXES",
+    "TRAJECTORY_PACKAGES",
     "TRAJECTORY_SUFFIXES",
     "figure_file",
     "figure_suffix",
@@ -30,14 +32,23 @@ __all__ = [
     "output_file",
     "output_folder",
     "plot_option",
+    "trajectory_packages",
     "trajectory_suffix",
 ]
 
 #: The figure formats of ``--plot`` (matplotlib writes them all without extra packages).
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
-#: The trajectory formats of ``simulate --out``.
-TRAJECTORY_SUFFIXES = (".csv", ".npz")
+#: The trajectory formats of ``simulate --out``: CSV and NPZ (always), Parquet and netCDF
+#: (the ``data`` extra, :data:`TRAJECTORY_PACKAGES`).
+TRAJECTORY_SUFFIXES = (".csv", ".npz", ".parquet", ".nc")
+
+#: The optional packages a trajectory format needs (``pip install 'symdyn[data]'``); the
+#: netCDF file is written through scipy, a dependency, unless netCDF4 or h5netcdf is there.
+TRAJECTORY_PACKAGES: dict[str, tuple[str, ...]] = {
+    ".parquet": ("pandas", "pyarrow"),
+    ".nc": ("xarray",),
+}
 
 
 def output_folder(
@@ -95,6 +106,36 @@ def figure_suffix(path: Path | None, hint: str = "'--plot'") -> None:
 def trajectory_suffix(path: Path | None, hint: str = "'--out'") -> None:
     """Refuse a trajectory path whose extension is not one of :data:`TRAJECTORY_SUFFIXES`."""
     _suffix(path, TRAJECTORY_SUFFIXES, hint.strip("'"), hint)
+
+
+def trajectory_packages(path: Path | None, hint: str = "'--out'") -> None:
+    """Refuse (exit 2) a trajectory format whose packages (:data:`TRAJECTORY_PACKAGES`) are
+    not installed, naming the extra that installs them; nothing is imported or written, so
+    check it before the work.
+
+    Examples
+    --------
+    >>> trajectory_packages(Path("run.csv")), trajectory_packages(None)
+    (None, None)
+    """
+    if path is None:
+        return
+    missing = [m for m in TRAJECTORY_PACKAGES.get(path.suffix.lower(), ()) if not _importable(m)]
+    if missing:
+        raise click.BadParameter(
+            f"{path}: a {path.suffix.lower()} trajectory needs {' and '.join(missing)}, not "
+            "installed: pip install 'symdyn[data]' (or write a .csv or .npz file)",
+            param_hint=hint,
+        )
+
+
+def _importable(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None  # None too where blocked in sys.modules
+    except ValueError:  # already imported, without a spec (a stand-in): there
+        return True
+    except ImportError:  # a parent package that fails to import
+        return False
 
 
 def figure_file(path: Path | None, hint: str = "'--plot'", *, force: bool | None = None) -> None:

@@ -35,7 +35,7 @@ __all__ = ["envelope_command"]
 @format_option("text", "json")
 @click.option("--progress/--no-progress", default=None,
               help="Show a progress bar once it takes over a second (default: on a terminal "
-              "only).")  # fmt: skip
+              "or in Jupyter only, never under CI).")  # fmt: skip
 def envelope_command(
     model_name: str,
     at: str | None,

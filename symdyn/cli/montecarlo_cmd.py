@@ -100,7 +100,7 @@ def montecarlo() -> None:
 @click.option(
     "--progress/--no-progress",
     default=None,
-    help="Show a progress bar (default: on a terminal only).",
+    help="Show a progress bar (default: on a terminal or in Jupyter only, never under CI).",
 )
 @click.option(
     "--allow-unstable",

@@ -14,6 +14,7 @@ from ..model.params import BoundParams
 from ..simulation.compare import DEFAULT_METHODS, compare
 from ..simulation.inputs import Expression
 from ..simulation.simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
+from ..simulation.trajectory import Trajectory
 from ..suggest import with_hint
 from ._boundary import debugging
 from ._common import (
@@ -38,7 +39,7 @@ from ._common import (
     with_options,
 )
 from ._output import echo_formatted
-from ._paths import trajectory_suffix
+from ._paths import trajectory_packages, trajectory_suffix
 
 __all__ = ["simulate_command", "compare_command"]
 
@@ -64,6 +65,19 @@ allow_unstable_option = click.option(
 )  # fmt: skip
 
 
+def _write(traj: Trajectory, path: Path, model: Any) -> None:
+    """Write the trajectory in the format its suffix names (checked by trajectory_suffix)."""
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        traj.to_npz(path)
+    elif suffix == ".parquet":
+        traj.to_parquet(path)
+    elif suffix == ".nc":
+        traj.to_netcdf(path, model=model)  # the model's descriptions become long_name
+    else:
+        traj.to_csv(path)
+
+
 def _law(model: Any, laws: dict[str, str], at: str | None, params: BoundParams) -> Any:
     """The --u laws as one input law; a law symdyn refuses is a usage error naming --u."""
     if not laws:
@@ -81,7 +95,10 @@ def _law(model: Any, laws: dict[str, str], at: str | None, params: BoundParams) 
 @scenario_options
 @dt_option(required=True)
 @method_option(_METHODS, "rk4")
-@out_option(extra="Here: the trajectory, a .csv or .npz file.")
+@out_option(
+    extra="Here: the trajectory, a .csv, .npz, .parquet or .nc (netCDF) file; "
+    ".parquet and .nc need pip install 'symdyn[data]'."
+)
 @plot_option(extra="Here: the states, grouped by unit.")
 @force_option(extra="Here: an existing --out or --plot file.")
 @format_option("text", "json")
@@ -112,9 +129,11 @@ def simulate_command(
     States not given start at --at's values, or 0; inputs without a law take --at's values,
     or 0. With --event the run stops at the model's terminal event, its last point the
     located crossing. --out and --plot are files; their folders are created when missing,
-    and both are checked before the run; an existing file is replaced only with --force.
+    and both are checked before the run (a .parquet or .nc --out also for its packages); an
+    existing file is replaced only with --force.
     """
     trajectory_suffix(out)
+    trajectory_packages(out)
     figure_suffix(plot)
     model = load(model_name, options)
     if out is not None:
@@ -127,7 +146,7 @@ def simulate_command(
                         at=at, event=event, allow_unstable=allow_unstable,
                         backend=backend)  # fmt: skip
     if out is not None:
-        traj.to_npz(out) if out.suffix.lower() == ".npz" else traj.to_csv(out)
+        _write(traj, out, model)
     if plot is not None:
         axes = traj.plot()
         save_figure(axes[0].figure, plot, dpi=120, tight=True)
@@ -161,11 +180,15 @@ def simulate_command(
 @force_option(extra="Here: an existing --plot or --plot-error file.")
 @format_option("text", "json")
 @allow_unstable_option
+@click.option("--progress/--no-progress", default=None,
+              help="Show a progress bar over the runs once they take over a second (default: "
+                   "on a terminal or in Jupyter only, never under CI).")  # fmt: skip
 def compare_command(
     model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,
     t_final: float, params: dict[str, float], options: dict[str, Any], dts: tuple[float, ...],
     methods: tuple[str, ...], linearized_at: str | None, plot: Path | None, plot_x: str | None,
     plot_y: str | None, plot_error: Path | None, force: bool, fmt: str, allow_unstable: bool,
+    progress: bool | None,
 ) -> None:  # fmt: skip
     """Run one scenario through several integrators; tabulate the errors against DOP853.
 
@@ -188,7 +211,7 @@ def compare_command(
         law = _law(model, laws, at, bound)
         result = compare(model, x0, law, t_final=t_final, dt=list(dts), methods=chosen,
                          params=bound, at=at, linearized_at=linearized_at,
-                         allow_unstable=allow_unstable)  # fmt: skip
+                         allow_unstable=allow_unstable, progress=progress)  # fmt: skip
     if plot is not None:
         ax = result.plot_trajectories(plot_x, plot_y)
         save_figure(ax.figure, plot, dpi=120, tight=True)

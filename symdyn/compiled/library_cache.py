@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import inside
+from ..progress import progress_bar
 from .compile import compile_shared, find_compiler
 
 __all__ = ["CACHE_ENTRIES", "cached_library", "compile_library", "default_cache", "prune"]
@@ -47,12 +48,19 @@ def default_cache() -> Path:
 def compile_library(
     folder: Path, files: Sequence[Any], source_name: str, flags: Sequence[str], fast: bool
 ) -> Path:
-    """Write the rendered files into ``folder`` and compile the library there."""
+    """Write the rendered files into ``folder`` and compile the library there.
+
+    While the compiler runs (seconds), a one-step bar "compiling <source>" shows where
+    somebody watches (:func:`symdyn.progress.progress_bar`), removed when done.
+    """
     for f in files:
         inside(folder, f.name).write_text(f.text, encoding="utf-8")
     library = folder / f"{Path(source_name).stem}_{'fast' if fast else 'strict'}.so"
-    compile_shared([folder / source_name], library, flags=list(flags), libraries=("m",),
-                   include=(folder,))  # fmt: skip
+    with progress_bar(total=1, desc=f"compiling {source_name}", unit="library",
+                      leave=False) as bar:  # fmt: skip
+        compile_shared([folder / source_name], library, flags=list(flags), libraries=("m",),
+                       include=(folder,))  # fmt: skip
+        bar.update(1)
     return library
 
 

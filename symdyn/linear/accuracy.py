@@ -27,7 +27,6 @@ re-exported here.
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
@@ -37,6 +36,7 @@ import sympy as sp
 from ..model.model import TIME, Model
 from ..model.params import BoundParams
 from ..numeric.numpy import numpy_rhs
+from ..progress import progress_bar
 from .accuracy_report import REFERENCE_EPS as REFERENCE_EPS
 from .accuracy_report import AccuracyReport, DirectionAccuracy
 from .accuracy_response import Responses
@@ -138,8 +138,9 @@ def linearization_accuracy(
     horizon : float
         Duration (s) of the response comparison.
     progress : bool, optional
-        Show a progress bar over the directions on stderr once the report takes longer than
-        :data:`PROGRESS_DELAY` seconds; default: only when stderr is a terminal.
+        Show a progress bar over the directions once the report takes longer than
+        :data:`PROGRESS_DELAY` seconds (:func:`symdyn.progress.progress_bar`); default: only
+        where somebody watches (a terminal or a Jupyter kernel, not CI).
 
     Returns
     -------
@@ -181,15 +182,14 @@ def linearization_accuracy(
 
 
 def _progress(items: Sequence[str], desc: str, progress: bool | None) -> Iterable[str]:
-    """``items``, with a tqdm bar on stderr after :data:`PROGRESS_DELAY` seconds (``None``:
-    only on a terminal, where tqdm is not even imported otherwise)."""
-    if progress is False or (progress is None and not sys.stderr.isatty()):
+    """``items``, with a bar (:func:`symdyn.progress.progress_bar`; ``None``: only where
+    somebody watches) after :data:`PROGRESS_DELAY` seconds, removed when done."""
+    if progress is False:
         return items
-    from tqdm import tqdm  # the text bar on stderr (tqdm.auto wants ipywidgets in Jupyter)
 
     def bar() -> Iterator[str]:
-        with tqdm(items, desc=desc, unit="direction", delay=PROGRESS_DELAY, file=sys.stderr,
-                  disable=False, dynamic_ncols=True, leave=False) as shown:  # fmt: skip
+        with progress_bar(items, desc=desc, unit="direction", enabled=progress,
+                          delay=PROGRESS_DELAY, leave=False) as shown:  # fmt: skip
             yield from shown
 
     return bar()

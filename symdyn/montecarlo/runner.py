@@ -34,7 +34,6 @@ are listed from the folder), and the memory a chunk needs is checked before any 
 from __future__ import annotations
 
 import signal
-import sys
 import time
 import warnings
 from collections.abc import Callable, Iterator
@@ -50,6 +49,7 @@ from ..codegen.header import model_hash
 from ..errors import CampaignError, CampaignInterrupted
 from ..model.model import Model
 from ..model.params import BoundParams
+from ..progress import progress_bar
 from ..simulation.simulate import time_grid
 from .chunk import ChunkContext, ChunkTask, bounds_check, run_chunk
 from .engines import AbstractEngine, Backend, select_engine
@@ -189,7 +189,8 @@ def run_campaign(
         no symdyn manifest is refused (nothing in it is deleted); in a campaign's folder
         only the manifest and the chunk files are deleted, other files are kept.
     progress : bool, optional
-        Show a progress bar; default: only on a terminal.
+        Show a progress bar (:func:`symdyn.progress.progress_bar`); default: only where
+        somebody watches (a terminal or a Jupyter kernel, not CI).
     on_chunk : callable, optional
         Called with each chunk's number after it is written (for tests and logging).
     max_pending : int
@@ -331,11 +332,9 @@ def _run_chunks(
                          backend=engine.name, index=i, start=i * chunk,
                          stop=min(n, (i + 1) * chunk), n_threads=1)  # fmt: skip
 
-    from tqdm import tqdm  # the text bar on stderr (tqdm.auto wants ipywidgets in Jupyter)
-
-    bar = tqdm(total=n, initial=sum(min(chunk, n - i * chunk) for i in done), unit="sample",
-               disable=None if progress is None else not progress, file=sys.stderr,
-               desc=f"{model.name} [{engine.name}]", dynamic_ncols=True)  # fmt: skip
+    bar = progress_bar(total=n, initial=sum(min(chunk, n - i * chunk) for i in done),
+                       unit="sample", enabled=progress,
+                       desc=f"{model.name} [{engine.name}]")  # fmt: skip
     finish = ChunkWriter(out, key, bar, on_chunk)
     ctx = None
     if executor is None and workers == 1:

@@ -41,6 +41,7 @@ from ..model.lowering import numeric_function
 from ..model.model import TIME, Model
 from ..model.params import BoundParams
 from ..numeric.numpy import numpy_rhs
+from ..progress import progress_bar
 from ..tables import aligned_rows
 from .inputs import AbstractInput, Saturated, as_input, symbolic_law
 from .simulate import (
@@ -56,6 +57,8 @@ from .simulate import (
 __all__ = ["ComparisonRow", "Comparison", "compare", "DEFAULT_METHODS"]
 
 DEFAULT_METHODS: tuple[str, ...] = HAND_WRITTEN_METHODS + CASADI_METHODS
+#: Seconds before the progress bar appears (a quick comparison prints none).
+PROGRESS_DELAY = 1.0
 
 
 @dataclass(frozen=True)
@@ -270,6 +273,25 @@ def _analytic(
     return ("analytic" if linear else f"linearised at {lin_point}"), X
 
 
+def _run(
+    model: Model, x_start: np.ndarray, law: AbstractInput, t_final: float, step: float,
+    method: str, params: BoundParams, allow_unstable: bool, reference: np.ndarray,
+    saturated_runs: list[str],
+) -> tuple[ComparisonRow, np.ndarray | None]:  # fmt: skip
+    """One method at one step: its row, and its states on the grid (None: it did not run)."""
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SaturationWarning)
+            traj = simulate(model, x_start, law, t_final=t_final, dt=step, method=method,
+                            params=params, allow_unstable=allow_unstable)  # fmt: skip
+        _rewarn(caught, saturated_runs, f"{method} at dt = {step:g}")
+    except SymdynError as exc:
+        return ComparisonRow(method, step, math.inf, 0, 0.0, _failure(exc)), None
+    error = float(np.max(np.abs(traj.x - reference)))
+    row = ComparisonRow(method, step, error, traj.n_evals, traj.wall_time, "; ".join(traj.notes))
+    return row, traj.x
+
+
 def compare(
     model: Model,
     x0: Mapping[str, float] | np.ndarray | None = None,
@@ -282,6 +304,7 @@ def compare(
     at: str | None = None,
     linearized_at: str | None = None,
     allow_unstable: bool = False,
+    progress: bool | None = None,
 ) -> Comparison:
     """Run one scenario through several integrators and step sizes and tabulate the errors.
 
@@ -299,6 +322,10 @@ def compare(
     allow_unstable : bool
         Also run the explicit methods whose ``dt`` is unstable at the start point (see the
         module docstring); by default their rows only say so.
+    progress : bool, optional
+        Show a progress bar over the runs (methods x steps) once the comparison takes longer
+        than :data:`PROGRESS_DELAY` seconds (:func:`symdyn.progress.progress_bar`); default:
+        only where somebody watches (a terminal or a Jupyter kernel, not CI).
 
     Returns
     -------
@@ -331,34 +358,30 @@ def compare(
     grids: dict[float, np.ndarray] = {}
     references: dict[float, np.ndarray] = {}
     saturated_runs: list[str] = []
-    for step in steps:
-        grid, _ = time_grid(t_final, step)
-        grids[step] = grid
-        references[step] = reference = _reference(model, x_start, saturated, grid, params)
-        for method in methods:
-            try:
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always", SaturationWarning)
-                    traj = simulate(model, x_start, law, t_final=t_final, dt=step, method=method,
-                                    params=params, allow_unstable=allow_unstable)  # fmt: skip
-                _rewarn(caught, saturated_runs, f"{method} at dt = {step:g}")
-            except SymdynError as exc:
-                rows.append(ComparisonRow(method, step, math.inf, 0, 0.0, _failure(exc)))
-                continue
-            trajectories[method, step] = traj.x
-            error = float(np.max(np.abs(traj.x - reference)))
-            rows.append(ComparisonRow(method, step, error, traj.n_evals, traj.wall_time,
-                                      "; ".join(traj.notes)))  # fmt: skip
-        begin = time.perf_counter()
-        # the closed forms know nothing of input bounds: only where the inputs stay inside
-        clipped = any(np.any(saturated.mask(t, x)) for t, x in zip(grid, reference))
-        analytic = None if clipped else _analytic(model, linearized_at, x_start, law, grid,
-                                                   params)  # fmt: skip
-        if analytic is not None:
-            label, X = analytic
-            trajectories[label, step] = X
-            rows.append(ComparisonRow(label, step, float(np.max(np.abs(X - reference))), 0,
-                                      time.perf_counter() - begin, "closed form"))  # fmt: skip
+    with progress_bar(total=len(steps) * len(methods), desc=f"{model.name} compare",
+                      unit="run", enabled=progress, delay=PROGRESS_DELAY,
+                      leave=False) as bar:  # fmt: skip
+        for step in steps:
+            grid, _ = time_grid(t_final, step)
+            grids[step] = grid
+            references[step] = reference = _reference(model, x_start, saturated, grid, params)
+            for method in methods:
+                row, x = _run(model, x_start, law, t_final, step, method, params,
+                              allow_unstable, reference, saturated_runs)  # fmt: skip
+                rows.append(row)
+                if x is not None:
+                    trajectories[method, step] = x
+                bar.update(1)
+            begin = time.perf_counter()
+            # the closed forms know nothing of input bounds: only where the inputs stay inside
+            clipped = any(np.any(saturated.mask(t, x)) for t, x in zip(grid, reference))
+            analytic = None if clipped else _analytic(model, linearized_at, x_start, law, grid,
+                                                       params)  # fmt: skip
+            if analytic is not None:
+                label, X = analytic
+                trajectories[label, step] = X
+                rows.append(ComparisonRow(label, step, float(np.max(np.abs(X - reference))), 0,
+                                          time.perf_counter() - begin, "closed form"))  # fmt: skip
     if saturated_runs:  # once for the whole comparison, not once per run
         warnings.warn(
             f"model {model.name!r}: inputs clipped to their bounds in {len(saturated_runs)} "

@@ -260,7 +260,7 @@ def test_out_with_an_unknown_suffix_exits_2(tmp_path):
     path = tmp_path / "x.txt"
     result = run(*DOUBLE_INTEGRATOR, "--out", str(path))
     assert result.exit_code == 2, result.output
-    assert ".csv or .npz" in result.output
+    assert ".csv, .npz, .parquet or .nc" in result.output
     assert not path.exists()
 
 

@@ -173,7 +173,7 @@ def test_declarations_do_not_depend_on_the_model(name):
 #: (the package's re-exports, the pipeline, the command line).
 STAGES = (
     ("foundation", ("symdyn.errors", "symdyn.checks", "symdyn.files", "symdyn._budget",
-                    "symdyn._version", "symdyn.tables", "symdyn.suggest",
+                    "symdyn._version", "symdyn.tables", "symdyn.progress", "symdyn.suggest",
                     "symdyn.html_tables")),
     ("model", ("symdyn.model",)),
     ("physics", ("symdyn.physics",)),
