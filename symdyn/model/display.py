@@ -81,7 +81,7 @@ def _quantities(model: Model) -> list[str]:
     parts.append(html_table(["name", "unit", "description"], states, caption="States"))
     if model.inputs:
         inputs = [
-            (i.name, i.unit, _bound(i.lower, "-oo"), _bound(i.upper, "oo"), i.description)
+            (i.name, i.unit, _bound(i.lower, "-∞"), _bound(i.upper, "∞"), i.description)
             for i in model.inputs
         ]
         header = ["name", "unit", "lower", "upper", "description"]

@@ -115,12 +115,12 @@ def test_bounds_are_numbers_or_expressions() -> None:
     rows = tables(load_model("mars_entry")._repr_html_())["Inputs"]
     assert rows[1][:4] == ["sigma", "rad", "-pi", "pi"]
     rows = tables(load_model("quadrotor")._repr_html_())["Inputs"]
-    assert [r[2:4] for r in rows[1:]] == [["0", "oo"]] * 4
+    assert [r[2:4] for r in rows[1:]] == [["0", "∞"]] * 4
     rows = tables(load_model("bicycle")._repr_html_())["Inputs"]
     assert rows[1][2:4] == ["-pi/2", "pi/2"]
     x = sp.Symbol("x")
     free = Model("free", [State("x")], [Input("u")], [], [sp.Symbol("u") - x])
-    assert tables(free._repr_html_())["Inputs"][1][2:4] == ["-oo", "oo"]
+    assert tables(free._repr_html_())["Inputs"][1][2:4] == ["-∞", "∞"]
 
 
 def test_expressions_at_operating_points_show_with_their_values() -> None:
