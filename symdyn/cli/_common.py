@@ -72,6 +72,7 @@ __all__ = [
     "plot_option",
     "point",
     "point_options",
+    "progress_option",
     "state_option",
     "usage_errors",
     "vocabulary_markdown",
@@ -288,6 +289,13 @@ def method_option(
     return click.option("--method", dest, type=Choice(list(choices)), metavar="NAME",
                         multiple=multiple, default=default, show_default=True,
                         help=flag_help("--method", f"{extra} {listed}".strip()))  # fmt: skip
+
+
+def progress_option(extra: str = "") -> Callable[..., Any]:
+    """``--progress/--no-progress``: on, off, or ``None`` (the default: symdyn decides, see
+    :func:`symdyn.progress.progress_bar`), passed as the parameter ``progress``."""
+    return click.option("--progress/--no-progress", "progress", default=None,
+                        help=flag_help("--progress", extra))  # fmt: skip
 
 
 def deprecated_list(old: str, new: str, dest: str, choices: Sequence[str]) -> Callable[..., Any]:

@@ -23,12 +23,14 @@ class Flag:
 
     A flag whose meaning ends in "Repeatable." repeats in every command; one given once
     elsewhere repeats only in the commands ``repeatable_in`` names (its meaning says which).
+    An on/off flag names its off spelling in ``negation`` (``--no-progress``).
     """
 
     names: tuple[str, ...]
     metavar: str | None
     meaning: str
     repeatable_in: tuple[str, ...] = ()
+    negation: str | None = None
 
     def repeatable(self, command: str) -> bool:
         """Whether the flag may be given more than once in ``command`` (e.g. ``"compare"``)."""
@@ -36,7 +38,8 @@ class Flag:
 
     @property
     def usage(self) -> str:
-        return "/".join(self.names) + (f" {self.metavar}" if self.metavar else "")
+        spellings = (*self.names, self.negation) if self.negation else self.names
+        return "/".join(spellings) + (f" {self.metavar}" if self.metavar else "")
 
 
 VOCABULARY: tuple[Flag, ...] = (
@@ -76,6 +79,9 @@ VOCABULARY: tuple[Flag, ...] = (
          "Replace an existing output: without it an existing output file is refused; in an "
          "output folder (generate, pipeline, montecarlo run) only what symdyn wrote there, "
          "never another file."),
+    Flag(("--progress",), None,
+         "Show a progress bar (default: on a terminal or in Jupyter only, never under CI).",
+         negation="--no-progress"),
 )  # fmt: skip
 """What each shared flag means, in every command (``symdyn --help``, the README's table)."""
 

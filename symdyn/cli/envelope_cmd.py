@@ -15,6 +15,7 @@ from ._common import (
     load,
     param_option,
     point,
+    progress_option,
     state_option,
     usage_errors,
 )
@@ -33,9 +34,7 @@ __all__ = ["envelope_command"]
 @param_option()
 @build_option()
 @format_option("text", "json")
-@click.option("--progress/--no-progress", default=None,
-              help="Show a progress bar once it takes over a second (default: on a terminal "
-              "or in Jupyter only, never under CI).")  # fmt: skip
+@progress_option(extra="Here: once the search takes over a second.")
 def envelope_command(
     model_name: str,
     at: str | None,

@@ -28,6 +28,7 @@ from ._common import (
     out_option,
     output_folder,
     plot_option,
+    progress_option,
     usage_errors,
 )
 from ._output import echo_formatted
@@ -97,11 +98,7 @@ def montecarlo() -> None:
     extra="Here: delete the campaign in --out (its manifest and chunks; only a "
     "folder with symdyn's manifest.json) and start again."
 )
-@click.option(
-    "--progress/--no-progress",
-    default=None,
-    help="Show a progress bar (default: on a terminal or in Jupyter only, never under CI).",
-)
+@progress_option()
 @click.option(
     "--allow-unstable",
     "allow_unstable",

@@ -15,6 +15,7 @@ from ..simulation.compare import DEFAULT_METHODS, compare
 from ..simulation.inputs import Expression
 from ..simulation.simulate import CASADI_METHODS, HAND_WRITTEN_METHODS, simulate
 from ..simulation.trajectory import Trajectory
+from ..simulation.trajectory_export import check_column_names
 from ..suggest import with_hint
 from ._boundary import debugging
 from ._common import (
@@ -34,6 +35,7 @@ from ._common import (
     output_file,
     param_option,
     plot_option,
+    progress_option,
     state_option,
     usage_errors,
     with_options,
@@ -76,6 +78,24 @@ def _write(traj: Trajectory, path: Path, model: Any) -> None:
         traj.to_netcdf(path, model=model)  # the model's descriptions become long_name
     else:
         traj.to_csv(path)
+
+
+#: The table layout (:data:`~symdyn.simulation.trajectory_export.RESERVED_COLUMNS`) of the
+#: --out formats that refuse some state and input names (CSV and NPZ refuse none).
+_LAYOUTS = {".parquet": "dataframe", ".nc": "dataset"}
+
+
+def _check_columns(model: Any, out: Path | None) -> None:
+    """Refuse, before the run, a model whose names the --out writer would refuse after it."""
+    layout = _LAYOUTS.get(out.suffix.lower()) if out is not None else None
+    if layout is None:
+        return
+    try:
+        check_column_names(model.name, model.state_names, model.input_names, layout)
+    except SymdynError as exc:
+        if debugging():
+            raise
+        raise click.BadParameter(str(exc), param_hint="'--out'") from None
 
 
 def _law(model: Any, laws: dict[str, str], at: str | None, params: BoundParams) -> Any:
@@ -129,13 +149,15 @@ def simulate_command(
     States not given start at --at's values, or 0; inputs without a law take --at's values,
     or 0. With --event the run stops at the model's terminal event, its last point the
     located crossing. --out and --plot are files; their folders are created when missing,
-    and both are checked before the run (a .parquet or .nc --out also for its packages); an
-    existing file is replaced only with --force.
+    and both are checked before the run (a .parquet or .nc --out also for its packages and
+    for the names its table reserves: no state or input t or run in .parquet, time or run in
+    .nc); an existing file is replaced only with --force.
     """
     trajectory_suffix(out)
     trajectory_packages(out)
     figure_suffix(plot)
     model = load(model_name, options)
+    _check_columns(model, out)
     if out is not None:
         output_file(out, create=True, hint="'--out'", force=force)
     figure_file(plot, force=force)
@@ -180,9 +202,7 @@ def simulate_command(
 @force_option(extra="Here: an existing --plot or --plot-error file.")
 @format_option("text", "json")
 @allow_unstable_option
-@click.option("--progress/--no-progress", default=None,
-              help="Show a progress bar over the runs once they take over a second (default: "
-                   "on a terminal or in Jupyter only, never under CI).")  # fmt: skip
+@progress_option(extra="Here: over the runs, once they take over a second.")
 def compare_command(
     model_name: str, x0: dict[str, float], laws: dict[str, str], at: str | None,
     t_final: float, params: dict[str, float], options: dict[str, Any], dts: tuple[float, ...],

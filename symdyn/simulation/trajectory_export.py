@@ -26,6 +26,7 @@ import importlib
 import importlib.util
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -38,9 +39,17 @@ if TYPE_CHECKING:
     from .trajectory import Trajectory
 
 __all__ = [
-    "NETCDF_ENGINES", "csv_header", "import_optional", "netcdf_engine", "trajectory_dataframe",
-    "trajectory_dataset", "write_netcdf", "write_parquet",
+    "NETCDF_ENGINES", "RESERVED_COLUMNS", "check_column_names", "csv_header", "import_optional",
+    "netcdf_engine", "trajectory_dataframe", "trajectory_dataset", "write_netcdf",
+    "write_parquet",
 ]  # fmt: skip
+
+#: The names a state or input may not have, per table layout: they name the index
+#: (``dataframe``: pandas and Parquet; ``dataset``: xarray and netCDF).
+RESERVED_COLUMNS: dict[str, tuple[str, ...]] = {
+    "dataframe": ("t", "run"),
+    "dataset": ("time", "run"),
+}
 
 #: The netCDF writers of xarray, in the order :func:`netcdf_engine` prefers them: the module
 #: each needs, and the engine name.
@@ -107,22 +116,59 @@ def csv_header(traj: Trajectory) -> list[str]:
     return ["run", *header] if traj.is_batch else header
 
 
-def _columns(traj: Trajectory, reserved: tuple[str, ...]) -> list[tuple[str, str, str, int]]:
+def check_column_names(
+    model: str, state_names: Sequence[str], input_names: Sequence[str], layout: str
+) -> None:
+    """Refuse names that cannot be columns of the table ``layout``: unique, none reserved.
+
+    Parameters
+    ----------
+    model : str
+        The model's name, for the message.
+    state_names, input_names : sequence of str
+        The names of the states and of the inputs.
+    layout : str
+        A key of :data:`RESERVED_COLUMNS`: ``"dataframe"`` (pandas, Parquet) or ``"dataset"``
+        (xarray, netCDF).
+
+    Raises
+    ------
+    ModelError
+        A state and an input share a name, or one is a reserved name of ``layout``.
+    ValueError
+        ``layout`` is not a key of :data:`RESERVED_COLUMNS`.
+
+    Examples
+    --------
+    >>> check_column_names("toy", ["x", "v"], ["u"], "dataframe")
+    >>> check_column_names("toy", ["t"], [], "dataframe")
+    Traceback (most recent call last):
+    ...
+    symdyn.errors.ModelError: trajectory of 'toy': state 't' names the index; rename it to \
+export the trajectory as a table
+    """
+    if layout not in RESERVED_COLUMNS:
+        raise ValueError(f"layout {layout!r}: expected one of {sorted(RESERVED_COLUMNS)}")
+    reserved = RESERVED_COLUMNS[layout]
+    seen: set[str] = set()
+    named = [("state", n) for n in state_names] + [("input", n) for n in input_names]
+    for kind, name in named:
+        if name in seen or name in reserved:
+            why = "names the index" if name in reserved else "is both a state and an input"
+            raise ModelError(f"trajectory of {model!r}: {kind} {name!r} {why}; "
+                             "rename it to export the trajectory as a table")  # fmt: skip
+        seen.add(name)
+
+
+def _columns(traj: Trajectory, layout: str) -> list[tuple[str, str, str, int]]:
     """(name, unit, kind, index) of every state, then every input; names checked unique."""
-    columns = [
+    check_column_names(traj.model, traj.state_names, traj.input_names, layout)
+    return [
         (name, unit, kind, j)
         for kind, names, units in (("state", traj.state_names, traj.state_units),
                                    ("input", traj.input_names, traj.input_units))
         for j, (name, unit) in enumerate(zip(names, units))
     ]  # fmt: skip
-    seen: set[str] = set()
-    for name, _, kind, _ in columns:
-        if name in seen or name in reserved:
-            why = "names the index" if name in reserved else "is both a state and an input"
-            raise ModelError(f"trajectory of {traj.model!r}: {kind} {name!r} {why}; "
-                             "rename it to export the trajectory as a table")  # fmt: skip
-        seen.add(name)
-    return columns
 
 
 def _metadata(traj: Trajectory) -> dict[str, Any]:
@@ -152,7 +198,7 @@ def trajectory_dataframe(traj: Trajectory) -> Any:
         A state and an input share a name, or one is named ``t`` or ``run``.
     """
     pd = import_optional("pandas")
-    columns = _columns(traj, ("t", "run"))
+    columns = _columns(traj, "dataframe")
     data = np.concatenate([traj.x, traj.u], axis=-1)  # a copy: the frame owns its data
     if traj.is_batch:
         N, K1 = traj.batch_size, traj.t.size
@@ -204,7 +250,7 @@ def trajectory_dataset(traj: Trajectory, model: Any = None) -> Any:
     described = _descriptions(model)
     dims: tuple[str, ...] = ("run", "time") if traj.is_batch else ("time",)
     variables = {}
-    for name, unit, kind, j in _columns(traj, ("time", "run")):
+    for name, unit, kind, j in _columns(traj, "dataset"):
         values = (traj.x if kind == "state" else traj.u)[..., j]
         attrs = {"units": unit} if unit else {}
         attrs |= {"long_name": described.get(name, name), "kind": kind}

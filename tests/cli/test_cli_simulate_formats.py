@@ -18,7 +18,9 @@ from click.testing import CliRunner
 from symdyn import load_model
 from symdyn.cli import main, simulate_cmd
 from symdyn.cli._paths import TRAJECTORY_PACKAGES, TRAJECTORY_SUFFIXES
+from symdyn.errors import ModelError
 from symdyn.simulation.trajectory import Trajectory
+from symdyn.simulation.trajectory_export import RESERVED_COLUMNS, check_column_names
 
 pd = pytest.importorskip("pandas")
 xr = pytest.importorskip("xarray")
@@ -134,3 +136,84 @@ def test_every_suffix_is_written_and_listed_in_the_help():
     help_text = " ".join(CliRunner().invoke(main, ["simulate", "--help"]).output.split())
     assert "a .csv, .npz, .parquet or .nc (netCDF) file" in help_text
     assert ".parquet and .nc need pip install 'symdyn[data]'" in help_text
+
+
+NAMED_MODEL = '''\
+"""x' = u, with a state and an input named {state!r} and {input!r}."""
+
+import sympy as sp
+
+from symdyn import Input, Model, State
+
+
+def build():
+    return Model("named", [State({state!r}, "m")], [Input({input!r}, "m/s")], [],
+                 [sp.Symbol({input!r})])
+'''
+
+
+def named_model(tmp_path, state: str, input_: str) -> str:
+    path = tmp_path / f"named_{state}_{input_}.py"
+    path.write_text(NAMED_MODEL.format(state=state, input=input_), encoding="utf-8")
+    return str(path)
+
+
+def writer_message(suffix: str, state: str, input_: str, tmp_path) -> str:
+    """What the writer itself says of such a trajectory (the reference for the CLI's check)."""
+    traj = Trajectory(np.zeros(2), np.zeros((2, 1)), np.zeros((2, 1)), (state,), (input_,),
+                      ("m",), ("m/s",), "named", "rk4", 0.1, np.zeros((2, 1), bool))  # fmt: skip
+    write = traj.to_parquet if suffix == ".parquet" else traj.to_netcdf
+    with pytest.raises(ModelError) as caught:
+        write(tmp_path / f"reference{suffix}")
+    return str(caught.value)
+
+
+@pytest.mark.parametrize(
+    ("suffix", "state", "input_"),
+    [(".parquet", "run", "u"), (".nc", "run", "u"), (".nc", "x", "time"), (".parquet", "x", "run")],
+)
+def test_a_name_the_table_reserves_exits_2_before_the_run(
+    tmp_path, monkeypatch, suffix, state, input_
+):
+    def never(*args, **kwargs):
+        raise AssertionError("simulated before the names were checked against --out")
+
+    monkeypatch.setattr(simulate_cmd, "simulate", never)
+    model = named_model(tmp_path, state, input_)
+    path = tmp_path / "new" / f"run{suffix}"
+    result = run(model, "--t-final", "1", "--dt", "0.5", "--out", str(path))
+    assert result.exit_code == 2, result.output
+    assert "'--out'" in result.output and "Traceback" not in result.output
+    expected = writer_message(suffix, state, input_, tmp_path)
+    assert expected in " ".join(result.output.split()), (expected, result.output)
+    assert not path.parent.exists()  # not even the folder
+
+
+@pytest.mark.parametrize(
+    ("suffix", "state", "input_"),
+    [(".parquet", "x", "time"), (".csv", "run", "time"), (".npz", "run", "time")],  # x = 2 t
+)
+def test_a_name_only_another_table_reserves_is_written(tmp_path, suffix, state, input_):
+    model = named_model(tmp_path, state, input_)
+    path = tmp_path / f"run{suffix}"
+    result = run(model, "--u", f"{input_}=2", "--t-final", "1", "--dt", "0.5", "--out", str(path))
+    assert result.exit_code == 0, result.output
+    if suffix == ".parquet":  # pandas' own reader: the column "time" is the input
+        frame = pd.read_parquet(path)
+        np.testing.assert_allclose(frame[state].to_numpy(), [0.0, 1.0, 2.0], atol=1e-14)
+        np.testing.assert_array_equal(frame["time"].to_numpy(), [2.0, 2.0, 2.0])
+    elif suffix == ".npz":
+        back = Trajectory.from_npz(path)
+        assert back.state_names == (state,) and back.input_names == (input_,)
+        np.testing.assert_allclose(back.x[:, 0], [0.0, 1.0, 2.0], atol=1e-14)
+
+
+def test_the_reserved_names_are_the_writers_index_names():
+    assert RESERVED_COLUMNS == {"dataframe": ("t", "run"), "dataset": ("time", "run")}
+    check_column_names("ok", ["x", "v"], ["u", "time"], "dataframe")  # no error
+    with pytest.raises(ModelError, match="'time' names the index"):
+        check_column_names("m", ["x"], ["time"], "dataset")
+    with pytest.raises(ModelError, match="'x' is both a state and an input"):
+        check_column_names("m", ["x"], ["x"], "dataframe")
+    with pytest.raises(ValueError, match="layout 'table'"):
+        check_column_names("m", ["x"], [], "table")

@@ -72,6 +72,8 @@ def test_a_shared_flag_means_the_same_everywhere(
         assert param.default == param.type.choices[0]
     elif param.is_flag:
         assert flag.metavar is None
+        negations = (flag.negation,) if flag.negation else ()
+        assert tuple(param.secondary_opts) == negations, f"{where}: {param.secondary_opts}"
     else:
         assert param.metavar == flag.metavar, f"{where} {flag.names}: {param.metavar!r}"
     repeatable = flag.repeatable(where.removeprefix("symdyn "))
@@ -117,4 +119,22 @@ def test_the_readme_table_is_the_vocabulary() -> None:
     assert "\n".join(table) + "\n" == vocabulary_markdown(), (
         "README's table differs from symdyn.cli._common.VOCABULARY; paste "
         "symdyn.cli._common.vocabulary_markdown() into it"
+    )
+
+
+PROGRESS_COMMANDS = ("envelope", "generate", "montecarlo run", "compare")
+
+
+@pytest.mark.parametrize("where", PROGRESS_COMMANDS)
+def test_progress_is_the_vocabulary_word_and_decided_by_symdyn_by_default(where: str) -> None:
+    (command,) = [c for w, c in commands() if w == f"symdyn {where}"]
+    (param,) = [p for p in command.params if "--progress" in getattr(p, "opts", ())]
+    assert param.name == "progress" and param.default is None
+    assert param.secondary_opts == ["--no-progress"]
+    result = CliRunner().invoke(main, [*where.split(), "--help"])
+    assert result.exit_code == 0, result.output
+    text = " ".join(result.output.split())
+    assert "--progress / --no-progress" in text
+    assert (
+        "Show a progress bar (default: on a terminal or in Jupyter only, never under CI)." in text
     )
