@@ -40,6 +40,7 @@ import numpy as np
 
 from ..errors import CampaignDataError, CampaignError
 from ..files import atomic_write, atomic_write_all, inside, write_npz
+from ..optional import import_optional
 from .integrity import campaign_key, check_manifest, chunk_record, record_bytes, verify_chunk
 
 __all__ = [
@@ -307,8 +308,6 @@ class CampaignData:
         ImportError
             pandas is not installed.
         """
-        from ..simulation.trajectory_export import import_optional
-
         pd = import_optional("pandas")
         index = pd.Index(np.array(self.columns.get("index", ())), name="sample")
         frame = pd.DataFrame({k: np.array(v) for k, v in self.columns.items()}, index=index)

@@ -22,7 +22,6 @@ writers, replace an existing file: a failed write leaves the old one.
 
 from __future__ import annotations
 
-import importlib
 import importlib.util
 import os
 import tempfile
@@ -34,12 +33,13 @@ import numpy as np
 
 from ..errors import ModelError
 from ..files import atomic_write
+from ..optional import import_optional
 
 if TYPE_CHECKING:
     from .trajectory import Trajectory
 
 __all__ = [
-    "NETCDF_ENGINES", "RESERVED_COLUMNS", "check_column_names", "csv_header", "import_optional",
+    "NETCDF_ENGINES", "RESERVED_COLUMNS", "check_column_names", "csv_header",
     "netcdf_engine", "trajectory_dataframe", "trajectory_dataset", "write_netcdf",
     "write_parquet",
 ]  # fmt: skip
@@ -58,40 +58,6 @@ NETCDF_ENGINES: tuple[tuple[str, str], ...] = (
 )  # fmt: skip
 
 _TIME_UNIT = "s"
-
-
-def import_optional(module: str, extra: str = "data") -> Any:
-    """Import an optional dependency, or raise an ImportError that says how to install it.
-
-    Parameters
-    ----------
-    module : str
-        The module, e.g. ``"pandas"``.
-    extra : str, default "data"
-        The symdyn extra that installs it.
-
-    Returns
-    -------
-    module
-        The imported module.
-
-    Raises
-    ------
-    ImportError
-        The module is not installed; the message names ``pip install 'symdyn[extra]'``.
-
-    Examples
-    --------
-    >>> import_optional("numpy").__name__
-    'numpy'
-    """
-    try:
-        return importlib.import_module(module)
-    except ImportError as exc:
-        raise ImportError(
-            f"{module} is needed for this and is not installed: pip install 'symdyn[{extra}]' "
-            f"(or pip install {module})"
-        ) from exc
 
 
 def _label(name: str, unit: str) -> str:

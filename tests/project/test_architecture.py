@@ -174,7 +174,7 @@ def test_declarations_do_not_depend_on_the_model(name):
 STAGES = (
     ("foundation", ("symdyn.errors", "symdyn.checks", "symdyn.files", "symdyn._budget",
                     "symdyn._version", "symdyn.tables", "symdyn.progress", "symdyn.suggest",
-                    "symdyn.html_tables")),
+                    "symdyn.html_tables", "symdyn.optional")),
     ("model", ("symdyn.model",)),
     ("physics", ("symdyn.physics",)),
     ("numeric", ("symdyn.numeric",)),
