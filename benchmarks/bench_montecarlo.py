@@ -207,22 +207,23 @@ def folder_bytes(folder: Path) -> tuple[int, int]:
 def compare_folders(a: Path, b: Path) -> dict:
     """Chunk by chunk (bounded memory): are two campaigns' tables bit-identical, how far apart."""
     import numpy as np
+    import pyarrow.parquet as pq
 
-    files = sorted((a / "chunks").glob("chunk-*.npz"))
-    identical = len(files) == len(list((b / "chunks").glob("chunk-*.npz")))
+    files = sorted((a / "chunks").glob("chunk-*.parquet"))
+    identical = len(files) == len(list((b / "chunks").glob("chunk-*.parquet")))
     status_equal = True
     max_diff: dict[str, float] = {}
-    for fa in files:
-        with np.load(fa) as da, np.load(b / "chunks" / fa.name) as db:
-            for name in da.files:
-                x, y = da[name], db[name]
-                identical &= x.dtype == y.dtype and x.tobytes() == y.tobytes()
-                if name == "status":
-                    status_equal &= bool(np.array_equal(x, y))
-                elif x.dtype.kind == "f" and name in ("t_end", "h", "V", "gamma", "s"):
-                    ok = np.isfinite(x) & np.isfinite(y)
-                    d = float(np.max(np.abs(x[ok] - y[ok]) / np.maximum(1.0, np.abs(x[ok]))))
-                    max_diff[name] = max(max_diff.get(name, 0.0), d)
+    for fa in files:  # one chunk of each at a time (bounded memory)
+        ta, tb = pq.read_table(fa), pq.read_table(b / "chunks" / fa.name)
+        for name in ta.column_names:
+            x, y = ta.column(name).to_numpy(), tb.column(name).to_numpy()
+            identical &= x.dtype == y.dtype and x.tobytes() == y.tobytes()
+            if name == "status":
+                status_equal &= bool(np.array_equal(x, y))
+            elif x.dtype.kind == "f" and name in ("t_end", "h", "V", "gamma", "s"):
+                ok = np.isfinite(x) & np.isfinite(y)
+                d = float(np.max(np.abs(x[ok] - y[ok]) / np.maximum(1.0, np.abs(x[ok]))))
+                max_diff[name] = max(max_diff.get(name, 0.0), d)
     return {"bit_identical": bool(identical), "status_equal": bool(status_equal),
             "max_rel_diff": max_diff}  # fmt: skip
 

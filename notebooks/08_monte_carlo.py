@@ -36,6 +36,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 import sympy as sp
 from IPython.display import Math, display
 
@@ -313,20 +314,22 @@ print("  ", run.backend_description)
 # %% [markdown]
 # The folder is meant for data users as much as for symdyn: a JSON manifest (what was run:
 # the model and its fingerprint, the whole spec, the backend, the columns with their units)
-# and one plain NumPy `.npz` file per chunk, one 1-D array per column.
+# and one Parquet file per chunk, one column per quantity. The folder is a Parquet dataset:
+# pandas, polars, DuckDB and Dask read it without symdyn (the files that are not data start
+# with `_`, which Parquet readers skip).
 
 # %%
 for path in sorted(OUT.rglob("*")):
     if path.is_file():
         print(f"{str(path.relative_to(OUT)):28s} {path.stat().st_size:8d} bytes")
-manifest = json.loads((OUT / "manifest.json").read_text())
+manifest = json.loads((OUT / "_manifest.json").read_text())
 print("\nmanifest keys:", ", ".join(manifest))
 print("columns:", ", ".join(f"{c['name']} [{c['unit'] or '-'}]" for c in manifest["columns"]))
 
 # %%
-with np.load(OUT / "chunks" / "chunk-000001.npz") as chunk_file:
-    print("arrays in chunk-000001.npz:", chunk_file.files)
-    first = {name: chunk_file[name][:3] for name in ("index", "status", "t_end", "s", "V")}
+table = pd.read_parquet(OUT)  # the whole folder, read by pandas (pyarrow) alone
+print(f"pandas.read_parquet: {len(table)} rows, columns:", ", ".join(table.columns))
+first = {name: table[name].to_numpy()[1000:1003] for name in ("index", "status", "t_end", "s")}
 for name, values in first.items():
     print(f"  {name:7s}", values)
 

@@ -1,4 +1,4 @@
-"""``symdyn montecarlo run|report``: dispersion campaigns from the command line (no maths here).
+"""``symdyn montecarlo run|report|convert``: dispersion campaigns from the command line.
 
 Exit codes (also in each command's help): 0 done; 2 a usage error (bad options, a folder that
 is not a campaign, another live writer holding the folder's lock, a chunk size too large for
@@ -50,9 +50,15 @@ Exit codes: 0 done; 2 usage (not a campaign, unknown columns, an unfinished camp
 or a figure that could not be drawn. The status table is printed first, whatever else fails."""
 
 
+_CONVERT_EXITS = """\b
+Exit codes: 0 converted (or nothing to convert: already Parquet); 2 usage (not a campaign,
+an unfinished NPZ campaign, another live writer holding its lock); 1 a damaged chunk (named;
+nothing is removed) or a folder that cannot be written."""
+
+
 @click.group("montecarlo")
 def montecarlo() -> None:
-    """Monte-Carlo dispersion campaigns: run them, report on them."""
+    """Monte-Carlo dispersion campaigns: run them, report on them, convert old folders."""
 
 
 @montecarlo.command("run", epilog=_RUN_EXITS)
@@ -65,7 +71,7 @@ def montecarlo() -> None:
     help="The dispersion spec, a TOML file (see symdyn.montecarlo.spec).",
 )
 @click.option("--n", "n", required=True, type=int, help="Number of samples (>= 1).")
-@out_option(required=True, extra="Here: the campaign folder (chunk files, manifest.json).")
+@out_option(required=True, extra="Here: the campaign folder (Parquet chunk files, _manifest.json).")
 @click.option(
     "--chunk",
     type=int,
@@ -96,7 +102,7 @@ def montecarlo() -> None:
 @click.option("--resume", is_flag=True, help="Finish an interrupted campaign in --out.")
 @force_option(
     extra="Here: delete the campaign in --out (its manifest and chunks; only a "
-    "folder with symdyn's manifest.json) and start again."
+    "folder with symdyn's _manifest.json) and start again."
 )
 @progress_option()
 @click.option(
@@ -118,8 +124,8 @@ def run_command(
     --chunk, --workers or --scheduler, and an interrupted run (Ctrl-C, SIGTERM) finishes
     with --resume to the same bits; --resume also verifies the chunks on disk and recomputes
     damaged ones. --force deletes only a symdyn campaign (a folder with symdyn's
-    manifest.json): run_campaign refuses any other folder that is not empty. One writer at a
-    time: a folder another live run is writing (its writer.lock) is refused.
+    _manifest.json): run_campaign refuses any other folder that is not empty. One writer at a
+    time: a folder another live run is writing (its _writer.lock) is refused.
     """
     from ..montecarlo import dask_executor, load_spec, run_campaign
 
@@ -206,6 +212,26 @@ def report_command(
     if plot is not None:
         _write_figure(data, plot, pair)
         click.echo(f"wrote {plot}", err=True)
+
+
+@montecarlo.command("convert", epilog=_CONVERT_EXITS)
+@click.argument("out", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
+def convert_command(out: Path) -> None:
+    """Rewrite the campaign in DIR, written by an older symdyn in its NPZ format, as Parquet.
+
+    Every chunk is checked against its checksum record first and written again with the same
+    columns and values; the NPZ files and manifest.json are removed only once the Parquet
+    chunks and _manifest.json are in place. A Parquet campaign is left as it is.
+    """
+    from ..montecarlo.convert import convert_campaign
+
+    with usage_errors():
+        try:
+            converted = convert_campaign(out)
+        except CampaignDataError as exc:  # a damaged file: not a usage error
+            raise CommandError(str(exc)) from None
+    what = f"converted {converted} chunks" if converted else "nothing to convert (Parquet already)"
+    click.echo(f"{out}: {what}")
 
 
 def _echo_status(data: CampaignData, fmt: str) -> None:

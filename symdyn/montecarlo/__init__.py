@@ -12,7 +12,9 @@ give its statistics and its footprint.
 - :mod:`~symdyn.montecarlo.engines`, :mod:`~symdyn.montecarlo.propagate`: the batch kernel
   or NumPy, segments, terminal events, per-sample status;
 - :mod:`~symdyn.montecarlo.runner`, :mod:`~symdyn.montecarlo.storage`,
-  :mod:`~symdyn.montecarlo.scaleout`: chunks, executors, the folder format;
+  :mod:`~symdyn.montecarlo.chunkfile`, :mod:`~symdyn.montecarlo.scaleout`: chunks, executors,
+  the folder format (a Parquet dataset); :mod:`~symdyn.montecarlo.convert`
+  (:func:`convert_campaign`): a folder of the older NPZ format, rewritten as Parquet;
 - :mod:`~symdyn.montecarlo.stats`, :mod:`~symdyn.montecarlo.footprint`,
   :mod:`~symdyn.montecarlo.constant`, :mod:`~symdyn.montecarlo.plots`,
   :mod:`~symdyn.montecarlo.report`: statistics, ellipses, columns constant to rounding,
@@ -21,6 +23,7 @@ give its statistics and its footprint.
 
 from __future__ import annotations
 
+from .convert import convert_campaign as convert_campaign
 from .engines import KernelEngine as KernelEngine
 from .engines import NumpyEngine as NumpyEngine
 from .engines import select_engine as select_engine
@@ -57,8 +60,8 @@ __all__ = [
     "STATUS", "CampaignData", "CampaignRun", "Choice", "Constant", "Dispersion", "Ellipse",
     "KernelEngine", "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
     "TruncatedNormal", "Uniform", "campaign_figure", "campaign_summaries", "campaign_summary",
-    "dask_executor",
-    "ellipse_scale", "footprint_ellipses", "load_campaign", "load_spec", "plot_footprint",
+    "convert_campaign", "dask_executor", "ellipse_scale", "footprint_ellipses", "load_campaign",
+    "load_spec", "plot_footprint",
     "plot_histograms", "propagate", "report_figure", "run_campaign", "select_engine",
     "sigma_probability", "summarize",
 ]  # fmt: skip

@@ -19,12 +19,13 @@ from .._version import __version__
 from ..errors import CampaignError, OutputError
 from ..files import inside, writable_folder
 from ..model.model import Model
+from .chunkfile import SUFFIX
 from .engines import AbstractEngine, Backend
 from .integrity import check_manifest
 from .lock import LOCK
 from .propagate import STATUS
 from .spec import Spec
-from .storage import read_manifest
+from .storage import MANIFEST, legacy_format, read_manifest
 
 __all__ = ["campaign_columns", "new_manifest", "prepare_folder", "resumed_settings"]
 
@@ -59,18 +60,20 @@ def prepare_folder(out: Path, resume: bool, force: bool) -> bool:
     """
     if resume and force:
         raise CampaignError("--resume and --force exclude each other")
-    has_manifest = (out / "manifest.json").is_file()
+    has_manifest = (out / MANIFEST).is_file()
     if out.exists():  # a file in the way: before the campaign's checks
         _writable(out, create=False, check_access=False)
     if resume and not has_manifest:
-        raise CampaignError(f"there is no campaign to resume in {out} (no manifest.json)")
+        if legacy_format(out) is not None:
+            read_manifest(out)  # the message that says how to convert it
+        raise CampaignError(f"there is no campaign to resume in {out} (no {MANIFEST})")
     # an empty chunks/ folder is what a run that failed before its first chunk leaves; the
     # lock is a writer's (live or stale: campaign_lock decides)
     leftovers = [
         p for p in (out.iterdir() if out.is_dir() else ())
         if not (p.name == "chunks" and p.is_dir() and not any(p.iterdir())) and p.name != LOCK
     ]  # fmt: skip
-    if leftovers and not resume:
+    if leftovers and not resume and not (force and legacy_format(out) is not None):
         try:
             read_manifest(out)
         except CampaignError as exc:
@@ -109,7 +112,7 @@ def resumed_settings(
     """The chunk size and backend of the campaign in ``out``, which a resumed run keeps;
     refused where the model, spec, ``n``, ``chunk`` or ``backend`` differ from its manifest."""
     manifest = read_manifest(out)
-    check_manifest(manifest, out / "manifest.json")  # a hand-edited n, chunk or n_chunks
+    check_manifest(manifest, out / MANIFEST)  # a hand-edited n, chunk or n_chunks
     for what, mine, theirs in (
         ("model", fingerprint, manifest["model"]["fingerprint"]),
         ("spec", spec.to_dict(), manifest["spec"]),
@@ -149,5 +152,5 @@ def new_manifest(
         "backend": {"name": engine.name, "description": engine.description},
         "status": {str(k): v for k, v in STATUS.items()},
         "columns": campaign_columns(model, spec),
-        "chunk_files": "chunks/chunk-{index:06d}.npz",
+        "chunk_files": "chunks/chunk-{index:06d}" + SUFFIX,
     }  # fmt: skip

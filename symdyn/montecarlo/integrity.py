@@ -1,8 +1,9 @@
 """Checking a campaign's files: each chunk's SHA-256 and rows, and the manifest's own key.
 
-Every chunk file ``chunks/chunk-NNNNNN.npz`` has a record beside it,
-``chunks/chunk-NNNNNN.json``, written in the same atomic step and renamed into place after
-the chunk file (so a chunk is finished once its record is there)::
+Every chunk file ``chunks/chunk-NNNNNN.parquet`` has a record beside it,
+``chunks/_chunk-NNNNNN.json`` (the leading underscore keeps Parquet readers from taking it for
+data), written in the same atomic step and renamed into place after the chunk file (so a chunk
+is finished once its record is there)::
 
     {"chunk": 3, "start": 12, "stop": 16, "rows": 4, "bytes": 2718, "sha256": "9f2c...",
      "campaign": "<the manifest's key>"}
@@ -21,9 +22,7 @@ computes it again, to the same bits.
 from __future__ import annotations
 
 import hashlib
-import io
 import json
-import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -31,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CampaignDataError
+from .chunkfile import PARQUET, ChunkDecodeError, ChunkFormat
 
 __all__ = [
     "KEY_FIELDS", "RESUME_HINT", "campaign_key", "check_manifest", "chunk_bounds",
@@ -141,6 +141,7 @@ def verify_chunk(
     manifest: Mapping[str, Any],
     path: Path,
     known: Mapping[str, int] | None = None,
+    fmt: ChunkFormat = PARQUET,
 ) -> dict[str, np.ndarray]:
     """Chunk ``i``'s columns, from its file's bytes ``data``, checked against its record and the
     manifest (already checked by :func:`check_manifest`).
@@ -157,12 +158,14 @@ def verify_chunk(
         The chunk file, for the messages.
     known : mapping of str to int, optional
         Other chunks' recorded SHA-256 -> chunk number, to name the chunk a copy came from.
+    fmt : ChunkFormat, optional
+        The file format (default Parquet; an older campaign's NPZ to convert it).
 
     Raises
     ------
     CampaignDataError
         Naming ``path`` and what is wrong: empty, truncated or altered (size or checksum),
-        not a zip, a copy of another chunk, another campaign's, wrong columns or rows.
+        not a Parquet file, a copy of another chunk, another campaign's, wrong columns or rows.
     """
     record = _record(record_text, path)
     n, chunk = int(manifest["n"]), int(manifest["chunk"])
@@ -173,8 +176,8 @@ def verify_chunk(
         raise _damaged(path, f"its record is that of chunk {record['chunk']} (a copied file)")
     if not data:
         raise _damaged(path, "it is empty (0 bytes)")
-    if not data.startswith(b"PK\x03\x04"):
-        raise _damaged(path, "it is not a zip file (an NPZ file is one)")
+    if not data.startswith(fmt.magic):
+        raise _damaged(path, f"it is not a {fmt.name} file (it does not start with {fmt.magic!r})")
     sha = hashlib.sha256(data).hexdigest()
     if sha != record["sha256"]:
         source = (known or {}).get(sha)
@@ -188,21 +191,19 @@ def verify_chunk(
     ):  # fmt: skip
         raise _damaged(path, f"it holds samples {record['start']} .. {int(record['stop']) - 1}"
                              f", not {start} .. {stop - 1}")  # fmt: skip
-    return _columns(data, path, [c["name"] for c in manifest["columns"]], start, stop)
+    return _columns(data, path, [c["name"] for c in manifest["columns"]], start, stop, fmt)
 
 
 def _columns(
-    data: bytes, path: Path, names: Sequence[str], start: int, stop: int
+    data: bytes, path: Path, names: Sequence[str], start: int, stop: int, fmt: ChunkFormat
 ) -> dict[str, np.ndarray]:
     rows = stop - start
     try:
-        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
-            found = sorted(npz.files)
-            columns = {name: npz[name] for name in names if name in npz.files}
-    except (zipfile.BadZipFile, OSError, ValueError, KeyError, EOFError) as exc:
-        raise _damaged(path, f"it is not a readable NPZ (zip) file ({exc})") from None
-    if found != sorted(names):
-        raise _damaged(path, f"it has columns {found}, the manifest {sorted(names)}")
+        found, columns = fmt.decode(data, names)
+    except ChunkDecodeError as exc:
+        raise _damaged(path, str(exc)) from None
+    if sorted(found) != sorted(names):
+        raise _damaged(path, f"it has columns {sorted(found)}, the manifest {sorted(names)}")
     for name, column in columns.items():
         if column.shape != (rows,):
             raise _damaged(path, f"column {name!r} has shape {column.shape}, not ({rows},)")

@@ -1,6 +1,6 @@
 """The lock of a campaign folder: one writer at a time.
 
-A run holds ``writer.lock`` in its output folder while it writes (from before the manifest
+A run holds ``_writer.lock`` in its output folder while it writes (from before the manifest
 to its end, also on an error or an interruption): a JSON file created with ``O_EXCL`` naming
 its owner (process id, host, the process's start, when the run began). A second writer
 (``--force`` or ``--resume`` beside a running campaign) is refused with a
@@ -30,7 +30,7 @@ from ..errors import CampaignLockedError
 __all__ = ["LOCK", "campaign_lock", "lock_owner", "owner_alive"]
 
 #: The lock file's name in a campaign folder.
-LOCK = "writer.lock"
+LOCK = "_writer.lock"  # a leading _: Parquet readers of the folder skip it
 
 
 def _process_start(pid: int) -> str | None:

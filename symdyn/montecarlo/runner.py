@@ -60,6 +60,7 @@ from .preflight import check_campaign_step
 from .schedule import ChunkWriter, compute_chunks
 from .spec import Spec
 from .storage import (
+    MANIFEST,
     chunk_files,
     read_manifest,
     remove_campaign,
@@ -350,7 +351,7 @@ def _interrupted(out: Path, exc: KeyboardInterrupt, n_chunks: int) -> CampaignIn
     verification of a resumed run's chunks)."""
     signum = signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT
     have = len(chunk_files(out))
-    then = ("finish with --resume" if (out / "manifest.json").is_file()
+    then = ("finish with --resume" if (out / MANIFEST).is_file()
             else "nothing was written; run it again")  # fmt: skip
     return CampaignInterrupted(f"interrupted: {have} of {n_chunks} chunks are in {out}; {then}",
                                done=have, total=n_chunks, signum=int(signum))  # fmt: skip

@@ -1,13 +1,20 @@
-"""The on-disk format of a campaign: a JSON manifest and one NPZ file per finished chunk.
+"""The on-disk format of a campaign: a Parquet dataset, one file per chunk, and a manifest.
 
 A campaign folder holds::
 
-    manifest.json            what was run: model, spec, n, chunk size, backend, columns, key
-    writer.lock              while a run writes the folder: who (symdyn.montecarlo.lock)
-    chunks/chunk-000000.npz  samples 0 .. chunk-1
-    chunks/chunk-000000.json its record: rows, sample range, size and SHA-256 of the .npz
-    chunks/chunk-000001.npz  samples chunk .. 2 chunk-1
+    _manifest.json                what was run: model, spec, n, chunk size, backend, columns, key
+    _writer.lock                  while a run writes the folder: who (symdyn.montecarlo.lock)
+    chunks/chunk-000000.parquet   samples 0 .. chunk-1
+    chunks/_chunk-000000.json     its record: rows, sample range, size and SHA-256 of the file
+    chunks/chunk-000001.parquet   samples chunk .. 2 chunk-1
     ...
+
+The folder is a Parquet dataset: ``pandas.read_parquet(folder)``, ``polars.read_parquet(
+f"{folder}/chunks/*.parquet")``, DuckDB's ``read_parquet('folder/chunks/*.parquet')`` and
+``dask.dataframe.read_parquet(folder)`` read the table without symdyn. Every file that is not
+data starts with ``_`` (temporary files with ``.``), the prefixes Parquet readers skip. The
+rows come in sample order for up to a million chunks (the file names sort as the chunks);
+the ``index`` column is the sample number in any case.
 
 Every chunk file is complete or absent: it is written under a temporary name in the same
 folder and renamed (:func:`symdyn.files.atomic_write_all`), then its record beside it, so an
@@ -16,18 +23,21 @@ The manifest is written once, when the run starts. A reader checks everything
 (:mod:`symdyn.montecarlo.integrity`): the manifest against its key, each chunk against its
 record; a damaged chunk is an error naming it, which a resumed run repairs.
 
-A chunk file is a plain NumPy ``.npz`` (``numpy.load(path)``), one 1-D array per column, all
-of the chunk's length: ``index`` (int64, the sample numbers), ``status`` (int8, the codes of
+A chunk file (:mod:`symdyn.montecarlo.chunkfile`) has one column per table column, all of
+the chunk's length: ``index`` (int64, the sample numbers), ``status`` (int8, the codes of
 :data:`symdyn.montecarlo.propagate.STATUS`), ``t_end`` (s), the end state by state name, and
 every dispersed quantity by its target name (``x0.h``, ``params.beta``, ``inputs.sigma``).
 The manifest's ``columns`` lists them with units. :func:`load_campaign` reads a folder back
-into one table in sample order.
+into one table in sample order, every file verified.
+
+A folder written by symdyn before the Parquet format (``manifest.json`` of format
+``symdyn-montecarlo/2``, NPZ chunks) is refused by the readers with a message that says how to
+convert it: ``symdyn montecarlo convert DIR`` (:func:`symdyn.montecarlo.convert.convert_campaign`).
 """
 
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import os
 import re
@@ -39,25 +49,32 @@ from typing import Any
 import numpy as np
 
 from ..errors import CampaignDataError, CampaignError
-from ..files import atomic_write, atomic_write_all, inside, write_npz
+from ..files import atomic_write, atomic_write_all, inside
 from ..optional import import_optional
+from .chunkfile import SUFFIX, encode_chunk
 from .integrity import campaign_key, check_manifest, chunk_record, record_bytes, verify_chunk
 
 __all__ = [
-    "FORMAT", "CampaignData", "chunk_files", "chunk_path", "finished_chunks", "load_campaign",
-    "read_chunk", "read_manifest", "record_path", "remove_campaign", "remove_chunk",
-    "remove_temporaries", "verified_chunks", "write_chunk", "write_manifest",
+    "FORMAT", "LEGACY_MANIFEST", "MANIFEST", "CampaignData", "chunk_files", "chunk_path",
+    "finished_chunks", "legacy_format", "load_campaign", "read_chunk", "read_manifest",
+    "record_path", "remove_campaign", "remove_chunk", "remove_temporaries", "verified_chunks",
+    "write_chunk", "write_manifest",
 ]  # fmt: skip
 
 #: The format tag of the manifest; a reader refuses other formats.
-FORMAT = "symdyn-montecarlo/2"
-MANIFEST = "manifest.json"
+FORMAT = "symdyn-montecarlo/3"
+#: The manifest's file name (a leading ``_``: Parquet readers skip it).
+MANIFEST = "_manifest.json"
+#: The manifest of the formats before Parquet (1 and 2: NPZ chunks).
+LEGACY_MANIFEST = "manifest.json"
 CHUNKS = "chunks"
-_CHUNK_FILE = re.compile(r"chunk-(\d{6,})\.npz")
+_CHUNK_FILE = re.compile(r"chunk-(\d{6,})\.parquet")
+#: What the temporary files of interrupted chunk and record writes are called.
+_TEMPORARIES = (".chunk-*.tmp", "._chunk-*.tmp")
 
 
 def _chunk_name(i: int) -> str:
-    return f"{CHUNKS}/chunk-{i:06d}.npz"
+    return f"{CHUNKS}/chunk-{i:06d}{SUFFIX}"
 
 
 def chunk_path(out: Path, i: int) -> Path:
@@ -67,7 +84,7 @@ def chunk_path(out: Path, i: int) -> Path:
 
 def record_path(out: Path, i: int) -> Path:
     """The record (size, rows, SHA-256) of chunk ``i``, beside its file."""
-    return chunk_path(out, i).with_suffix(".json")
+    return Path(out) / CHUNKS / f"_chunk-{i:06d}.json"
 
 
 def write_chunk(
@@ -88,9 +105,7 @@ def write_chunk(
     path = inside(out, _chunk_name(i))
     if key is None:
         key = str(read_manifest(out).get("key", "")) if (Path(out) / MANIFEST).is_file() else ""
-    buffer = io.BytesIO()
-    write_npz(buffer, dict(columns))
-    data = buffer.getvalue()
+    data = encode_chunk(columns, key, i)
     record = chunk_record(i, data, np.asarray(columns["index"]), key)
     # the chunk is renamed into place first, its record second: a chunk is finished once its
     # record is there (a chunk left without one is recomputed by --resume)
@@ -120,17 +135,36 @@ def read_manifest(out: Path) -> dict[str, Any]:
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
+        old = legacy_format(out)
+        if old == "symdyn-montecarlo/2":
+            raise CampaignError(
+                f"{out} holds a campaign in symdyn's NPZ format ({old}), which this version "
+                f"reads only to convert it: run `symdyn montecarlo convert {out}` (it checks "
+                "every chunk and rewrites it as Parquet, the same values), or run the campaign "
+                "again with --force"
+            ) from None
+        if old is not None:
+            raise CampaignError(
+                f"{Path(out) / LEGACY_MANIFEST} was written by an older symdyn ({old}), "
+                "without chunk checksums: run the campaign again with --force (or read its "
+                "chunk files with numpy.load)"
+            ) from None
         raise CampaignError(f"{out} is not a campaign folder: it has no {MANIFEST}") from None
     except (OSError, ValueError) as exc:  # UnicodeDecodeError and JSONDecodeError included
         raise CampaignError(f"cannot read {path}: {exc}") from None
-    if isinstance(data, dict) and data.get("format") == "symdyn-montecarlo/1":
-        raise CampaignError(
-            f"{path} was written by an older symdyn, without chunk checksums: run the "
-            "campaign again with --force (or read its chunk files with numpy.load)"
-        )
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CampaignError(f"{path} is not a {FORMAT} manifest")
     return data
+
+
+def legacy_format(out: Path) -> str | None:
+    """The format of a campaign written before the Parquet format in ``out`` (its
+    ``manifest.json``'s ``format``, e.g. ``"symdyn-montecarlo/2"``), None if there is none."""
+    with contextlib.suppress(OSError, ValueError):
+        data = json.loads((Path(out) / LEGACY_MANIFEST).read_text(encoding="utf-8"))
+        if isinstance(data, dict) and str(data.get("format", "")).startswith("symdyn-montecarlo/"):
+            return str(data["format"])
+    return None
 
 
 def chunk_files(out: Path) -> dict[int, Path]:
@@ -209,22 +243,26 @@ def remove_chunk(out: Path, i: int) -> None:
 def remove_temporaries(out: Path) -> None:
     """Remove the temporary files of interrupted chunk writes (the writer's job, never a
     reader's: a reader could be looking at a campaign that is still being written)."""
-    for stray in (Path(out) / CHUNKS).glob(".chunk-*.tmp"):
-        with contextlib.suppress(OSError):  # a read-only folder keeps them; nothing reads them
-            stray.unlink(missing_ok=True)
+    for pattern in _TEMPORARIES:
+        for stray in (Path(out) / CHUNKS).glob(pattern):
+            with contextlib.suppress(OSError):  # a read-only folder keeps them; nobody reads them
+                stray.unlink(missing_ok=True)
 
 
 def remove_campaign(out: Path) -> None:
-    """Remove a campaign's manifest and chunk files, and nothing else of the folder."""
+    """Remove a campaign's manifest and chunk files (this format's or an older one's), and
+    nothing else of the folder."""
     out = Path(out)
     folder = out / CHUNKS
     if folder.is_dir():
         for f in folder.iterdir():
-            if f.name.startswith(("chunk-", ".chunk-")):
+            if f.name.startswith(("chunk-", ".chunk-", "_chunk-", "._chunk-")):
                 f.unlink()
         if not any(folder.iterdir()):
             folder.rmdir()
     (out / MANIFEST).unlink(missing_ok=True)
+    if legacy_format(out) is not None:
+        (out / LEGACY_MANIFEST).unlink()
 
 
 @dataclass(frozen=True, eq=False)

@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
 
@@ -97,7 +98,7 @@ def test_usage_errors_exit_2(spec_file, tmp_path, patch, message):
     result = _invoke(*_run_args(spec_file, out, n))
     assert result.exit_code == 2, result.output
     assert message in result.output
-    assert not (out / "manifest.json").exists()
+    assert not (out / "_manifest.json").exists()
 
 
 def test_output_folder_errors_exit_2(spec_file, tmp_path):
@@ -123,7 +124,7 @@ def test_output_folder_errors_exit_2(spec_file, tmp_path):
 
 def test_report_errors_exit_2(spec_file, tmp_path):
     result = _invoke("report", str(tmp_path))
-    assert result.exit_code == 2 and "no manifest.json" in result.output
+    assert result.exit_code == 2 and "no _manifest.json" in result.output
     out = tmp_path / "r"
     assert _invoke(*_run_args(spec_file, out, "4")).exit_code == 0
     bad = _invoke("report", str(out), "--footprint", "s,nothing")
@@ -183,8 +184,8 @@ def edl_campaign(tmp_path_factory) -> Path:
                   str(out), "--backend", "numpy", "--no-progress")  # fmt: skip
     assert run.exit_code == 0, run.output
     path = storage.chunk_path(out, 0)
-    with np.load(path) as chunk:
-        columns = {name: chunk[name] for name in chunk.files}
+    table = pq.read_table(path)  # the chunk file read by pyarrow itself, not by symdyn
+    columns = {name: table.column(name).to_numpy().copy() for name in table.column_names}
     assert (columns["status"] == 0).all()
     # 4 eps: the located h is 10 km to a few roundings (see stats.CONSTANT_EPS), whatever the
     # backend; the ulp steps set below are the variation under test
@@ -237,7 +238,7 @@ def test_plotting_failure_exits_1_not_2(edl_campaign, tmp_path, monkeypatch):
     assert "Usage:" not in result.output and not plot.exists()
     # the usage errors stay usage errors
     bad_dir = _invoke("report", str(tmp_path / "nothing"), "--plot", str(plot))
-    assert bad_dir.exit_code == 2 and "no manifest.json" in bad_dir.output
+    assert bad_dir.exit_code == 2 and "no _manifest.json" in bad_dir.output
     bad_by = _invoke("report", str(edl_campaign), "--by", "nothing", "--plot", str(plot))
     assert bad_by.exit_code == 2 and "no column 'nothing'" in bad_by.output
 
@@ -254,8 +255,8 @@ def test_report_figure_shows_a_constant_end_state_as_its_value(edl_campaign, tmp
     out = tmp_path / "copy"
     shutil.copytree(edl_campaign, out)
     if not h_up:
-        with np.load(storage.chunk_path(out, 0)) as chunk:
-            columns = {name: chunk[name] for name in chunk.files}
+        table = pq.read_table(storage.chunk_path(out, 0))
+        columns = {name: table.column(name).to_numpy().copy() for name in table.column_names}
         columns["h"] = np.full_like(columns["h"], 10_000.0)
         storage.write_chunk(out, 0, columns)
     titles: list[str] = []
@@ -274,14 +275,14 @@ def test_report_figure_shows_a_constant_end_state_as_its_value(edl_campaign, tmp
 
 
 def test_force_deletes_only_a_symdyn_campaign(spec_file, tmp_path):
-    # --force replaces symdyn's own outputs only: a folder with someone else's manifest.json
+    # --force replaces symdyn's own outputs only: a folder with someone else's _manifest.json
     # (or no manifest at all) is refused, and nothing in it is touched
     for name, content in (("web", '{"name": "my app"}'), ("notes", None)):
         folder = tmp_path / name
         (folder / "chunks").mkdir(parents=True)
-        (folder / "chunks" / "chunk-000000.npz").write_text("mine")
+        (folder / "chunks" / "chunk-000000.parquet").write_text("mine")
         if content is not None:
-            (folder / "manifest.json").write_text(content)
+            (folder / "_manifest.json").write_text(content)
         before = {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()}
         refused = _invoke(*_run_args(spec_file, folder, "4", "--force"))
         assert refused.exit_code == 2, refused.output
@@ -300,4 +301,4 @@ def test_force_deletes_only_a_symdyn_campaign(spec_file, tmp_path):
 def test_out_is_created_with_its_parents(spec_file, tmp_path):
     out = tmp_path / "a" / "b" / "campaign"
     assert _invoke(*_run_args(spec_file, out, "4")).exit_code == 0
-    assert (out / "manifest.json").is_file()
+    assert (out / "_manifest.json").is_file()

@@ -11,6 +11,7 @@ import sys
 from html.parser import HTMLParser
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from symdyn.montecarlo import load_campaign, run_campaign
@@ -39,7 +40,8 @@ def test_columns_by_subscript_are_those_of_the_chunk_files(campaign, data):
     assert data.keys() == names and list(data) == names
     assert "x0.x" in data and "nonsense" not in data
     for name in names:
-        stacked = np.concatenate([np.load(f)[name] for f in chunk_files(campaign).values()])
+        files = chunk_files(campaign).values()  # read by pyarrow itself, not by symdyn
+        stacked = np.concatenate([pq.read_table(f).column(name).to_numpy() for f in files])
         np.testing.assert_array_equal(data[name], stacked, strict=True)
         assert data[name] is data.columns[name]
     assert len(data) == N

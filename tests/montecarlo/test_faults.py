@@ -168,7 +168,7 @@ def _failing_write(monkeypatch, at: int, code: int) -> None:
     real = storage_module.atomic_write_all
 
     def write(files):
-        if Path(files[0][0]).name == f"chunk-{at:06d}.npz":
+        if Path(files[0][0]).name == f"chunk-{at:06d}.parquet":
             raise OSError(code, os.strerror(code), str(files[0][0]))
         return real(files)
 
@@ -196,8 +196,11 @@ def test_a_failed_chunk_write_stops_cleanly_and_resume_continues(
     assert errno.errorcode[code] in message and "--resume" in message
     assert ("free some space" in message) == (code == errno.ENOSPC)
     names = sorted(p.name for p in (out / "chunks").iterdir())
-    kept = sorted({int(name[6:12]) for name in names})  # workers finish in any order
-    assert names == sorted(f"chunk-{i:06d}.{s}" for i in kept for s in ("json", "npz"))
+    kept = sorted({int(name.lstrip("_")[6:12]) for name in names})  # in any order
+    expected = [
+        f"{pre}chunk-{i:06d}.{s}" for i in kept for pre, s in (("_", "json"), ("", "parquet"))
+    ]
+    assert names == sorted(expected)
     assert 3 not in kept and (workers > 1 or kept == [0, 1, 2])
     assert not (out / LOCK).exists()  # released; no temporaries (listing above)
     assert _workers_gone()
@@ -296,6 +299,6 @@ def test_a_trillion_samples_start_at_once_and_stop_on_ctrl_c(decay_files, tmp_pa
             pytest.fail("still running 60 s after SIGINT")
         assert proc.returncode == 130, err
         assert "finish with --resume" in err and "Aborted" not in err
-    manifest = json.loads((out / "manifest.json").read_text())
+    manifest = json.loads((out / "_manifest.json").read_text())
     assert (manifest["n"], manifest["n_chunks"]) == (10**12, -(-(10**12) // 4096))
     assert load_campaign(out, allow_partial=True).columns["index"][-1] >= 2 * 4096 - 1

@@ -12,7 +12,7 @@ import json
 import shutil
 from pathlib import Path
 
-import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
 
@@ -52,9 +52,9 @@ def copy(pristine, tmp_path) -> Path:
 
 
 def test_every_chunk_has_its_checksum_and_rows_and_the_manifest_its_key(pristine):
-    manifest = json.loads((pristine / "manifest.json").read_text())
+    manifest = json.loads((pristine / "_manifest.json").read_text())
     assert manifest["key"] == campaign_key(manifest)
-    assert not (pristine / "writer.lock").exists()  # released at the end of the run
+    assert not (pristine / "_writer.lock").exists()  # released at the end of the run
     for i in range(5):
         record = json.loads(record_path(pristine, i).read_text())
         data = chunk_path(pristine, i).read_bytes()
@@ -81,8 +81,8 @@ def _flip(out: Path) -> None:
     path.write_bytes(bytes(data))
 
 
-def _not_a_zip(out: Path) -> None:
-    chunk_path(out, 2).write_text("this is not a zip file\n")
+def _not_parquet(out: Path) -> None:
+    chunk_path(out, 2).write_text("this is not a Parquet file\n")
 
 
 def _duplicate(out: Path) -> None:
@@ -96,8 +96,8 @@ def _duplicate_with_record(out: Path) -> None:
 
 def _wrong_rows(out: Path) -> None:
     # a well-formed file with its own valid record, but 5 rows where the chunk has 8
-    with np.load(chunk_path(out, 2)) as f:
-        columns = {k: f[k][:5] for k in f.files}
+    table = pq.read_table(chunk_path(out, 2))
+    columns = {k: table.column(k).to_numpy()[:5] for k in table.column_names}
     write_chunk(out, 2, columns)
 
 
@@ -109,7 +109,7 @@ DAMAGE = {
     "truncated": (_truncate, "truncated"),
     "empty": (_empty, "empty"),
     "flipped-byte": (_flip, "SHA-256 differs"),
-    "not-a-zip": (_not_a_zip, "not a zip file"),
+    "not-parquet": (_not_parquet, "not a Parquet file"),
     "duplicate": (_duplicate, "a copy of chunk 0"),
     "duplicate-with-record": (_duplicate_with_record, "record is that of chunk 0"),
     "wrong-rows": (_wrong_rows, "holds samples 16 .. 20, not 16 .. 23"),
@@ -131,7 +131,7 @@ def test_a_damaged_chunk_is_named_and_resume_repairs_it_bit_for_bit(
     assert caught.value.path == str(chunk_path(copy, 2))
     with pytest.raises(CampaignDataError):  # a partial read checks the chunks as well
         load_campaign(copy, allow_partial=True)
-    with pytest.warns(UserWarning, match="chunk-000002.npz is damaged"):
+    with pytest.warns(UserWarning, match="chunk-000002.parquet is damaged"):
         resumed = _run(decay, decay_fast_spec, copy, resume=True)
     assert resumed.computed == 1  # that chunk, and only it
     assert _files(copy) == _files(pristine)  # the same bytes, records included
@@ -167,7 +167,7 @@ def test_a_hand_edited_manifest_never_passes_for_a_complete_campaign(
     for i in (3, 4):
         chunk_path(copy, i).unlink()
         record_path(copy, i).unlink()
-    path = copy / "manifest.json"
+    path = copy / "_manifest.json"
     path.write_text(json.dumps({**json.loads(path.read_text()), **edit}, indent=2))
     for partial in (False, True):
         with pytest.raises(CampaignDataError, match="manifest") as caught:
@@ -183,7 +183,7 @@ def test_cli_report_names_a_damaged_chunk_and_resume_repairs_it(decay_files, pri
     runner = CliRunner()
     report = runner.invoke(main, ["montecarlo", "report", str(copy)])
     assert report.exit_code == 1, report.output
-    assert "chunk-000002.npz is damaged" in report.output and "--resume" in report.output
+    assert "chunk-000002.parquet is damaged" in report.output and "--resume" in report.output
     assert "Traceback" not in report.output
     spec = copy.parent / "fast.toml"
     spec.write_text(
@@ -263,7 +263,7 @@ def test_start_up_does_no_work_per_chunk_of_n(decay, decay_fast_spec, tmp_path):
         _run(decay, decay_fast_spec, out, n=10**15, chunk=8, on_chunk=stop)
     assert (info.value.done, info.value.total) == (1, 125_000_000_000_000)
     assert load_campaign(out, allow_partial=True).columns["index"].tolist() == list(range(8))
-    manifest = (out / "manifest.json").read_text()
+    manifest = (out / "_manifest.json").read_text()
     assert len(manifest) < 10_000  # no per-chunk state in the manifest
 
 
@@ -280,7 +280,7 @@ def test_a_chunk_too_large_for_the_memory_is_refused_before_any_work(
     suggested = int(message.split("--chunk ")[-1].split()[0])
     assert suggested % 32 == 0  # a multiple of the kernel's block
     assert required_memory(decay, decay_fast_spec, suggested, 1) <= 2**29  # half of it
-    assert not (tmp_path / "big" / "manifest.json").exists()  # refused before the manifest
+    assert not (tmp_path / "big" / "_manifest.json").exists()  # refused before the manifest
     # two workers need two chunks' work (and the parent's chunks in flight): refused sooner
     per_worker = required_memory(decay, decay_fast_spec, 1000, 2)
     assert per_worker > 2 * chunk_bytes(decay, decay_fast_spec, 1000)

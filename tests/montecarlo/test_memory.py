@@ -1,26 +1,27 @@
 """What a chunk holds depends on where its event is located: segments, or inside the kernel.
 
 References: the counts are closed forms of the model's and spec's sizes (written out here);
-the peaks are ``tracemalloc``'s over ``compute_chunk`` and the chunk file's bytes, the measure
-the module's docstring quotes.
+the peaks are ``tracemalloc``'s over ``compute_chunk`` and the chunk file's bytes, plus what
+Apache Arrow's own allocator (which tracemalloc does not see) holds while the Parquet bytes are
+made, the measure the module's docstring quotes.
 """
 
 from __future__ import annotations
 
-import io
 import tracemalloc
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pytest
 
 import symdyn.montecarlo.runner as runner_module
 from symdyn import load_model
 from symdyn.compiled.compile import has_compiler
 from symdyn.errors import CampaignError
-from symdyn.files import write_npz
 from symdyn.montecarlo import load_spec, run_campaign
 from symdyn.montecarlo.chunk import ChunkContext, ChunkTask, bounds_check, compute_chunk
+from symdyn.montecarlo.chunkfile import encode_chunk
 from symdyn.montecarlo.engines import KernelEngine
 from symdyn.montecarlo.memory import check_chunk_memory, chunk_bytes, required_memory
 
@@ -83,17 +84,24 @@ def test_the_measured_peak_of_an_edl_chunk_lies_below_its_count():
                        bounds_check(model, spec))  # fmt: skip
     N = 4000
     task = ChunkTask(model.source, {}, spec.to_dict(), engine.name, 0, 0, N)
-    compute_chunk(ctx, ChunkTask(model.source, {}, spec.to_dict(), engine.name, 0, 0, 64))
+    warm = compute_chunk(ctx, ChunkTask(model.source, {}, spec.to_dict(), engine.name, 0, 0, 64))
+    encode_chunk(warm, "", 0)  # pyarrow's import and first-use allocations: not the chunk's
+    default = pa.default_memory_pool()
+    arrow = pa.proxy_memory_pool(default)  # Arrow's allocations, counted apart
+    pa.set_memory_pool(arrow)
     tracemalloc.start()
     try:
         base = tracemalloc.get_traced_memory()[0]
         columns = compute_chunk(ctx, task)
-        buffer = io.BytesIO()
-        write_npz(buffer, dict(columns))
-        buffer.getvalue()
-        peak = tracemalloc.get_traced_memory()[1] - base
+        computing = tracemalloc.get_traced_memory()[1] - base
+        tracemalloc.reset_peak()
+        encode_chunk(columns, "", 0)
+        # the columns and the file's bytes in Python, Arrow's buffers beside them
+        writing = tracemalloc.get_traced_memory()[1] - base + arrow.max_memory()
+        peak = max(computing, writing)
     finally:
         tracemalloc.stop()
+        pa.set_memory_pool(default)
     assert (columns["status"] == 0).all() and np.isfinite(columns["t_end"]).all()
     ratio = peak / chunk_bytes(model, spec, N, in_kernel=True)
     assert 0.5 < ratio <= 1.0, ratio

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from scipy.integrate import solve_ivp
 
@@ -194,8 +195,8 @@ def test_interrupted_run_resumes_to_the_same_bits(model, spec, tmp_path):
     assert (info.value.done, info.value.total) == (2, 5)
     files = sorted(p.name for p in (out / "chunks").iterdir())
     # whole chunks with their records (size, rows, SHA-256), no temporaries
-    assert files == ["chunk-000000.json", "chunk-000000.npz", "chunk-000001.json",
-                     "chunk-000001.npz"]  # fmt: skip
+    assert files == ["_chunk-000000.json", "_chunk-000001.json", "chunk-000000.parquet",
+                     "chunk-000001.parquet"]  # fmt: skip
     with pytest.raises(CampaignError, match="missing"):
         load_campaign(out)
     assert load_campaign(out, allow_partial=True).columns["index"].tolist() == list(range(12))
@@ -250,14 +251,13 @@ def test_sigint_stops_the_cli_and_resume_finishes(model, spec_file, spec, tmp_pa
         pytest.fail("the CLI was still running 60 s after SIGINT")
     assert proc.returncode == 130, err
     assert "--resume" in err
-    names = [p.name for p in (out / "chunks").iterdir() if p.suffix == ".npz"]
+    names = [p.name for p in (out / "chunks").iterdir() if p.suffix == ".parquet"]
     records = [p.name for p in (out / "chunks").iterdir() if p.suffix == ".json"]
-    assert sorted(n.replace(".npz", ".json") for n in names) == sorted(records)
+    assert sorted("_" + n.replace(".parquet", ".json") for n in names) == sorted(records)
     assert names and all(n.startswith("chunk-") for n in names)
     assert len(names) < 60  # it stopped early
     for name in names:  # every file left is a whole chunk
-        with np.load(out / "chunks" / name) as f:
-            assert f["index"].shape == (2,)
+        assert pq.read_table(out / "chunks" / name).column("index").to_numpy().shape == (2,)
     again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     whole = _run(model, spec, tmp_path / "whole", 120, chunk=64, backend="numpy")
@@ -391,10 +391,10 @@ def test_force_refuses_a_folder_of_user_files_and_deletes_nothing(
     """run_campaign(force=True) deletes only a symdyn campaign: the guard is the library's."""
     out = tmp_path / "user"
     (out / "chunks").mkdir(parents=True)
-    (out / "chunks" / "chunk-000000.npz").write_text("mine")  # a name symdyn's chunks have
+    (out / "chunks" / "chunk-000000.parquet").write_text("mine")  # a name symdyn's chunks have
     (out / "notes.txt").write_text("keep me")
     if manifest is not None:
-        (out / "manifest.json").write_text(manifest)
+        (out / "_manifest.json").write_text(manifest)
     before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     with monkeypatch.context() as patch:  # refused before any work
         for where, name in ((runner_module, "select_engine"), (type(spec.dispersion), "sample")):
@@ -449,7 +449,7 @@ def test_statistics_per_bank_angle(model, spec, tmp_path):
 
 def test_reading_a_campaign_leaves_a_writer_s_temporary_file_alone(model, spec, tmp_path):
     out = _run(model, spec, tmp_path / "live", 4, backend="numpy").out
-    writing = out / "chunks" / ".chunk-000001.npz.abc.tmp"  # a chunk being written elsewhere
+    writing = out / "chunks" / ".chunk-000001.parquet.abc.tmp"  # a chunk being written elsewhere
     writing.write_bytes(b"partial")
     load_campaign(out)
     assert writing.exists()

@@ -90,11 +90,16 @@ def test_the_wheel_offers_the_documented_extras(wheel):
             if r.marker is not None and r.marker.evaluate({"extra": extra})
         }  # fmt: skip
 
-    assert of("notebooks") == {"jupytext", "ipykernel", "nbclient", "nbformat"}
-    assert of("data") == {"pandas", "xarray", "pyarrow"}
-    assert of("docs") == {"sphinx", "numpydoc", "sphinx-click", "myst-nb"}
+    assert of("notebooks") == {"jupytext", "ipykernel", "nbclient", "nbformat", "ipywidgets",
+                               "pandas"}  # fmt: skip
+    assert of("data") == {"pandas", "xarray"}
+    assert of("docs") == {"sphinx", "numpydoc", "sphinx-click", "myst-nb", "furo", "jupytext",
+                          "ipykernel"}  # fmt: skip
     # the test extra holds what the suite imports: the other extras' packages and mypy
-    assert of("notebooks") | of("data") | of("dist") | {"mypy", "pytest"} <= of("test")
+    everything = of("notebooks") | of("data") | of("dist") | of("docs") | {"mypy", "pytest"}
+    assert everything <= of("test")
+    # the campaign store writes Parquet: pyarrow is a dependency, not an extra
+    assert "pyarrow" in {r.name.lower() for r in requires if r.marker is None}
 
 
 def test_the_declared_python_versions_match_the_classifiers(wheel):
