@@ -68,6 +68,12 @@ def csv_header(traj: Trajectory) -> list[str]:
     """The column titles of a trajectory's CSV file: ``t [s]``, then ``name [unit]`` per state
     and input (just ``name`` where the unit is unknown), a first ``run`` for a batch.
 
+    Raises
+    ------
+    ModelError
+        Two titles are the same (a state named ``run`` without a unit in a batch, a state and
+        an input of one name and unit): a reader would see one column twice.
+
     Examples
     --------
     >>> from symdyn.simulation.trajectory import Trajectory
@@ -79,7 +85,14 @@ def csv_header(traj: Trajectory) -> list[str]:
     names = (*traj.state_names, *traj.input_names)
     units = (*traj.state_units, *traj.input_units)
     header = [_label("t", _TIME_UNIT), *(_label(n, u) for n, u in zip(names, units))]
-    return ["run", *header] if traj.is_batch else header
+    header = ["run", *header] if traj.is_batch else header
+    twice = sorted({title for title in header if header.count(title) > 1})
+    if twice:
+        raise ModelError(
+            f"trajectory of {traj.model!r}: the CSV column {twice[0]!r} would be written "
+            "twice; rename the state or input to export it as CSV"
+        )
+    return header
 
 
 def check_column_names(

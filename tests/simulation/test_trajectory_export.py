@@ -221,6 +221,17 @@ def test_csv_header_has_units_and_pandas_reads_it_back_exactly(tmp_path):
     bitwise(np.loadtxt(path, delimiter=",", skiprows=1)[:, 1:4], tr.x)
 
 
+def test_csv_refuses_a_title_it_would_write_twice(tmp_path):
+    # a batch's first column is "run": a state named run without a unit would repeat it
+    tr = make(batch=2, state_names=("run", "y", "theta"), state_units=("", "m", "rad"))
+    with pytest.raises(ModelError, match="CSV column 'run' would be written twice"):
+        tr.to_csv(tmp_path / "runs.csv")
+    assert not (tmp_path / "runs.csv").exists()
+    # with a unit its title is "run [m]", distinct: written
+    ok = make(batch=2, state_names=("run", "y", "theta"), state_units=("m", "m", "rad"))
+    assert pd.read_csv(ok.to_csv(tmp_path / "ok.csv")).columns[:2].tolist() == ["run", "t [s]"]
+
+
 # ---------------------------------------------------------------------- files
 @pytest.mark.parametrize("writer", ["to_netcdf", "to_parquet"])
 def test_writers_follow_the_csv_writers_conventions(tmp_path, writer):
