@@ -192,9 +192,18 @@ def check_expression(
     undefined = expr.atoms(AppliedUndef)
     if undefined:
         shown = ", ".join(sorted(map(str, undefined)))
+        hint = "replace them by states, inputs or parameters"
+        if all(len(g.args) == 1 and isinstance(g.args[0], sp.Symbol) for g in undefined):
+            # functions of one variable, as sympy.physics.mechanics' dynamicsymbols q(t)
+            hint = (
+                "functions of time such as sympy.physics.mechanics' dynamicsymbols are not "
+                "states: substitute each derivative q'(t) by what it equals, then each q(t) "
+                "by its state's plain symbol, e.g. expr.subs({q.diff(t): u}).subs({q: "
+                "sp.Symbol('q'), u: sp.Symbol('u')}) (from KanesMethod: its mass matrix "
+                "solved first, kane.mass_matrix_full.LUsolve(kane.forcing_full))"
+            )
         raise UndeclaredSymbolError(
-            f"model {model.name!r}: {what} contains undefined functions {shown}; "
-            "replace them by states, inputs or parameters"
+            f"model {model.name!r}: {what} contains undefined functions {shown}; {hint}"
         )
     extra = expr.free_symbols - allowed
     if extra:

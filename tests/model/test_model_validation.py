@@ -163,6 +163,21 @@ def test_undefined_function_of_time():
         small_model(f=[v, sp.Function("w")(t)])
 
 
+def test_dynamicsymbols_get_the_path_to_a_model():
+    # a user of sympy.physics.mechanics writes q(t) and q'(t): the message says what to do,
+    # and the substitution it gives builds the model
+    from sympy.physics.mechanics import dynamicsymbols
+
+    t = sp.Symbol("t")
+    q, w = dynamicsymbols("x v")
+    f = [q.diff(t), u / m - q]
+    with pytest.raises(UndeclaredSymbolError, match="dynamicsymbols are not states") as info:
+        small_model(f=f)
+    assert "x(t)" in str(info.value) and ".subs(" in str(info.value)
+    model = small_model(f=[e.subs({q.diff(t): w}).subs({q: x, w: v}) for e in f])
+    assert list(model.f) == [v, u / m - x]
+
+
 def test_explicit_time_dependence_is_allowed():
     t = sp.Symbol("t")
     model = small_model(f=[v, sp.sin(t) / m])

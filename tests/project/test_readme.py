@@ -16,8 +16,9 @@ temporary folder:
 
 The "in essence" quadrotor block must also derive the built-in quadrotor's f.
 
-Not run: the ```bash quick-start blocks (``<!-- quickstart:... -->``, CI runs them: they
-create virtual environments) and any block preceded by an ``<!-- illustrative -->`` line.
+Not run: the ```bash quick-start blocks (``<!-- quickstart:... -->``) and the documentation
+build (``<!-- docs:build -->``): CI runs them, they create virtual environments; and any block
+preceded by an ``<!-- illustrative -->`` line.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 ILLUSTRATIVE = "<!-- illustrative -->"
-QUICKSTART = re.compile(r"<!-- quickstart:\w+ -->")
+QUICKSTART = re.compile(r"<!-- (quickstart:\w+|docs:build) -->")
 #: What the tour's folder needs from the repository (it runs "from the repository root").
 REPO_COPIES = ("models", "generated")
 ACTIVATE = re.compile(r"^(source|\.) \.venv/bin/activate$")
@@ -110,6 +111,7 @@ def test_readme_blocks_are_all_accounted_for():
     assert [b.marker for b in ALL_BLOCKS if b.lang == "bash"] == [
         "<!-- quickstart:main -->",
         "<!-- quickstart:test -->",
+        "<!-- docs:build -->",
     ]
     assert PYTHON and CONSOLE
     for block in CONSOLE:
