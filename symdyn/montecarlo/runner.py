@@ -137,10 +137,11 @@ def _checked_arguments(
         raise CampaignError(f"spec must be a Spec (see load_spec), not {type(spec).__name__}")
     spec.validate(model, params)
     time_grid(spec.t_final, spec.dt)
-    if executor is not None and model.source is None:
+    if (executor is not None or workers > 1) and model.source is None:
+        how = "without an executor" if executor is not None else "with workers=1"
         raise CampaignError(
             f"model {model.name!r} was built in Python: workers cannot rebuild it; load it "
-            "from a model file (symdyn.load_model(path)) or run without an executor"
+            f"from a model file (symdyn.load_model(path)) or run {how}"
         )
     return n, chunk, workers, max_pending
 

@@ -455,3 +455,16 @@ def test_reading_a_campaign_leaves_a_writer_s_temporary_file_alone(model, spec, 
     assert writing.exists()
     _run(model, spec, out, 4, resume=True)  # the writer cleans up what it left
     assert not writing.exists()
+
+
+def test_a_model_built_in_python_is_refused_for_workers_before_any_work(decay, decay_spec,
+                                                                        tmp_path):  # fmt: skip
+    # workers rebuild the model from its file: one built in Python has none
+    built = Model(decay.name, states=decay.states, inputs=decay.inputs, params=decay.params,
+                  f=list(decay.f))  # fmt: skip
+    assert built.source is None
+    with pytest.raises(CampaignError, match="built in Python.*with workers=1"):
+        run_campaign(built, decay_spec, 8, tmp_path / "w", workers=2, progress=False)
+    assert not (tmp_path / "w").exists()  # refused before the folder was made
+    done = run_campaign(built, decay_spec, 8, tmp_path / "one", workers=1, progress=False)
+    assert done.computed >= 1
