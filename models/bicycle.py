@@ -1,4 +1,4 @@
-"""Kinematic bicycle at constant speed, steered by angle, turn rate or curvature (lecture 2)."""
+"""Kinematic bicycle at constant speed, steered by angle, turn rate or curvature."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Double integrator m x'' = u: a 1-D point mass pushed by a force (lecture 2)."""
+"""Double integrator m x'' = u: a 1-D point mass pushed by a force."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Point-mass spacecraft with six one-sided thrusters along +-X, +-Y, +-Z (lecture 2)."""
+"""Point-mass spacecraft with six one-sided thrusters along +-X, +-Y, +-Z."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Quadrotor: 6-DOF rigid body with four rotors, 3-2-1 Euler angles, NED frame (lecture 2)."""
+"""Quadrotor: 6-DOF rigid body with four rotors, 3-2-1 Euler angles, NED frame."""
 
 from __future__ import annotations
 

@@ -12,7 +12,7 @@
 # %% [markdown]
 # # Analytical integration
 #
-# Lecture 2, *Motion simulation*: before reaching for a numerical integrator, note that a
+# Before reaching for a numerical integrator, note that a
 # certain class of ODEs has closed-form solutions. This notebook follows the lecture's
 # "Analytical integration" slides:
 #

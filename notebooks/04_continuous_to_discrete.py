@@ -12,7 +12,7 @@
 # %% [markdown]
 # # Continuous to discrete time
 #
-# Lecture 2, side note *Continuous → Discrete*. On a digital computer it is often convenient
+# The lecture's side note *Continuous → Discrete*: on a digital computer it is often convenient
 # to use a discrete form; a Kalman filter's dynamics equation, for instance, is
 #
 # $$\mathbf x_{k+1} = A_d\,\mathbf x_k + B_d\,\mathbf u_k .$$
