@@ -16,10 +16,11 @@ import numpy as np
 import sympy as sp
 from numpy.typing import ArrayLike
 
-from ..errors import NonFiniteError, ShapeError, SymbolicMatrixError
+from ..errors import ModelError, NonFiniteError, ShapeError, SymbolicMatrixError
 
 __all__ = [
     "NON_FINITE",
+    "covariance",
     "finite_result",
     "free_symbols",
     "numeric_array",
@@ -69,6 +70,80 @@ def numeric_array(value: ArrayLike, name: str, hint: str) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise NonFiniteError(f"{name} holds NaN or infinity: {array.tolist()}")
     return array
+
+
+#: A matrix is symmetric when ``|M - M^T| <= SYMMETRY_RTOL * max|M|`` entrywise: a few ulps,
+#: what a product such as ``G Qc G^T`` leaves, not a modelling error.
+SYMMETRY_RTOL = 1e-12
+
+
+def covariance(
+    value: ArrayLike, size: int, name: str, *, definite: bool, hint: str = ""
+) -> np.ndarray:
+    """``value`` as a symmetric positive (semi)definite float matrix of shape (size, size).
+
+    The one check of a covariance, a power spectral density or a quadratic weight (LQR's Q
+    and R, a Kalman filter's Q, R and P, Van Loan's Qc).
+
+    Parameters
+    ----------
+    value : array_like
+        Finite numbers.
+    size : int
+        The expected side.
+    name : str
+        For the messages, e.g. ``"R"``.
+    definite : bool
+        Positive definite (True) or semidefinite (False). The smallest eigenvalue is compared
+        with ``1e-12 max|M|``: rounding of an exact zero eigenvalue stays well inside that.
+    hint : str
+        Appended to a message about symmetry or definiteness.
+
+    Returns
+    -------
+    ndarray, shape (size, size)
+
+    Raises
+    ------
+    ShapeError
+        Not a numeric matrix of that shape.
+    NonFiniteError
+        NaN or infinity.
+    SymbolicMatrixError
+        Free symbols.
+    ModelError
+        Not symmetric, or not positive (semi)definite (the smallest eigenvalue named).
+
+    Examples
+    --------
+    >>> covariance([[2.0, 0.0], [0.0, 1.0]], 2, "R", definite=True).tolist()
+    [[2.0, 0.0], [0.0, 1.0]]
+    >>> covariance([[1.0, 2.0], [2.0, 1.0]], 2, "R", definite=True)
+    Traceback (most recent call last):
+    ...
+    symdyn.errors.ModelError: R must be positive definite; its smallest eigenvalue is -1
+    """
+    M = numeric_array(value, name, "give numbers (substitute the symbols first)")
+    if M.ndim == 0 and size == 1:
+        M = M.reshape(1, 1)
+    if M.shape != (size, size):
+        raise ShapeError(f"{name} must have shape ({size}, {size}), got {M.shape}")
+    if np.iscomplexobj(M):
+        raise ShapeError(f"{name} must be real")
+    tail = f"; {hint}" if hint else ""
+    scale = float(np.abs(M).max(initial=0.0))
+    if np.any(np.abs(M - M.T) > SYMMETRY_RTOL * scale):
+        raise ModelError(f"{name} must be symmetric{tail}")
+    smallest = float(np.linalg.eigvalsh(M).min()) if size else 0.0
+    if definite and smallest <= 1e-12 * scale:
+        raise ModelError(
+            f"{name} must be positive definite; its smallest eigenvalue is {smallest:.3g}{tail}"
+        )
+    if not definite and smallest < -1e-12 * scale:
+        raise ModelError(
+            f"{name} must be positive semidefinite; its smallest eigenvalue is {smallest:.3g}{tail}"
+        )
+    return M
 
 
 def _holds_complex(array: np.ndarray) -> bool:

@@ -14,9 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import ModelError, ShapeError
+from ...errors import ModelError
 from ...linear.discretize import Discretization
 from ...linear.linearize import Linearization
+from ...linear.matrix_checks import covariance
 from .systems import to_ss
 
 __all__ = ["dlqr", "lqr"]
@@ -28,25 +29,8 @@ _PBH_TOLERANCE = float(np.sqrt(np.finfo(float).eps))
 
 
 def _weight(value: Any, size: int, name: str, *, definite: bool) -> np.ndarray:
-    M = np.array(value, dtype=float)
-    if M.shape != (size, size):
-        raise ShapeError(f"{name} must have shape ({size}, {size}), got {M.shape}")
-    if not np.all(np.isfinite(M)):
-        raise ShapeError(f"{name} holds NaN or infinity")
-    if not np.allclose(M, M.T, rtol=1e-12, atol=0.0):
-        raise ModelError(f"{name} must be symmetric")
-    smallest = float(np.linalg.eigvalsh(M).min()) if size else 0.0
-    scale = float(np.abs(M).max(initial=0.0))
-    # python-control accepts an indefinite Q or R and returns a gain that means nothing.
-    if definite and smallest <= 1e-12 * scale:
-        raise ModelError(
-            f"{name} must be positive definite; its smallest eigenvalue is {smallest:.3g}"
-        )
-    if not definite and smallest < -1e-12 * scale:
-        raise ModelError(
-            f"{name} must be positive semidefinite; its smallest eigenvalue is {smallest:.3g}"
-        )
-    return M
+    # python-control accepts an indefinite Q or R and returns a gain that means nothing
+    return covariance(value, size, name, definite=definite)
 
 
 def _check_stabilizable(
