@@ -180,6 +180,7 @@ STAGES = (
     ("numeric", ("symdyn.numeric",)),
     ("linear", ("symdyn.linear",)),
     ("simulation", ("symdyn.simulation",)),
+    ("estimation", ("symdyn.estimation",)),
     ("interop", ("symdyn.interop",)),
     ("codegen", ("symdyn.codegen",)),
     ("compiled", ("symdyn.compiled",)),
