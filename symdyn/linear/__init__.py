@@ -2,5 +2,6 @@
 
 :mod:`.trim` finds operating points, :mod:`.linearize` gives A and B (exact Jacobians),
 :mod:`.expm` the matrix exponential (numeric and exact), :mod:`.discretize` Ad, Bd (ZOH, FOH,
-Euler), :mod:`.lti` closed-form responses and :mod:`.accuracy` how far the linearisation holds.
+Euler), :mod:`.noise` the process noise's Qd by Van Loan's method (numeric and exact),
+:mod:`.lti` closed-form responses and :mod:`.accuracy` how far the linearisation holds.
 """

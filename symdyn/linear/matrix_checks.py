@@ -72,8 +72,11 @@ def numeric_array(value: ArrayLike, name: str, hint: str) -> np.ndarray:
     return array
 
 
-#: A matrix is symmetric when ``|M - M^T| <= SYMMETRY_RTOL * max|M|`` entrywise: a few ulps,
-#: what a product such as ``G Qc G^T`` leaves, not a modelling error.
+#: A matrix counts as symmetric when ``max |M - M^T| <= SYMMETRY_RTOL * max |M|``, and as
+#: positive semidefinite when its smallest eigenvalue is ``>= -SYMMETRY_RTOL * max |M|``.
+#: Rounding in building ``M`` (a product such as ``G Qc G^T``) and in ``eigvalsh`` is a few
+#: ``n eps max |M|`` (eps = 2.2e-16); 1e-12 leaves room for that up to n in the thousands and
+#: still refuses any real asymmetry or negative eigenvalue.
 SYMMETRY_RTOL = 1e-12
 
 
@@ -94,10 +97,10 @@ def covariance(
     name : str
         For the messages, e.g. ``"R"``.
     definite : bool
-        Positive definite (True) or semidefinite (False). The smallest eigenvalue is compared
-        with ``1e-12 max|M|``: rounding of an exact zero eigenvalue stays well inside that.
+        Positive definite (True) or semidefinite (False), judged against
+        :data:`SYMMETRY_RTOL`.
     hint : str
-        Appended to a message about symmetry or definiteness.
+        Appended in parentheses to a message (what the matrix is).
 
     Returns
     -------
@@ -112,7 +115,8 @@ def covariance(
     SymbolicMatrixError
         Free symbols.
     ModelError
-        Not symmetric, or not positive (semi)definite (the smallest eigenvalue named).
+        Complex, not symmetric (the entries named), or not positive (semi)definite (the
+        smallest eigenvalue named).
 
     Examples
     --------
@@ -128,18 +132,22 @@ def covariance(
         M = M.reshape(1, 1)
     if M.shape != (size, size):
         raise ShapeError(f"{name} must have shape ({size}, {size}), got {M.shape}")
+    tail = f" ({hint})" if hint else ""
     if np.iscomplexobj(M):
-        raise ShapeError(f"{name} must be real")
-    tail = f"; {hint}" if hint else ""
+        raise ModelError(f"{name} must be real{tail}")
     scale = float(np.abs(M).max(initial=0.0))
-    if np.any(np.abs(M - M.T) > SYMMETRY_RTOL * scale):
-        raise ModelError(f"{name} must be symmetric{tail}")
+    asymmetry = np.abs(M - M.T)
+    if float(asymmetry.max(initial=0.0)) > SYMMETRY_RTOL * scale:
+        i, j = np.unravel_index(int(np.argmax(asymmetry)), asymmetry.shape)
+        raise ModelError(f"{name} must be symmetric: {name}[{i}, {j}] = {M[i, j]:.6g} but "
+                         f"{name}[{j}, {i}] = {M[j, i]:.6g}{tail}")  # fmt: skip
+    M = (M + M.T) / 2  # symmetric to the last bit
     smallest = float(np.linalg.eigvalsh(M).min()) if size else 0.0
-    if definite and smallest <= 1e-12 * scale:
+    if definite and smallest <= SYMMETRY_RTOL * scale:
         raise ModelError(
             f"{name} must be positive definite; its smallest eigenvalue is {smallest:.3g}{tail}"
         )
-    if not definite and smallest < -1e-12 * scale:
+    if not definite and smallest < -SYMMETRY_RTOL * scale:
         raise ModelError(
             f"{name} must be positive semidefinite; its smallest eigenvalue is {smallest:.3g}{tail}"
         )
