@@ -31,8 +31,8 @@
 #   with an Euler step,
 #   $\mathbf{x}_{k+1} = \mathbf{x}_k + \tfrac{\Delta t}{2}(\mathbf{w}_1 + \mathbf{w}_2)$;
 # - **RK4**: four slopes, at $t_k$, twice at $t_k + \Delta t/2$ and at $t_k + \Delta t$,
-#   $\mathbf{x}_{k+1} = \mathbf{x}_k
-#   + \tfrac{\Delta t}{6}(\mathbf{w}_1 + 2\mathbf{w}_2 + 2\mathbf{w}_3 + \mathbf{w}_4)$.
+#   $\mathbf{x}_{k+1} = \mathbf{x}_k +
+#   \tfrac{\Delta t}{6}(\mathbf{w}_1 + 2\mathbf{w}_2 + 2\mathbf{w}_3 + \mathbf{w}_4)$.
 #
 # All four live in one registry, `symdyn.simulation.integrators`, and are run through
 # `symdyn.simulate`.

@@ -55,8 +55,8 @@ print("open-loop eigenvalues:", np.round(np.linalg.eigvals(lin.A).real, 4))
 # ## LQR design
 #
 # LQR chooses $K$ to minimise
-# $J = \int_0^\infty \left(\delta\mathbf{x}^T Q\, \delta\mathbf{x}
-#   + \delta\mathbf{u}^T R\, \delta\mathbf{u}\right) dt$
+# $J = \int_0^\infty \left(\delta\mathbf{x}^T Q\, \delta\mathbf{x} +
+#   \delta\mathbf{u}^T R\, \delta\mathbf{u}\right) dt$
 # for the linear model; $K = R^{-1}B^T S$ with $S$ the stabilising solution of the algebraic
 # Riccati equation $A^T S + S A - S B R^{-1} B^T S + Q = 0$. We weight position errors ten
 # times more than the rest.

@@ -76,8 +76,8 @@ print("spec:", SPEC_PATH.name)
 #   + \boldsymbol{\omega} \times \mathbf{a}.$$
 #
 # The kinematics $\dot{\mathbf{r}}|_I = \mathbf{v}$ and Newton's law per unit mass,
-# $\dot{\mathbf{v}}|_I = -g\,\mathbf{e}_r - (D/m)\,\hat{\mathbf{v}}
-# + (L/m)\cos\sigma\,\hat{\mathbf{l}}$ (gravity, drag against the velocity, and the part of
+# $\dot{\mathbf{v}}|_I = -g\,\mathbf{e}_r - (D/m)\,\hat{\mathbf{v}} +
+# (L/m)\cos\sigma\,\hat{\mathbf{l}}$ (gravity, drag against the velocity, and the part of
 # the lift that the bank angle $\sigma$ leaves in the vertical plane, $\hat{\mathbf{l}}$ the
 # velocity direction turned $90°$ up), are four scalar equations for
 # $\dot h, \dot V, \dot\gamma, \dot\theta$. Here are the two transport-theorem derivatives
@@ -415,8 +415,8 @@ plt.show()
 # angle. A single Gaussian ellipse describes such a mixture poorly. Its centre, the overall
 # mean, need not lie where samples are; its covariance adds the spread *between* the clusters
 # to the spread within them (the law of total variance,
-# $\operatorname{Var}s = \mathbb{E}[\operatorname{Var}(s\mid\sigma)]
-# + \operatorname{Var}(\mathbb{E}[s\mid\sigma])$), so the ellipse covers empty space
+# $\operatorname{Var}s = \mathbb{E}[\operatorname{Var}(s\mid\sigma)] +
+# \operatorname{Var}(\mathbb{E}[s\mid\sigma])$), so the ellipse covers empty space
 # between the clusters, and its tails, sized for a normal, do not match the mixture's. Fitted
 # per bank angle instead, each cluster gets its own ellipses, which follow the samples
 # (though the steepest cluster, at the largest bank angle, is still skewed in $V$):

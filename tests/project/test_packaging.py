@@ -94,7 +94,7 @@ def test_the_wheel_offers_the_documented_extras(wheel):
                                "pandas"}  # fmt: skip
     assert of("data") == {"pandas", "xarray"}
     assert of("docs") == {"sphinx", "numpydoc", "sphinx-click", "myst-nb", "furo", "jupytext",
-                          "ipykernel"}  # fmt: skip
+                          "ipykernel", "sphinx-mathjax-offline", "pandas"}  # fmt: skip
     # the test extra holds what the suite imports: the other extras' packages and mypy
     everything = of("notebooks") | of("data") | of("dist") | of("docs") | {"mypy", "pytest"}
     assert everything <= of("test")
