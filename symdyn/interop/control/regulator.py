@@ -33,14 +33,25 @@ def _weight(value: Any, size: int, name: str, *, definite: bool) -> np.ndarray:
     return covariance(value, size, name, definite=definite)
 
 
-def _check_stabilizable(
-    A: np.ndarray, B: np.ndarray, model: str, state_names: list[str], *, discrete: bool = False
-) -> None:
-    """PBH test: every unstable eigenvalue (Re >= 0, or |z| >= 1 when ``discrete``) must have
-    rank [A - lambda I, B] = n."""
+def _pbh_modes(
+    A: np.ndarray,
+    B: np.ndarray,
+    state_names: list[str],
+    *,
+    discrete: bool = False,
+    unstable_only: bool = True,
+) -> list[tuple[complex, list[str]]]:
+    """PBH test: the unstable eigenvalues (Re >= 0, or |z| >= 1 when ``discrete``; every
+    eigenvalue unless ``unstable_only``) where rank [A - lambda I, B] < n, each with the
+    states its unreachable mode is made of.
+
+    For the dual test (observability of ``(A, C)``) pass ``A.T, C.T``: the left null vector of
+    ``[A' - lambda I, C']`` is then an eigenvector of ``A`` that ``C`` does not see, so the states
+    named are those of the unobservable mode.
+    """
     n = A.shape[0]
     scale = max(1.0, float(np.linalg.norm(np.hstack([A, B]), 2)))
-    problems: list[str] = []
+    modes: list[tuple[complex, list[str]]] = []
     seen: list[complex] = []
     for lam in np.linalg.eigvals(A):
         stable = (
@@ -48,7 +59,7 @@ def _check_stabilizable(
             if discrete
             else lam.real < -_PBH_TOLERANCE * scale
         )
-        if stable or any(abs(lam - s) <= 1e-6 * scale for s in seen):
+        if (stable and unstable_only) or any(abs(lam - s) <= 1e-6 * scale for s in seen):
             continue
         seen.append(lam)
         U, sigma, _ = np.linalg.svd(np.hstack([A - lam * np.eye(n), B]))
@@ -59,7 +70,19 @@ def _check_stabilizable(
             continue
         weight = np.abs(null).max(axis=1)
         states = [state_names[i] for i in np.flatnonzero(weight > 0.1 * weight.max())]
-        problems.append(f"eigenvalue {complex(lam):.6g} (states {', '.join(states)})")
+        modes.append((complex(lam), states))
+    return modes
+
+
+def _check_stabilizable(
+    A: np.ndarray, B: np.ndarray, model: str, state_names: list[str], *, discrete: bool = False
+) -> None:
+    """PBH test: every unstable eigenvalue (Re >= 0, or |z| >= 1 when ``discrete``) must have
+    rank [A - lambda I, B] = n."""
+    problems = [
+        f"eigenvalue {lam:.6g} (states {', '.join(states)})"
+        for lam, states in _pbh_modes(A, B, state_names, discrete=discrete)
+    ]
     if problems:
         raise ModelError(
             f"model {model!r}: (A, B) is not stabilizable, no input reaches the mode(s) with "
