@@ -56,8 +56,13 @@ if TYPE_CHECKING:
     from .errors import UnstableStepError as UnstableStepError
     from .errors import UnsupportedExpressionError as UnsupportedExpressionError
     from .errors import UntranslatableError as UntranslatableError
+    from .estimation import Estimate as Estimate
+    from .estimation import KalmanFilter as KalmanFilter
+    from .interop.control import Observability as Observability
+    from .interop.control import dlqe as dlqe
     from .interop.control import dlqr as dlqr
     from .interop.control import lqr as lqr
+    from .interop.control import observability as observability
     from .interop.control import to_nlsys as to_nlsys
     from .interop.control import to_ss as to_ss
     from .linear.discretize import Discretization as Discretization
@@ -75,6 +80,9 @@ if TYPE_CHECKING:
     from .linear.lti import lti_response as lti_response
     from .linear.lti import lti_response_of as lti_response_of
     from .linear.lti import superposition_gap as superposition_gap
+    from .linear.noise import discretize_noise as discretize_noise
+    from .linear.noise import discretize_noise_linearization as discretize_noise_linearization
+    from .linear.noise import discretize_noise_symbolic as discretize_noise_symbolic
     from .linear.trim import Trim as Trim
     from .linear.trim import trim as trim
     from .model.bounds import InputBoundsWarning as InputBoundsWarning
@@ -159,11 +167,16 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "UndeclaredSymbolError", "UnknownMethodError", "UnknownModelError", "UnstableStepError",
         "UnsupportedExpressionError", "UntranslatableError",
     ),
-    ".interop.control": ("dlqr", "lqr", "to_nlsys", "to_ss"),
+    ".estimation": ("Estimate", "KalmanFilter"),
+    ".interop.control": ("Observability", "dlqe", "dlqr", "lqr", "observability", "to_nlsys",
+                         "to_ss"),  # fmt: skip
     ".linear.discretize": (
         "Discretization", "discretize", "discretize_linearization", "discretize_symbolic",
     ),
     ".linear.expm": ("ExpmBlock", "expm_numeric", "expm_plan", "expm_symbolic"),
+    ".linear.noise": (
+        "discretize_noise", "discretize_noise_linearization", "discretize_noise_symbolic",
+    ),
     ".linear.linearize": (
         "Linearization", "NonEquilibriumWarning", "linearize", "linearize_symbolic",
     ),
@@ -248,17 +261,20 @@ __all__ = [
     "casadi_symbols",
     "ClosedLoop", "compare", "Comparison", "Constraint", "curvature_to_steering",
     "curvature_to_turn_rate", "dcm_321", "Discretization", "discretize",
-    "discretize_linearization", "discretize_symbolic", "DispersionError", "DivergenceError",
-    "dlqr", "EquationsOfMotion", "euler_rate_matrix", "Event", "EventError", "expm_numeric",
+    "discretize_linearization", "discretize_noise", "discretize_noise_linearization",
+    "discretize_noise_symbolic", "discretize_symbolic", "DispersionError", "DivergenceError",
+    "dlqe", "dlqr", "Estimate", "EquationsOfMotion", "euler_rate_matrix", "Event", "EventError",
+    "expm_numeric",
     "expm_plan", "expm_symbolic", "ExpmBlock", "ExpressionError", "ForceInput", "get_stepper",
     "GimbalLockError", "Gravity", "inertia_tensor", "InfeasiblePointError", "Input",
     "InputBoundsWarning", "InputSpecError", "integrate_fixed", "IntegratorError", "LinearDrag",
     "LinearFeedback", "Linearization", "linearize",
     "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
     "MissingFunctionError", "MissingJacobianError", "Model", "ModelError",
-    "ModelFileNotFoundError", "NewtonError", "NoClosedFormError", "NoStructuralRuleError",
+    "ModelFileNotFoundError", "KalmanFilter", "NewtonError", "NoClosedFormError",
+    "NoStructuralRuleError",
     "NonEquilibriumWarning",
-    "NonFiniteError", "numpy_rhs", "NumpyRHS",
+    "NonFiniteError", "numpy_rhs", "NumpyRHS", "Observability", "observability",
     "OpenLoop", "OperatingPoint", "Parameter", "ParameterError", "parametric_rhs",
     "ParametricRHS", "parse_expression", "planar_velocity", "point_mass", "R1", "R2", "R3",
     "rigid_body_3dof", "rigid_body_6dof", "RigidBody", "Rotor", "rotor_orientation", "Sampled",

@@ -68,7 +68,7 @@ COMMANDS: dict[str, LazyCommand] = {
     ),
     "montecarlo": LazyCommand(
         ".montecarlo_cmd", "montecarlo",
-        "Monte-Carlo dispersion campaigns: run them, report on them.",
+        "Monte-Carlo dispersion campaigns: run, report, convert old folders.",
     ),
 }  # fmt: skip
 

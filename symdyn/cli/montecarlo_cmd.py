@@ -58,7 +58,7 @@ nothing is removed) or a folder that cannot be written."""
 
 @click.group("montecarlo")
 def montecarlo() -> None:
-    """Monte-Carlo dispersion campaigns: run them, report on them, convert old folders."""
+    """Monte-Carlo dispersion campaigns: run, report, convert old folders."""
 
 
 @montecarlo.command("run", epilog=_RUN_EXITS)
