@@ -17,7 +17,7 @@ from symdyn import load_model, simulate
 from symdyn.cli import main
 from symdyn.codegen import generate
 from symdyn.montecarlo.plots import report_figure
-from symdyn.montecarlo.storage import chunk_path, write_chunk, write_manifest
+from symdyn.montecarlo.storage import MANIFEST, chunk_path, write_chunk, write_manifest
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX file modes")
 
@@ -57,7 +57,7 @@ def _chunk(folder: Path) -> Path:
 
 def _manifest(folder: Path) -> Path:
     write_manifest(folder, {"n": 3})
-    return folder / "manifest.json"
+    return folder / MANIFEST
 
 
 def _report_png(folder: Path) -> Path:

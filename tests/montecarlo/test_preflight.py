@@ -109,4 +109,4 @@ def test_the_cli_refuses_with_exit_2_and_no_traceback(tmp_path):
     result = CliRunner().invoke(main, [*args, "--backend", "numpy"])
     assert result.exit_code == 2, result.output
     assert "exceeds the stability limit" in result.output and "Traceback" not in result.output
-    assert not (out / "manifest.json").exists()
+    assert not (out / "_manifest.json").exists()

@@ -118,3 +118,8 @@ def test_the_sdist_carries_the_licence_and_the_marker(sdist):
     names = sdist.getnames()
     assert "symdyn-0.1.0/LICENSE" in names
     assert "symdyn-0.1.0/symdyn/py.typed" in names
+    # the tests read the documentation (the tutorial's cells, the site's build): it is there,
+    # without what a build leaves behind
+    assert "symdyn-0.1.0/docs/conf.py" in names
+    assert "symdyn-0.1.0/docs/tutorial/own-vehicle.md" in names
+    assert not [n for n in names if "/_build/" in n or "/generated/" in n and "/docs/" in n]
