@@ -171,12 +171,10 @@ def discretize_noise(
 
     >>> import numpy as np
     >>> Ad, Qd = discretize_noise([[0.0, 1.0], [0.0, 0.0]], [0.0, 1.0], 2.0, 0.1)
-    >>> Ad
-    array([[1. , 0.1],
-           [0. , 1. ]])
-    >>> Qd * 1e3  # 2 [[1/3000, 1/200], [1/200, 1/10]], times 1000
-    array([[  0.66666667,  10.        ],
-           [ 10.        , 200.        ]])
+    >>> Ad.tolist()
+    [[1.0, 0.1], [0.0, 1.0]]
+    >>> (Qd * 1e3).round(8).tolist()  # 2 [[1/3000, 1/200], [1/200, 1/10]], times 1000
+    [[0.66666667, 10.0], [10.0, 200.0]]
     """
     a = numeric_square(A, "A", _NUMERIC_HINT)
     if np.iscomplexobj(a):

@@ -37,7 +37,7 @@ STRICT = (
 RELAXED: dict[str, dict[str, object]] = {}
 
 #: Libraries read as ``Any``: they ship no type information (py.typed or stubs).
-UNTYPED = {"control", "dask", "distributed", "pandas", "scipy", "sympy", "tqdm"}
+UNTYPED = {"control", "dask", "distributed", "pandas", "pyarrow", "scipy", "sympy", "tqdm"}
 
 
 def test_the_package_is_marked_typed():
