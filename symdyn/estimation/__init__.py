@@ -1,5 +1,8 @@
 """The estimation stage: filters built on the model's linearisations and discretisations.
 
+It comes after the hand-off to python-control (:mod:`symdyn.interop.control`), whose checked
+``dlqe`` gives the filters their steady state.
+
 :mod:`.kalman`: the discrete linear Kalman filter (Joseph form, innovations, NIS, the steady
 state from the Riccati equation).
 """

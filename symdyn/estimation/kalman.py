@@ -37,7 +37,6 @@ from ..linear.matrix_checks import covariance, numeric_array
 __all__ = ["Estimate", "FilterRun", "Innovation", "KalmanFilter", "SteadyState"]
 
 _HINT = "give numbers"
-_EPS = float(np.finfo(float).eps)
 
 
 def _matrix(value: ArrayLike, shape: tuple[int, int], name: str) -> np.ndarray:
@@ -296,39 +295,23 @@ class KalmanFilter:
         return FilterRun(**out)
 
     def steady_state(self) -> SteadyState:
-        """The steady-state gain and covariances, from the discrete algebraic Riccati equation
-        ``P = F P F^T - F P H^T (H P H^T + R)^-1 H P F^T + Q`` (``scipy.linalg.
-        solve_discrete_are`` on the dual system).
+        """The steady-state gain and covariances: the stabilizing solution of the discrete
+        algebraic Riccati equation ``P = F P F^T - F P H^T (H P H^T + R)^-1 H P F^T + Q``,
+        through :func:`symdyn.dlqe` (python-control, after its checks).
 
         Raises
         ------
         ModelError
-            No stabilizing solution: ``(F, H)`` not detectable, or a mode on the unit circle
-            that ``Q`` does not excite.
+            No stabilizing solution: ``(F, H)`` not detectable (the modes no measurement
+            sees are named), or a mode on the unit circle that ``Q`` does not excite.
         """
-        import scipy.linalg as sl
+        from ..interop.control.estimator import dlqe
 
-        try:
-            P = np.asarray(sl.solve_discrete_are(self.F.T, self.H.T, self.Q, self.R))
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            raise ModelError(
-                f"the filter has no steady state ({exc}): every mode of F with |z| >= 1 must "
-                "be seen by H (detectable) and every mode on the unit circle driven by Q"
-            ) from None
+        _, P, _ = dlqe(self.F, np.eye(self.n), self.H, self.Q, self.R)
         P = (P + P.T) / 2
         S = self.H @ P @ self.H.T + self.R
         K = np.linalg.solve(S, self.H @ P).T
         I_KH = np.eye(self.n) - K @ self.H
         P_post = I_KH @ P @ I_KH.T + K @ self.R @ K.T
         poles = np.linalg.eigvals(self.F @ I_KH)
-        # SciPy may return a solution that does not stabilise (a mode H never sees, with
-        # |z| >= 1): a stabilizing one has every pole inside the circle by more than the
-        # sqrt(eps) to which eigenvalues of a defective matrix are accurate
-        if not (np.all(np.isfinite(P)) and np.abs(poles).max() < 1 - np.sqrt(_EPS)):
-            worst = complex(poles[np.argmax(np.abs(poles))])
-            raise ModelError(
-                f"the filter has no steady state: the Riccati solution leaves a pole at "
-                f"{worst:.6g} (|z| = {abs(worst):.6g}); every mode of F with |z| >= 1 must be "
-                "seen by H (detectable) and every mode on the unit circle driven by Q"
-            )
         return SteadyState(K, P, (P_post + P_post.T) / 2, poles)

@@ -149,5 +149,5 @@ def test_bad_inputs_are_refused_with_what_is_wrong():
 
 def test_no_steady_state_for_an_undetectable_system():
     # only the velocity measured: the position, an integrator (|z| = 1), is never seen
-    with pytest.raises(ModelError, match="no steady state"):
+    with pytest.raises(ModelError, match=r"not detectable.*x\[0\]"):
         _filter(H=[[0.0, 1.0]]).steady_state()
