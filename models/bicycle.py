@@ -8,6 +8,7 @@ import sympy as sp
 
 from symdyn import (
     Input,
+    Measurement,
     Model,
     OperatingPoint,
     Parameter,
@@ -56,7 +57,7 @@ def build(input: Literal["steering_angle", "turn_rate", "curvature"] = "steering
     if input not in _INPUTS:
         raise ValueError(f"input must be one of {sorted(_INPUTS)}, not {input!r}")
     v, L = (p.symbol for p in PARAMS)
-    _, _, theta = (s.symbol for s in STATES)
+    x, y, theta = (s.symbol for s in STATES)
     command = _INPUTS[input]
     u = command.symbol
     if input == "steering_angle":
@@ -87,5 +88,9 @@ def build(input: Literal["steering_angle", "turn_rate", "curvature"] = "steering
             ),
         ),
         singularities=singularities,
+        measurements=(
+            Measurement("x_fix", x, 0.1, "m", "position fix, x (e.g. GNSS, sigma 10 cm)"),
+            Measurement("y_fix", y, 0.1, "m", "position fix, y (e.g. GNSS, sigma 10 cm)"),
+        ),
         options={"input": input},
     )

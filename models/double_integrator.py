@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from symdyn import ForceInput, Model, OperatingPoint, Parameter, point_mass
+from symdyn import ForceInput, Measurement, Model, OperatingPoint, Parameter, point_mass
 
 CONVENTIONS = """\
 One inertial axis x; v = x'. The input u is a two-sided force along +x."""
@@ -22,5 +22,14 @@ def build() -> Model:
         conventions=CONVENTIONS,
         operating_points=(
             OperatingPoint("rest", x={"x": 0, "v": 0}, u={"u": 0}, description="at rest"),
+        ),
+        measurements=(
+            Measurement(
+                "x_fix",
+                eom.states[0].symbol,
+                0.01,
+                "m",
+                "position, e.g. from a range sensor (sigma 1 cm)",
+            ),  # fmt: skip
         ),
     )

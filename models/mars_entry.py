@@ -38,6 +38,7 @@ from symdyn import (
     Constraint,
     Event,
     Input,
+    Measurement,
     Model,
     OperatingPoint,
     Parameter,
@@ -192,5 +193,9 @@ def build() -> Model:
                 terminal=True,
                 description="parachute deployment: the altitude falls through h_deploy",
             ),
+        ),
+        measurements=(
+            Measurement("h_alt", h, 50.0, "m", "altitude, e.g. a radar altimeter (sigma 50 m)"),
+            Measurement("V_nav", V, 1.0, "m/s", "speed from the navigation (sigma 1 m/s)"),
         ),
     )

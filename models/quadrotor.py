@@ -14,11 +14,13 @@ from symdyn import (
     Constraint,
     Gravity,
     LinearDrag,
+    Measurement,
     Model,
     OperatingPoint,
     Parameter,
     RigidBody,
     Rotor,
+    State,
     rigid_body_6dof,
     rotor_orientation,
 )
@@ -148,6 +150,25 @@ def _hover(f: sp.Matrix, states: Sequence[sp.Symbol], thrusts: Sequence[sp.Symbo
     return dict(zip((str(t) for t in thrusts), (sp.cancel(v) for v in solution)))
 
 
+def _sensors(states: Sequence[State]) -> tuple[Measurement, ...]:
+    """A position fix (GNSS-like, sigma 0.5 m), the attitude (sigma 0.02 rad) and a gyro on the
+    body rates (sigma 0.01 rad/s); with quaternions or other states, those that exist."""
+    kinds = {"x": (0.5, "m", "position fix"), "y": (0.5, "m", "position fix"),
+             "z": (0.5, "m", "position fix (down)"), "phi": (0.02, "rad", "attitude, roll"),
+             "theta": (0.02, "rad", "attitude, pitch"), "psi": (0.02, "rad", "attitude, yaw"),
+             "p": (0.01, "rad/s", "gyro, body x"), "q": (0.01, "rad/s", "gyro, body y"),
+             "r": (0.01, "rad/s", "gyro, body z")}  # fmt: skip
+    suffix = {"m": "fix", "rad": "att", "rad/s": "gyro"}
+    return tuple(
+        Measurement(
+            f"{s.name}_{suffix[unit]}", s.symbol, sigma, unit, f"{what} (sigma {sigma} {unit})"
+        )
+        for s in states
+        if s.name in kinds
+        for sigma, unit, what in [kinds[s.name]]
+    )
+
+
 def build(
     layout: Literal["plus", "x"] = "plus",
     tilt: Sequence[float] | Sequence[Sequence[float]] | None = None,
@@ -203,5 +224,6 @@ def build(
         conventions=CONVENTIONS,
         operating_points=operating_points,
         constraints=(Constraint("drag coefficient D", D, "nonnegative"),),
+        measurements=_sensors(eom.states),
         options={"layout": layout, "tilt": tilt, "attitude": attitude, "max_thrust": max_thrust},
     )

@@ -90,6 +90,9 @@ if TYPE_CHECKING:
     from .model.constraints import Singularity as Singularity
     from .model.events import Event as Event
     from .model.expressions import parse_expression as parse_expression
+    from .model.measurements import Measurement as Measurement
+    from .model.measurements import MeasurementSet as MeasurementSet
+    from .model.measurements import measurement_set as measurement_set
     from .model.model import TIME as TIME
     from .model.model import Model as Model
     from .model.model import OperatingPoint as OperatingPoint
@@ -186,6 +189,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     ".model.constraints": ("Constraint", "Singularity"),
     ".model.events": ("Event",),
     ".model.expressions": ("parse_expression",),
+    ".model.measurements": ("Measurement", "MeasurementSet", "measurement_set"),
     ".model.model": ("TIME", "Model", "OperatingPoint"),
     ".model.params": ("BoundParams",),
     ".model.registry": ("list_models", "load_model"),
@@ -268,7 +272,8 @@ __all__ = [
     "expm_plan", "expm_symbolic", "ExpmBlock", "ExpressionError", "ForceInput", "get_stepper",
     "GimbalLockError", "Gravity", "inertia_tensor", "InfeasiblePointError", "Input",
     "InputBoundsWarning", "InputSpecError", "integrate_fixed", "IntegratorError", "LinearDrag",
-    "LinearFeedback", "Linearization", "linearize",
+    "LinearFeedback", "Linearization", "linearize", "Measurement", "MeasurementSet",
+    "measurement_set",
     "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
     "MissingFunctionError", "MissingJacobianError", "Model", "ModelError",
     "ModelFileNotFoundError", "KalmanFilter", "NewtonError", "NoClosedFormError",

@@ -47,6 +47,7 @@ __all__ = [
     "Violation",
     "bound_values",
     "check_point_bounds",
+    "numeric_bounds",
     "outside_bounds",
     "warn_outside_bounds",
 ]
@@ -89,6 +90,20 @@ def _declared(model: Model) -> _Declared:
         block = lowering_of(model).expression("input bounds", sp.Matrix(exprs)) if exprs else None
         found = _DECLARED[model] = _Declared(tuple(where), block)
     return found
+
+
+def numeric_bounds(model: Model, values: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper input bounds at the parameter ``values`` (``-inf``/``inf`` where
+    unbounded), by sympy substitution (:func:`bound_values` is the fast route)."""
+
+    def num(bound: float | sp.Expr | None, default: float) -> float:
+        if bound is None or isinstance(bound, (int, float)):  # no sympy for plain numbers
+            return default if bound is None else float(bound)
+        return float(sp.sympify(bound).xreplace({sp.Symbol(k): v for k, v in values.items()}))
+
+    lower = np.array([num(i.lower, -np.inf) for i in model.inputs])
+    upper = np.array([num(i.upper, np.inf) for i in model.inputs])
+    return lower, upper
 
 
 def bound_values(model: Model, p: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -14,7 +14,8 @@ Functions of the model under construction, called by ``Model.__post_init__`` in 
   values (the imaginary unit ``I``, or a row non-real for every real value) and every
   free symbol is a state, an input, a parameter or ``t``; input bounds, operating points,
   constraints, singularities and events mention only the names allowed there (parameters in a
-  bound, no time in a singularity); event and operating-point names are unique; and no declared
+  bound, no time in a singularity); event, measurement and operating-point names are unique
+  (measurements: :mod:`symdyn.model.measurements`); and no declared
   name is also a sympy constant or function the model uses.
 
 :func:`check_expression` is the check of one expression, which :meth:`Model.parse
@@ -32,6 +33,7 @@ from sympy.core.function import AppliedUndef
 
 from ..errors import EventError, ModelError, UndeclaredSymbolError
 from .events import Event
+from .measurements import Measurement
 from .operating_point import OperatingPoint
 from .variables import Input, Parameter, State, check_identifier
 
@@ -89,7 +91,8 @@ def adopted_declarations(model: Model) -> dict[str, Any]:
     -------
     dict of str to object
         The new values of the attributes ``f``, ``inputs``, ``constraints``,
-        ``singularities``, ``events`` and ``operating_points``; empty when every expression
+        ``singularities``, ``events``, ``measurements`` and ``operating_points``; empty when
+        every expression
         already uses the declared symbols.
 
     Raises
@@ -107,6 +110,8 @@ def adopted_declarations(model: Model) -> dict[str, Any]:
     exprs += [s.expr for s in model.singularities
               if isinstance(getattr(s, "expr", None), sp.Basic)]  # fmt: skip
     exprs += [e.expr for e in model.events if isinstance(getattr(e, "expr", None), sp.Basic)]
+    exprs += [v for m in model.measurements if isinstance(m, Measurement)
+              for v in (m.expr, m.sigma) if isinstance(v, sp.Basic)]  # fmt: skip
     exprs += [v for op in model.operating_points if isinstance(op, OperatingPoint)
               for v in (*op.x.values(), *op.u.values())]  # fmt: skip
     found: dict[str, set[sp.Symbol]] = {}
@@ -135,6 +140,9 @@ def adopted_declarations(model: Model) -> dict[str, Any]:
                              for c in model.constraints),
         "singularities": tuple(replace(s, expr=adopt(s.expr)) for s in model.singularities),
         "events": tuple(replace(e, expr=adopt(e.expr)) for e in model.events),
+        "measurements": tuple(replace(m, expr=adopt(m.expr), sigma=adopt(m.sigma))
+                              if isinstance(m, Measurement) else m
+                              for m in model.measurements),
         "operating_points": tuple(
             OperatingPoint(op.name, {k: adopt(v) for k, v in op.x.items()},
                            {k: adopt(v) for k, v in op.u.items()}, op.description)
@@ -255,6 +263,7 @@ def check_expressions(model: Model) -> None:
     for s in model.singularities:
         check_expression(model, s.expr, f"singularity {s.description!r}", xup)
     _check_events(model, xup)
+    _check_measurements(model)
     _check_operating_points(model)
     _check_name_clashes(model)
 
@@ -325,6 +334,39 @@ def _check_events(model: Model, allowed: frozenset[sp.Symbol]) -> None:
             raise EventError(f"model {model.name!r}: event {event.name!r} is declared twice")
         names.add(event.name)
         check_expression(model, event.expr, f"event {event.name!r}", allowed)
+
+
+def _check_measurements(model: Model) -> None:
+    """Refuse measurements that are not :class:`Measurement`, names given twice or taken by a
+    state, input or parameter, readings of undeclared symbols, and a ``sigma`` that is not an
+    expression of parameters positive at their defaults.
+
+    Raises
+    ------
+    ModelError, UndeclaredSymbolError
+        Naming the measurement and what is wrong.
+    """
+    taken = set(model.state_names) | set(model.input_names) | set(model.param_names)
+    seen: set[str] = set()
+    everything = frozenset(model.namespace.values())
+    defaults = {sp.Symbol(k): sp.Float(v) for k, v in model.defaults.items()}
+    for meas in model.measurements:
+        if not isinstance(meas, Measurement):
+            raise ModelError(f"model {model.name!r}: measurements must be Measurement objects, "
+                             f"got {meas!r}")  # fmt: skip
+        where = f"model {model.name!r}, measurement {meas.name!r}"
+        if meas.name in seen or meas.name in taken:
+            what = "is declared twice" if meas.name in seen else "is also a declared quantity"
+            raise ModelError(f"{where} {what}: give each reading its own name (e.g. "
+                             f"{meas.name + '_meas'!r})")  # fmt: skip
+        seen.add(meas.name)
+        check_expression(model, sp.sympify(meas.expr), f"measurement {meas.name!r}", everything)
+        sigma = sp.sympify(meas.sigma)
+        check_expression(model, sigma, f"sigma of measurement {meas.name!r}", frozenset(model.p))
+        value = sigma.xreplace(defaults)
+        if not (value.is_number and float(value) > 0):
+            raise ModelError(f"{where}: sigma = {sigma} must be positive, it is {value} at the "
+                             "default parameters")  # fmt: skip
 
 
 def _check_name_clashes(model: Model) -> None:

@@ -112,6 +112,11 @@ def _checks(model: Model) -> list[str]:
         ]
         header = ["event", "when", "terminal", "description"]
         parts.append(html_table(header, events, caption="Events"))
+    if model.measurements:
+        sensors = [(m.name, str(m.expr), str(m.sigma), m.unit, m.description)
+                   for m in model.measurements]  # fmt: skip
+        header = ["measurement", "reads", "sigma", "unit", "description"]
+        parts.append(html_table(header, sensors, caption="Measurements (noise std sigma)"))
     return parts
 
 

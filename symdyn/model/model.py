@@ -27,7 +27,7 @@ import sympy as sp
 
 from ..errors import EventError, ModelError, ShapeError
 from ..suggest import with_hint
-from .bounds import warn_outside_bounds
+from .bounds import numeric_bounds, warn_outside_bounds
 from .constraints import Constraint, Singularity
 from .declaration_checks import (
     adopted_declarations,
@@ -39,6 +39,7 @@ from .display import model_html, model_latex
 from .events import Event
 from .expressions import parse_expression
 from .lowering import lower
+from .measurements import Measurement
 from .operating_point import OperatingPoint
 from .params import BoundParams, _real_number, bind
 from .path_guards import PointLike, check_point_singularities
@@ -80,6 +81,8 @@ class Model:
     events : sequence of Event
         Zero crossings of functions of states, inputs and parameters that a simulation
         watches for (:mod:`symdyn.model.events`), with unique names.
+    measurements : sequence of Measurement
+        The readings its sensors may give, with their noise (:mod:`symdyn.model.measurements`).
     options : mapping
         The build options the model was made with (for the record).
     source : str, optional
@@ -107,13 +110,14 @@ class Model:
     constraints: tuple[Constraint, ...] = ()
     singularities: tuple[Singularity, ...] = ()
     events: tuple[Event, ...] = ()
+    measurements: tuple[Measurement, ...] = ()
     options: Mapping[str, Any] = field(default_factory=dict)
     source: str | None = None
 
     # ------------------------------------------------------------------ construction
     def __post_init__(self) -> None:
         for attr in ("states", "inputs", "params", "operating_points", "constraints",
-                     "singularities", "events"):  # fmt: skip
+                     "singularities", "events", "measurements"):  # fmt: skip
             object.__setattr__(self, attr, tuple(getattr(self, attr)))
         object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
         check_declarations(self)
@@ -152,6 +156,7 @@ class Model:
         constraints: Sequence[Constraint] = (),
         singularities: Sequence[Singularity] = (),
         events: Sequence[Event] = (),
+        measurements: Sequence[Measurement] = (),
         options: Mapping[str, Any] | None = None,
     ) -> Model:
         """A model from assembled equations of motion, keeping their constraints and
@@ -177,6 +182,7 @@ class Model:
             constraints=(*eom.constraints, *constraints),
             singularities=(*eom.singularities, *singularities),
             events=tuple(events),
+            measurements=tuple(measurements),
             options=dict(options or {}),
         )
 
@@ -408,16 +414,7 @@ class Model:
         self, params: Mapping[str, Any] | BoundParams | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Numeric lower and upper input bounds (``-inf``/``inf`` where unbounded)."""
-        values = self.bind(params).values
-
-        def num(bound: float | sp.Expr | None, default: float) -> float:
-            if bound is None or isinstance(bound, (int, float)):  # no sympy for plain numbers
-                return default if bound is None else float(bound)
-            return float(sp.sympify(bound).xreplace({sp.Symbol(k): v for k, v in values.items()}))
-
-        lower = np.array([num(i.lower, -np.inf) for i in self.inputs])
-        upper = np.array([num(i.upper, np.inf) for i in self.inputs])
-        return lower, upper
+        return numeric_bounds(self, self.bind(params).values)
 
     # ------------------------------------------------------------------ numeric evaluation
     def vector(self, value: VectorLike, kind: str) -> np.ndarray:

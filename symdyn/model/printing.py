@@ -84,6 +84,11 @@ def model_to_dict(model: Model) -> dict[str, Any]:
              "terminal": e.terminal, "description": e.description}
             for e in model.events
         ],
+        "measurements": [
+            {"name": m.name, "expr": str(m.expr), "sigma": str(m.sigma), "unit": m.unit,
+             "description": m.description}
+            for m in model.measurements
+        ],
     }  # fmt: skip
 
 
@@ -171,6 +176,11 @@ def model_to_text(model: Model) -> str:
         for e in model.events
     ]
     lines += _section("Events", events)
+    sensors = [(m.name, str(m.expr), str(m.sigma), m.unit, m.description)
+               for m in model.measurements]  # fmt: skip
+    readings: tuple[str, ...] = ("name", "reads", "sigma", "unit", "description")
+    lines += _section("Measurements (z = reads + noise of std sigma)",
+                      _table(readings, sensors) if sensors else [])  # fmt: skip
     lhs = [f"d({name})/dt" for name in model.state_names]
     width = max(map(len, lhs))
     equations = [f"{_INDENT}{left.ljust(width)} = {expr}" for left, expr in zip(lhs, model.f)]
