@@ -57,6 +57,7 @@ if TYPE_CHECKING:
     from .errors import UnsupportedExpressionError as UnsupportedExpressionError
     from .errors import UntranslatableError as UntranslatableError
     from .estimation import Estimate as Estimate
+    from .estimation import ExtendedKalmanFilter as ExtendedKalmanFilter
     from .estimation import KalmanFilter as KalmanFilter
     from .interop.control import Observability as Observability
     from .interop.control import dlqe as dlqe
@@ -170,7 +171,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "UndeclaredSymbolError", "UnknownMethodError", "UnknownModelError", "UnstableStepError",
         "UnsupportedExpressionError", "UntranslatableError",
     ),
-    ".estimation": ("Estimate", "KalmanFilter"),
+    ".estimation": ("Estimate", "ExtendedKalmanFilter", "KalmanFilter"),
     ".interop.control": ("Observability", "dlqe", "dlqr", "lqr", "observability", "to_nlsys",
                          "to_ss"),  # fmt: skip
     ".linear.discretize": (
@@ -268,7 +269,7 @@ __all__ = [
     "discretize_linearization", "discretize_noise", "discretize_noise_linearization",
     "discretize_noise_symbolic", "discretize_symbolic", "DispersionError", "DivergenceError",
     "dlqe", "dlqr", "Estimate", "EquationsOfMotion", "euler_rate_matrix", "Event", "EventError",
-    "expm_numeric",
+    "expm_numeric", "ExtendedKalmanFilter",
     "expm_plan", "expm_symbolic", "ExpmBlock", "ExpressionError", "ForceInput", "get_stepper",
     "GimbalLockError", "Gravity", "inertia_tensor", "InfeasiblePointError", "Input",
     "InputBoundsWarning", "InputSpecError", "integrate_fixed", "IntegratorError", "LinearDrag",

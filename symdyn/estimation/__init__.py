@@ -4,15 +4,19 @@ It comes after the hand-off to python-control (:mod:`symdyn.interop.control`), w
 ``dlqe`` gives the filters their steady state.
 
 :mod:`.kalman`: the discrete linear Kalman filter (Joseph form, innovations, NIS, the steady
-state from the Riccati equation).
+state from the Riccati equation); :mod:`.ekf`: the continuous-discrete extended Kalman
+filter on a model's own f, exact Jacobians and declared measurements.
 """
 
 from __future__ import annotations
 
+from .ekf import ExtendedKalmanFilter as ExtendedKalmanFilter
 from .kalman import Estimate as Estimate
 from .kalman import FilterRun as FilterRun
 from .kalman import Innovation as Innovation
 from .kalman import KalmanFilter as KalmanFilter
 from .kalman import SteadyState as SteadyState
 
-__all__ = ["Estimate", "FilterRun", "Innovation", "KalmanFilter", "SteadyState"]
+__all__ = [
+    "Estimate", "ExtendedKalmanFilter", "FilterRun", "Innovation", "KalmanFilter", "SteadyState",
+]  # fmt: skip

@@ -34,7 +34,9 @@ from numpy.typing import ArrayLike
 from ..errors import ModelError, NonFiniteError, ShapeError
 from ..linear.matrix_checks import covariance, numeric_array
 
-__all__ = ["Estimate", "FilterRun", "Innovation", "KalmanFilter", "SteadyState"]
+__all__ = [
+    "Estimate", "FilterRun", "Innovation", "KalmanFilter", "SteadyState", "joseph_update",
+]  # fmt: skip
 
 _HINT = "give numbers"
 
@@ -137,6 +139,22 @@ class FilterRun:
         for k, (e, P) in enumerate(zip(error, self.P_post)):
             out[k] = float(e @ _solve(_cholesky(P, f"P+ at step {k}"), e))
         return out
+
+
+def joseph_update(
+    est: Estimate, residual: np.ndarray, H: np.ndarray, R: np.ndarray, at: str = ""
+) -> tuple[Estimate, Innovation]:
+    """The measurement update of ``est`` by the innovation ``residual`` (``z - h(x-)``), in
+    Joseph form: ``S = H P H^T + R``, ``K = P H^T S^-1`` (Cholesky), ``x+ = x + K r``,
+    ``P+ = (I - K H) P (I - K H)^T + K R K^T``; ``at`` names the step in messages."""
+    S = H @ est.P @ H.T + R
+    S = (S + S.T) / 2
+    L = _cholesky(S, f"the innovation covariance S{at}")
+    K = _solve(L, H @ est.P).T  # P H^T S^-1, with P and S symmetric
+    I_KH = np.eye(len(est.x)) - K @ H
+    P = I_KH @ est.P @ I_KH.T + K @ R @ K.T
+    nis = float(residual @ _solve(L, residual))
+    return Estimate(est.x + K @ residual, (P + P.T) / 2), Innovation(residual, S, K, nis)
 
 
 @dataclass(frozen=True)
@@ -252,15 +270,7 @@ class KalmanFilter:
             zv = _vector(z, self.m, "z")
         except NonFiniteError:
             raise NonFiniteError(f"measurement z{at} holds NaN or infinity: {z!r}") from None
-        residual = zv - self.H @ est.x
-        S = self.H @ est.P @ self.H.T + self.R
-        S = (S + S.T) / 2
-        L = _cholesky(S, f"the innovation covariance S{at}")
-        K = _solve(L, self.H @ est.P).T  # P H^T S^-1, with P and S symmetric
-        I_KH = np.eye(self.n) - K @ self.H
-        P = I_KH @ est.P @ I_KH.T + K @ self.R @ K.T
-        nis = float(residual @ _solve(L, residual))
-        return Estimate(est.x + K @ residual, (P + P.T) / 2), Innovation(residual, S, K, nis)
+        return joseph_update(est, zv - self.H @ est.x, self.H, self.R, at)
 
     def run(
         self, x0: ArrayLike, P0: ArrayLike, z: ArrayLike, u: ArrayLike | None = None

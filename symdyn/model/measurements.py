@@ -21,6 +21,7 @@ from __future__ import annotations
 import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -113,6 +114,28 @@ class MeasurementSet:
         """The exact ``H = dh/dx`` (m, n) and ``D = dh/du`` (m, inputs)."""
         h = self.h
         return h.jacobian(sp.Matrix(self.model.x)), h.jacobian(sp.Matrix(self.model.u))
+
+    def evaluate(
+        self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Numeric ``h`` (m,) and ``H = dh/dx`` (m, n) at one point, through the model's
+        lowering (:mod:`symdyn.model.lowering`, as ``f`` is evaluated); ``p`` in the model's
+        parameter order."""
+        lowered, h_block, H_block = self._blocks
+        values = [float(t), *map(float, x), *map(float, u), *map(float, p)]
+        h = lowered.point(h_block, "txup", values)
+        H = lowered.point(H_block, "txup", values)
+        return np.array(h), np.array(H).reshape(len(self.measurements), len(self.model.x))
+
+    @cached_property
+    def _blocks(self) -> tuple[Any, Any, Any]:
+        """The model's lowering and the blocks of ``h`` and ``H``, made once per set."""
+        from .lowering import lower
+
+        lowered = lower(self.model)
+        H, _ = self.jacobians()
+        return (lowered, lowered.expression("measurements", self.h),
+                lowered.expression("measurement_jacobian", H))  # fmt: skip
 
     def covariance(self, params: Mapping[str, Any] | BoundParams | None = None) -> np.ndarray:
         """``R = diag(sigma^2)`` at the parameter values (the defaults with ``params``)."""
