@@ -59,6 +59,7 @@ if TYPE_CHECKING:
     from .estimation import Estimate as Estimate
     from .estimation import ExtendedKalmanFilter as ExtendedKalmanFilter
     from .estimation import KalmanFilter as KalmanFilter
+    from .estimation import UnscentedKalmanFilter as UnscentedKalmanFilter
     from .interop.control import Observability as Observability
     from .interop.control import dlqe as dlqe
     from .interop.control import dlqr as dlqr
@@ -171,7 +172,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "UndeclaredSymbolError", "UnknownMethodError", "UnknownModelError", "UnstableStepError",
         "UnsupportedExpressionError", "UntranslatableError",
     ),
-    ".estimation": ("Estimate", "ExtendedKalmanFilter", "KalmanFilter"),
+    ".estimation": ("Estimate", "ExtendedKalmanFilter", "KalmanFilter", "UnscentedKalmanFilter"),
     ".interop.control": ("Observability", "dlqe", "dlqr", "lqr", "observability", "to_nlsys",
                          "to_ss"),  # fmt: skip
     ".linear.discretize": (
@@ -291,6 +292,6 @@ __all__ = [
     "TIME", "TimeStepError", "to_casadi", "to_nlsys", "to_ss", "total_wrench", "Trajectory",
     "TrajectoryFileError", "transport_theorem", "Trim", "trim", "TrimError", "UnstableStepError",
     "turn_rate_to_curvature", "turn_rate_to_steering", "UndeclaredNameError",
-    "UndeclaredSymbolError", "UnknownMethodError", "UnknownModelError",
+    "UndeclaredSymbolError", "UnknownMethodError", "UnknownModelError", "UnscentedKalmanFilter",
     "UnsupportedExpressionError", "UntranslatableError", "Wrench", "__version__",
 ]  # fmt: skip

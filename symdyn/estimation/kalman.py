@@ -35,7 +35,8 @@ from ..errors import ModelError, NonFiniteError, ShapeError
 from ..linear.matrix_checks import covariance, numeric_array
 
 __all__ = [
-    "Estimate", "FilterRun", "Innovation", "KalmanFilter", "SteadyState", "joseph_update",
+    "Estimate", "FilterRun", "Innovation", "KalmanFilter", "SteadyState", "cholesky",
+    "cholesky_solve", "joseph_update",
 ]  # fmt: skip
 
 _HINT = "give numbers"
@@ -57,7 +58,9 @@ def _vector(value: ArrayLike, size: int, name: str) -> np.ndarray:
     return v
 
 
-def _cholesky(S: np.ndarray, what: str) -> np.ndarray:
+def cholesky(S: np.ndarray, what: str) -> np.ndarray:
+    """The lower Cholesky factor of ``S``; a ModelError naming ``what`` (and its smallest
+    eigenvalue) when ``S`` is not positive definite."""
     try:
         return np.linalg.cholesky(S)
     except np.linalg.LinAlgError:
@@ -68,7 +71,7 @@ def _cholesky(S: np.ndarray, what: str) -> np.ndarray:
         ) from None
 
 
-def _solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cholesky_solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``S^-1 b`` from the Cholesky factor ``L`` of ``S`` (two triangular solves)."""
     import scipy.linalg as sl
 
@@ -137,7 +140,7 @@ class FilterRun:
         error = truth - self.x_post
         out = np.empty(len(error))
         for k, (e, P) in enumerate(zip(error, self.P_post)):
-            out[k] = float(e @ _solve(_cholesky(P, f"P+ at step {k}"), e))
+            out[k] = float(e @ cholesky_solve(cholesky(P, f"P+ at step {k}"), e))
         return out
 
 
@@ -149,11 +152,11 @@ def joseph_update(
     ``P+ = (I - K H) P (I - K H)^T + K R K^T``; ``at`` names the step in messages."""
     S = H @ est.P @ H.T + R
     S = (S + S.T) / 2
-    L = _cholesky(S, f"the innovation covariance S{at}")
-    K = _solve(L, H @ est.P).T  # P H^T S^-1, with P and S symmetric
+    L = cholesky(S, f"the innovation covariance S{at}")
+    K = cholesky_solve(L, H @ est.P).T  # P H^T S^-1, with P and S symmetric
     I_KH = np.eye(len(est.x)) - K @ H
     P = I_KH @ est.P @ I_KH.T + K @ R @ K.T
-    nis = float(residual @ _solve(L, residual))
+    nis = float(residual @ cholesky_solve(L, residual))
     return Estimate(est.x + K @ residual, (P + P.T) / 2), Innovation(residual, S, K, nis)
 
 

@@ -1,4 +1,4 @@
-"""The extended Kalman filter against the linear filter and a hand-written reference.
+"""The extended and unscented Kalman filters against the linear filter and hand-written ones.
 
 References: on the double integrator (linear, and RK4 integrates its quadratic motion
 exactly) the linear :class:`KalmanFilter` of the ZOH discretisation with Van Loan's ``Qd``;
@@ -17,6 +17,7 @@ import symdyn
 from symdyn.errors import ModelError, NonFiniteError, ShapeError
 from symdyn.estimation import Estimate, KalmanFilter
 from symdyn.estimation.ekf import ExtendedKalmanFilter
+from symdyn.estimation.ukf import UnscentedKalmanFilter
 
 DT = 0.1
 
@@ -111,3 +112,81 @@ def test_bad_filters_and_readings_are_refused():
         ekf.update(est, [0.0, np.nan], [0.0], step=4)
     with pytest.raises(ShapeError, match="give u"):
         ekf.predict(est)
+
+
+# ---------------------------------------------------------------------- unscented
+
+
+def test_the_unscented_filter_on_a_linear_model_is_the_linear_filter():
+    model = symdyn.load_model("double_integrator")
+    lin = symdyn.linearize(model, "rest")
+    d = symdyn.discretize_linearization(lin, DT)
+    Ad, Qd = symdyn.discretize_noise_linearization(lin, [[0.5]], DT, inputs=["u"])
+    kf = KalmanFilter(Ad, [[1.0, 0.0]], Qd, symdyn.measurement_set(model).covariance(), B=d.Bd)
+    ukf = UnscentedKalmanFilter(model, DT, [[0.5]], noise_inputs=["u"])
+    rng = np.random.default_rng(12)
+    z, u = rng.normal(size=(100, 1)), rng.normal(size=(100, 1))
+    linear, unscented = kf.run([1.0, 0.0], np.eye(2), z, u), ukf.run([1.0, 0.0], np.eye(2), z, u)
+    # 1e-12: the unscented transform of a linear map is exact; rounding only
+    for name in ("x_post", "P_post", "nis"):
+        assert _rel(getattr(unscented, name), getattr(linear, name)) < 1e-12, name
+
+
+def _bicycle_ukf(x0, P0, zs, us, qc, R, alpha=1.0, beta=2.0, kappa=0.0):
+    """A continuous-discrete UKF of the bicycle, by hand (scaled sigma points, RK4, Van Loan's
+    Qd at the mean's hand-derived Jacobian through SciPy's expm)."""
+    n = 3
+    lam = alpha**2 * (n + kappa) - n
+    wm = np.array([lam / (n + lam)] + [0.5 / (n + lam)] * (2 * n))
+    wc = wm.copy()
+    wc[0] += 1 - alpha**2 + beta
+
+    def f(x, delta):
+        return np.array([V * np.cos(x[2]), V * np.sin(x[2]), V * np.tan(delta) / L])
+
+    def rk4(x, delta):
+        k1 = f(x, delta)
+        k2 = f(x + DT / 2 * k1, delta)
+        k3 = f(x + DT / 2 * k2, delta)
+        k4 = f(x + DT * k3, delta)
+        return x + DT / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    def sigma(x, P):
+        C = np.linalg.cholesky((n + lam) * P)
+        return np.array([x] + [x + C[:, i] for i in range(n)] + [x - C[:, i] for i in range(n)])
+
+    x, P, out = np.array(x0, float), np.array(P0, float), []
+    for z, (delta,) in zip(zs, us):
+        A = np.array([[0, 0, -V * np.sin(x[2])], [0, 0, V * np.cos(x[2])], [0, 0, 0.0]])
+        G = np.array([[0.0], [0.0], [V / (L * np.cos(delta) ** 2)]])
+        E = sl.expm(np.block([[-A, G * qc @ G.T], [np.zeros((3, 3)), A.T]]) * DT)
+        Qd = E[3:, 3:].T @ E[:3, 3:]
+        X = np.array([rk4(s, delta) for s in sigma(x, P)])
+        x = wm @ X
+        P = sum(w * np.outer(s - x, s - x) for w, s in zip(wc, X)) + Qd
+        X = sigma(x, P)
+        Z = X[:, :2]
+        zh = wm @ Z
+        S = sum(w * np.outer(r - zh, r - zh) for w, r in zip(wc, Z)) + R
+        Pxz = sum(w * np.outer(s - x, r - zh) for w, s, r in zip(wc, X, Z))
+        K = Pxz @ np.linalg.inv(S)
+        x = x + K @ (z - zh)
+        P = P - K @ S @ K.T
+        out.append(x)
+    return np.array(out)
+
+
+def test_the_unscented_filter_on_the_bicycle_is_a_hand_written_ukf():
+    model = symdyn.load_model("bicycle")
+    ukf = UnscentedKalmanFilter(model, DT, [[0.01]], noise_inputs=["delta"])
+    rng = np.random.default_rng(6)
+    steps = 100
+    us = 0.2 * np.sin(0.05 * np.arange(steps))[:, None]
+    zs = np.cumsum(rng.normal(scale=0.3, size=(steps, 2)), axis=0)
+    P0 = np.diag([1.0, 1.0, 0.1])
+    run = ukf.run([0.0, 0.0, 0.1], P0, zs, us)
+    expected = _bicycle_ukf([0.0, 0.0, 0.1], P0, zs, us, 0.01, ukf.sensors.covariance())
+    # 1e-10: the same filter; the two differ in the order of their sums and solves only
+    assert _rel(run.x_post, expected) < 1e-10
+    with pytest.raises(ModelError, match="alpha must lie in"):
+        UnscentedKalmanFilter(model, DT, [[0.01]], noise_inputs=["delta"], alpha=0.0)
