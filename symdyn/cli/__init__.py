@@ -1,5 +1,5 @@
-"""The ``symdyn`` command line: models, show, linearize, trim, discretize, envelope, simulate,
-compare, generate, pipeline, cache and montecarlo.
+"""The ``symdyn`` command line: models, show, linearize, trim, discretize, kalman, envelope,
+simulate, compare, generate, pipeline, cache and montecarlo.
 
 Each command lives in its own module and only parses arguments and prints; the rendering is
 :mod:`symdyn.model.printing`. Every command runs inside one error boundary
@@ -41,6 +41,10 @@ COMMANDS: dict[str, LazyCommand] = {
     "discretize": LazyCommand(
         ".discretize_cmd", "discretize_command",
         "Discretise MODEL's linearisation: x_{k+1} = Ad x_k + Bd u_k (+ offset).",
+    ),
+    "kalman": LazyCommand(
+        ".kalman_cmd", "kalman_command",
+        "Design MODEL's steady-state Kalman filter at a point, sampled every --dt.",
     ),
     "envelope": LazyCommand(
         ".envelope_cmd", "envelope_command",
