@@ -131,11 +131,11 @@ for names in (["x_fix", "y_fix", "z_fix", "p_gyro", "q_gyro", "r_gyro"], None):
 # that covariance added each step, from a start drawn from the filter's initial covariance.
 
 # %%
-qc = 0.05
+qc = 1e-4  # N^2 s: 0.01 N per sqrt(Hz) on each thrust
 ekf = symdyn.ExtendedKalmanFilter(quad, 0.02, qc * np.eye(4),
                                   noise_inputs=list(quad.input_names))  # fmt: skip
 x_hover, u_hover = quad.operating_point_values("hover")
-P0 = np.diag([0.5] * 3 + [0.1] * 3 + [0.02] * 3 + [0.01] * 3)
+P0 = np.diag([0.5] * 3 + [0.1] * 3 + [1e-3] * 3 + [1e-3] * 3)
 rhs = symdyn.numpy_rhs(quad)  # the truth: the same f, its exact Jacobians
 rk4 = symdyn.get_stepper("rk4")
 H_all = np.array(ekf.sensors.jacobians()[0], dtype=float)
