@@ -89,8 +89,9 @@ def main(debug: bool) -> None:
     """Derive, linearise, discretise, simulate, generate code and run Monte-Carlo.
 
     symdyn works on symbolic vehicle models (the built-in ones, or a model file): it shows
-    their equations, linearises and discretises them at an operating point, simulates them
-    and compares integrators, generates code, and runs Monte-Carlo campaigns. Each command's
-    --help says more. A failure is one message on stderr (exit 2 for a usage error, 1
-    otherwise, 130 when interrupted); --debug shows its traceback instead.
+    their equations, linearises and discretises them at an operating point, designs their
+    Kalman filters, simulates them and compares integrators, generates code, and runs
+    Monte-Carlo campaigns. Each command's --help says more. A failure is one message on
+    stderr (exit 2 for a usage error, 1 otherwise, 130 when interrupted); --debug shows its
+    traceback instead.
     """
