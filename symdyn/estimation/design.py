@@ -23,6 +23,7 @@ from ..linear.noise import discretize_noise_linearization
 from ..model.measurements import measurement_set
 from ..model.model import Model
 from ..tables import matrix_json, matrix_text
+from .kalman import steady_state_of
 
 __all__ = ["KalmanDesign", "kalman_design"]
 
@@ -164,12 +165,9 @@ def kalman_design(
     obs = observability(d, H)
     K = P = P_post = None
     note = ""
-    try:
-        _, P, _ = dlqe(d, np.eye(model.n_states), H, Qd, R)
-        S = H @ P @ H.T + R
-        K = np.linalg.solve(S, H @ P).T
-        I_KH = np.eye(model.n_states) - K @ H
-        P_post = I_KH @ P @ I_KH.T + K @ R @ K.T
+    try:  # dlqe of the Discretization: its messages name the model's states
+        ss = steady_state_of(np.asarray(Ad), H, R, dlqe(d, np.eye(model.n_states), H, Qd, R)[1])
+        K, P, P_post = ss.K, ss.P_prior, ss.P_post
     except ModelError as exc:
         note = f"no steady state: {exc}"
     return KalmanDesign(model.name, float(dt), model.state_names, sensors.names, noise,

@@ -36,7 +36,7 @@ from ..linear.matrix_checks import covariance, numeric_array
 
 __all__ = [
     "Estimate", "FilterRun", "Innovation", "KalmanFilter", "SteadyState", "cholesky",
-    "cholesky_solve", "joseph_update",
+    "cholesky_solve", "joseph_update", "steady_state_of",
 ]  # fmt: skip
 
 _HINT = "give numbers"
@@ -130,6 +130,17 @@ class FilterRun:
     S: np.ndarray
     K: np.ndarray
     nis: np.ndarray
+
+    @classmethod
+    def from_steps(cls, steps: Sequence[tuple[Estimate, Estimate, Innovation]]) -> FilterRun:
+        """The run of the steps' (prediction, update, innovation), in order."""
+        priors, posts, innos = zip(*steps) if steps else ((), (), ())
+        return cls(
+            x_prior=np.array([e.x for e in priors]), P_prior=np.array([e.P for e in priors]),
+            x_post=np.array([e.x for e in posts]), P_post=np.array([e.P for e in posts]),
+            residual=np.array([i.residual for i in innos]), S=np.array([i.S for i in innos]),
+            K=np.array([i.K for i in innos]), nis=np.array([i.nis for i in innos]),
+        )  # fmt: skip
 
     def nees(self, x_true: ArrayLike) -> np.ndarray:
         """The normalised estimation error squared of the updated estimates,
@@ -291,21 +302,14 @@ class KalmanFilter:
             if ua.ndim != 2 or ua.shape[0] != len(zs):
                 raise ShapeError(f"u must have shape ({len(zs)}, p), got {ua.shape}")
             us = list(ua)
-        N, n, m = len(zs), self.n, self.m
-        out = {name: np.empty(shape) for name, shape in (
-            ("x_prior", (N, n)), ("P_prior", (N, n, n)), ("x_post", (N, n)),
-            ("P_post", (N, n, n)), ("residual", (N, m)), ("S", (N, m, m)), ("K", (N, n, m)),
-            ("nis", (N,)))}  # fmt: skip
-        for k in range(N):
+        steps = []
+        for k in range(len(zs)):
             prior = self.predict(est, us[k])
             est, inno = self.update(prior, zs[k], step=k)
             if not (np.isfinite(est.x).all() and np.isfinite(est.P).all()):
                 raise NonFiniteError(f"the estimate at step {k} is not finite (x = {est.x})")
-            for name, value in (("x_prior", prior.x), ("P_prior", prior.P), ("x_post", est.x),
-                                ("P_post", est.P), ("residual", inno.residual), ("S", inno.S),
-                                ("K", inno.K), ("nis", inno.nis)):  # fmt: skip
-                out[name][k] = value
-        return FilterRun(**out)
+            steps.append((prior, est, inno))
+        return FilterRun.from_steps(steps)
 
     def steady_state(self) -> SteadyState:
         """The steady-state gain and covariances: the stabilizing solution of the discrete
@@ -321,10 +325,15 @@ class KalmanFilter:
         from ..interop.control.estimator import dlqe
 
         _, P, _ = dlqe(self.F, np.eye(self.n), self.H, self.Q, self.R)
-        P = (P + P.T) / 2
-        S = self.H @ P @ self.H.T + self.R
-        K = np.linalg.solve(S, self.H @ P).T
-        I_KH = np.eye(self.n) - K @ self.H
-        P_post = I_KH @ P @ I_KH.T + K @ self.R @ K.T
-        poles = np.linalg.eigvals(self.F @ I_KH)
-        return SteadyState(K, P, (P_post + P_post.T) / 2, poles)
+        return steady_state_of(self.F, self.H, self.R, P)
+
+
+def steady_state_of(F: np.ndarray, H: np.ndarray, R: np.ndarray, P: np.ndarray) -> SteadyState:
+    """The :class:`SteadyState` whose predicted covariance is ``P`` (a Riccati solution): the
+    gain ``K = P H^T (H P H^T + R)^-1``, ``P+`` in Joseph form, the poles of ``F (I - K H)``."""
+    P = (P + P.T) / 2
+    S = H @ P @ H.T + R
+    K = np.linalg.solve(S, H @ P).T
+    I_KH = np.eye(len(F)) - K @ H
+    P_post = I_KH @ P @ I_KH.T + K @ R @ K.T
+    return SteadyState(K, P, (P_post + P_post.T) / 2, np.linalg.eigvals(F @ I_KH))

@@ -173,14 +173,11 @@ class ModelFilter:
         us = np.zeros((N, 0)) if u is None else np.asarray(u, dtype=float)
         if us.shape != (N, self.model.n_inputs):
             raise ShapeError(f"u must have shape ({N}, {self.model.n_inputs}), got {us.shape}")
-        rows: dict[str, list[Any]] = {k: [] for k in FilterRun.__dataclass_fields__}
+        steps = []
         for k in range(N):
             t = t0 + k * self.dt
             prior = self.predict(est, us[k] if self.model.n_inputs else None, t)
             est, inno = self.update(prior, zs[k], us[k] if self.model.n_inputs else None,
                                     t + self.dt, step=k)  # fmt: skip
-            for name, value in (("x_prior", prior.x), ("P_prior", prior.P), ("x_post", est.x),
-                                ("P_post", est.P), ("residual", inno.residual), ("S", inno.S),
-                                ("K", inno.K), ("nis", inno.nis)):  # fmt: skip
-                rows[name].append(value)
-        return FilterRun(**{k: np.array(v) for k, v in rows.items()})
+            steps.append((prior, est, inno))
+        return FilterRun.from_steps(steps)

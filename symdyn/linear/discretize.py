@@ -45,7 +45,13 @@ from .expm import UNSET_BUDGET, exact_expm, warn_budget
 from .expm_closed_form import collect_exponentials
 from .expm_structured import expm_structured
 from .linearize import Linearization
-from .matrix_checks import finite_result, numeric_array, numeric_square, symbolic_square
+from .matrix_checks import (
+    column_matrix,
+    finite_result,
+    numeric_array,
+    numeric_square,
+    symbolic_square,
+)
 
 __all__ = [
     "METHODS",
@@ -251,14 +257,6 @@ def _symbolic_dt(dt: Any) -> sp.Expr:
     return symbolic_time_step(dt)
 
 
-def _input_columns(B: np.ndarray, n: int) -> np.ndarray:
-    if B.ndim == 1 and B.shape[0] == n:
-        return B.reshape(n, 1)
-    if B.ndim != 2 or B.shape[0] != n:
-        raise ShapeError(f"B must have shape (n, m) = ({n}, m) to match A, got {B.shape}")
-    return B
-
-
 # ------------------------------------------------------------------------------------ public
 
 
@@ -314,7 +312,7 @@ def discretize(A: ArrayLike, B: ArrayLike, dt: float, method: str = "zoh") -> Di
     """
     entry = _method(method)
     a = numeric_square(A, "A", _NUMERIC_HINT)
-    b = _input_columns(numeric_array(B, "B", _NUMERIC_HINT), a.shape[0])
+    b = column_matrix(numeric_array(B, "B", _NUMERIC_HINT), a.shape[0], "B", "m")
     step = _numeric_dt(dt)
     Ad, Bd, Bd1 = finite_result(
         lambda: entry.numeric(a, b, step), lambda r: dict(zip(("Ad", "Bd", "Bd1"), r)),

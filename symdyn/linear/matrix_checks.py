@@ -20,6 +20,7 @@ from ..errors import ModelError, NonFiniteError, ShapeError, SymbolicMatrixError
 
 __all__ = [
     "NON_FINITE",
+    "column_matrix",
     "covariance",
     "finite_result",
     "free_symbols",
@@ -70,6 +71,17 @@ def numeric_array(value: ArrayLike, name: str, hint: str) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise NonFiniteError(f"{name} holds NaN or infinity: {array.tolist()}")
     return array
+
+
+def column_matrix(M: np.ndarray, n: int, name: str, cols: str) -> np.ndarray:
+    """``M`` as a matrix of ``n`` rows: a 1-D ``M`` of length ``n`` is one column; else a
+    ShapeError ``"{name} must have shape (n, {cols}) = (n, {cols}) to match A"``."""
+    if M.ndim == 1 and M.shape[0] == n:
+        return M.reshape(n, 1)
+    if M.ndim != 2 or M.shape[0] != n:
+        raise ShapeError(f"{name} must have shape (n, {cols}) = ({n}, {cols}) to match A, got "
+                         f"{M.shape}")  # fmt: skip
+    return M
 
 
 #: A matrix counts as symmetric when ``max |M - M^T| <= SYMMETRY_RTOL * max |M|``, and as

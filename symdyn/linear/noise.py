@@ -48,6 +48,7 @@ from .expm_closed_form import collect_exponentials
 from .linearize import Linearization
 from .matrix_checks import (
     NON_FINITE,
+    column_matrix,
     covariance,
     numeric_array,
     numeric_square,
@@ -67,14 +68,6 @@ _VAN_LOAN = "the Van Loan matrix [[-A, G Qc G^T], [0, A^T]]"
 
 
 # ------------------------------------------------------------------------------ numeric
-
-
-def _noise_columns(G: np.ndarray, n: int) -> np.ndarray:
-    if G.ndim == 1 and G.shape[0] == n:
-        return G.reshape(n, 1)
-    if G.ndim != 2 or G.shape[0] != n:
-        raise ShapeError(f"G must have shape (n, q) = ({n}, q) to match A, got {G.shape}")
-    return G
 
 
 def _density(Qc: ArrayLike, q: int) -> np.ndarray:
@@ -179,7 +172,7 @@ def discretize_noise(
     a = numeric_square(A, "A", _NUMERIC_HINT)
     if np.iscomplexobj(a):
         raise ModelError("A must be real for a noise covariance (its entries are complex)")
-    g = _noise_columns(numeric_array(G, "G", _NUMERIC_HINT), a.shape[0])
+    g = column_matrix(numeric_array(G, "G", _NUMERIC_HINT), a.shape[0], "G", "q")
     if np.iscomplexobj(g):
         raise ModelError("G must be real for a noise covariance (its entries are complex)")
     qc = _density(Qc, g.shape[1])
