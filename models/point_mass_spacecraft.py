@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from symdyn import Gravity, Model, OperatingPoint, Parameter, Thruster, point_mass
+from symdyn import Gravity, Measurement, Model, OperatingPoint, Parameter, Thruster, point_mass
 
 CONVENTIONS = """\
 Inertial frame with z up; gravity acts along -z. The spacecraft is a point: its thrusters are
@@ -51,6 +51,16 @@ def build(max_thrust: float | None = None) -> Model:
                 u=hover,
                 description="at rest at the origin, +Z thruster balancing gravity",
             ),
+        ),
+        measurements=tuple(
+            Measurement(
+                f"{s.name}_fix",
+                s.symbol,
+                0.5,
+                "m",
+                f"position fix, {s.name} (e.g. GNSS or a relative-navigation sensor, sigma 0.5 m)",
+            )
+            for s in eom.states[:3]
         ),
         options={"max_thrust": max_thrust},
     )

@@ -265,13 +265,14 @@ def _compile_c(
     )
 
 
-def _unavailable(target: str) -> str | None:
-    """Why ``target`` cannot run here (its module missing or unfinished), or None."""
+def _unavailable(target: str, model: Model) -> str | None:
+    """Why ``target`` cannot run here (its module missing or unfinished) or has nothing to
+    write for ``model`` (:attr:`~symdyn.codegen.CodeTarget.unavailable`), or None."""
     try:
-        get_target(target)
+        code_target = get_target(target)
     except (ImportError, AttributeError) as exc:
         return f"not available: {exc}"
-    return None
+    return None if code_target.unavailable is None else code_target.unavailable(model)
 
 
 def run_pipeline(
@@ -355,7 +356,7 @@ def run_pipeline(
     )  # fmt: skip
     outputs: list[TargetOutput] = []
     for name in targets if targets is not None else list(TARGETS):
-        reason = _unavailable(name)
+        reason = _unavailable(name, built)
         if reason is not None:
             outputs.append(TargetOutput(name, skipped=reason))
             continue

@@ -85,9 +85,11 @@ def _write(
 
 def _check(
     models: list[Model], targets: list[str], out_dir: Path, all_models: bool,
-    params: dict[str, float], progress: bool | None,
+    params: dict[str, float], progress: bool | None, every: bool,
 ) -> dict[str, str]:  # fmt: skip
-    """Target -> the diff of every model's stale files of that target (the bar on stderr)."""
+    """Target -> the diff of every model's stale files of that target (the bar on stderr);
+    with ``every`` (no --target given) a target with nothing to write for a model (the
+    ``ekf-c`` filter of a model without measurements) is not checked for it."""
     stale_targets: dict[str, str] = {}
     with progress_bar(total=len(models) * len(targets), desc="check", unit="target",
                       enabled=progress) as bar:  # fmt: skip
@@ -97,6 +99,10 @@ def _check(
                 bound = model.bind(params)  # checked once per model, for every target
                 for each in targets:
                     bar.set_postfix_str(f"{model.name} {each}")
+                    skip = get_target(each).unavailable
+                    if every and skip is not None and skip(model) is not None:
+                        bar.update(1)
+                        continue
                     diff = check(model, each, folder, params=bound)
                     if diff:
                         stale_targets[each] = stale_targets.get(each, "") + diff
@@ -168,7 +174,8 @@ def generate_command(
     if not check_only:
         _write(models, targets[0], out_dir, all_models, params, force, progress)
         return
-    stale_targets = _check(models, targets, out_dir, all_models, params, progress)
+    stale_targets = _check(models, targets, out_dir, all_models, params, progress,
+                           every=target is None)  # fmt: skip
     if stale_targets:
         click.echo("".join(stale_targets.values()), nl=False)
         for each in stale_targets:

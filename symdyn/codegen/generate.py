@@ -34,6 +34,7 @@ TARGETS: dict[str, str] = {
     "batch-c": "symdyn.codegen.targets.batch_c",
     "python": "symdyn.codegen.targets.python",
     "sim-c": "symdyn.codegen.targets.sim_c",
+    "ekf-c": "symdyn.codegen.targets.ekf_c",
 }
 
 

@@ -1,4 +1,8 @@
-"""Rendering templates: one Jinja environment per templates folder, strict and deterministic."""
+"""Rendering templates: one Jinja environment per templates folder, strict and deterministic.
+
+A target's templates folder comes first; :data:`SHARED` (``symdyn/codegen/templates``) holds
+the macros several targets import (``{% from "c_blocks.j2" import body %}``).
+"""
 
 from __future__ import annotations
 
@@ -8,13 +12,16 @@ from typing import Any
 
 import jinja2
 
-__all__ = ["render"]
+__all__ = ["SHARED", "render"]
+
+#: The templates every target may import from, after its own folder.
+SHARED = Path(__file__).resolve().parent / "templates"
 
 
 @cache
 def _environment(folder: str) -> jinja2.Environment:
     return jinja2.Environment(
-        loader=jinja2.FileSystemLoader(folder),
+        loader=jinja2.FileSystemLoader([folder, str(SHARED)]),
         undefined=jinja2.StrictUndefined,  # a missing variable is an error, not empty text
         keep_trailing_newline=True,
         trim_blocks=True,

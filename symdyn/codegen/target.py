@@ -46,6 +46,10 @@ class CodeTarget:
         How each kind of file comments its header (``{".c": "//", ".py": "#"}``).
     description : str
         One line.
+    unavailable : callable, optional
+        ``unavailable(model) -> str | None``: why the target has nothing to write for a model
+        (the ``ekf-c`` target for a model without measurements), None when it has; ``symdyn
+        pipeline`` skips the target with that reason.
     """
 
     name: str
@@ -53,3 +57,4 @@ class CodeTarget:
     build: Callable[[Model, BoundParams | None, list[str]], list[GeneratedFile]]
     comment: Mapping[str, str]
     description: str = ""
+    unavailable: Callable[[Model], str | None] | None = None

@@ -158,12 +158,11 @@ class ModelFilter:
         """The update of ``est`` by the readings ``z`` at time ``t``."""
         raise NotImplementedError
 
-    def run(
-        self, x0: VectorLike, P0: ArrayLike, z: ArrayLike, u: ArrayLike | None = None,
-        t0: float = 0.0,
-    ) -> FilterRun:  # fmt: skip
-        """Filter the readings ``z`` (N, m), ``z[k]`` taken at ``t0 + (k + 1) dt``; ``u[k]``
-        (N, inputs) is held over the step before it."""
+    def run_arguments(
+        self, x0: VectorLike, P0: ArrayLike, z: ArrayLike, u: ArrayLike | None = None
+    ) -> tuple[Estimate, np.ndarray, np.ndarray]:
+        """The checked arguments of :meth:`run`: the first estimate, ``z`` (N, m) and ``u``
+        (N, inputs; (N, 0) for a model without inputs)."""
         n, m = self.model.n_states, len(self.sensors.names)
         est = Estimate(self.model.vector(x0, "x"), covariance(P0, n, "P0", definite=False))
         zs = np.asarray(z, dtype=float)
@@ -173,8 +172,17 @@ class ModelFilter:
         us = np.zeros((N, 0)) if u is None else np.asarray(u, dtype=float)
         if us.shape != (N, self.model.n_inputs):
             raise ShapeError(f"u must have shape ({N}, {self.model.n_inputs}), got {us.shape}")
+        return est, zs, us
+
+    def run(
+        self, x0: VectorLike, P0: ArrayLike, z: ArrayLike, u: ArrayLike | None = None,
+        t0: float = 0.0,
+    ) -> FilterRun:  # fmt: skip
+        """Filter the readings ``z`` (N, m), ``z[k]`` taken at ``t0 + (k + 1) dt``; ``u[k]``
+        (N, inputs) is held over the step before it."""
+        est, zs, us = self.run_arguments(x0, P0, z, u)
         steps = []
-        for k in range(N):
+        for k in range(len(zs)):
             t = t0 + k * self.dt
             prior = self.predict(est, us[k] if self.model.n_inputs else None, t)
             est, inno = self.update(prior, zs[k], us[k] if self.model.n_inputs else None,

@@ -40,7 +40,7 @@ SLIDER = '''\
 
 import sympy as sp
 
-from symdyn import Input, Model, OperatingPoint, Parameter, State
+from symdyn import Input, Measurement, Model, OperatingPoint, Parameter, State
 
 
 def build():
@@ -49,6 +49,7 @@ def build():
         "slider", [State("x"), State("v")], [Input("u")],
         [Parameter("m", 1.0, positive=True), Parameter("c", 0.5)], [v, (u - DRAG) / m],
         operating_points=(OperatingPoint("rest", {"x": 0, "v": 0}, {"u": 0}),),
+        measurements=(Measurement("x_fix", x, 0.01, "m"),),
     )
 '''
 
@@ -458,6 +459,23 @@ def test_check_without_target_checks_every_target(tmp_path: Path) -> None:
         assert f"--target {target} --out {out} --force" in stale.output
     narrowed = run("generate", model_file, "--target", "python", "--out", out, "--check")
     assert narrowed.exit_code == 1 and "--target c " not in narrowed.output
+
+
+def test_a_model_without_measurements_has_no_filter_to_generate(tmp_path: Path) -> None:
+    """--target ekf-c is a usage error that says why; --check of every target passes over it
+    (the other targets are checked as before)."""
+    model_file, out = tmp_path / "model" / "slider.py", tmp_path / "out"
+    model_file.parent.mkdir()
+    model_file.write_text(SLIDER.replace("DRAG", "0").replace(
+        '        measurements=(Measurement("x_fix", x, 0.01, "m"),),\n', ""))  # fmt: skip
+    refused = run("generate", model_file, "--target", "ekf-c", "--out", out)
+    assert refused.exit_code == 2 and "declares no measurements" in refused.output
+    assert not list(out.glob("*_ekf.*"))
+    require("c")
+    for target in (t for t in TARGETS if t != "ekf-c"):
+        assert run("generate", model_file, "--target", target, "--out", out).exit_code == 0
+    fresh = run("generate", model_file, "--out", out, "--check")
+    assert fresh.exit_code == 0 and fresh.output == "fresh\n", fresh.output
 
 
 def test_writing_still_needs_a_target(tmp_path: Path) -> None:

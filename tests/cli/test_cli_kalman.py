@@ -71,9 +71,31 @@ def test_sigma_replaces_the_declared_noise():
         (("bicycle", "--at", "straight", "--dt", "-1"), "--dt"),
         (("bicycle", "--at", "straight", "--dt", "0.1", "--psd", "0"),
          "power spectral density must be positive"),
-        (("point_mass_spacecraft", "--at", "hover", "--dt", "0.1"), "declares no measurements"),
     ],
 )  # fmt: skip
 def test_usage_errors_exit_2(args, message):
     result = _run(*args)
     assert result.exit_code == 2 and message in result.output, result.output
+
+
+UNSEEN = '''\
+"""A pendulum that declares no measurements."""
+
+import sympy as sp
+
+from symdyn import Input, Model, State
+
+
+def build():
+    q, w, tau = sp.symbols("q w tau")
+    return Model("unseen_pendulum", [State("q", "rad"), State("w", "rad/s")],
+                 [Input("tau", "1/s^2")], [], [w, -sp.sin(q) + tau])
+'''
+
+
+def test_a_model_without_measurements_exits_2(tmp_path):
+    model_file = tmp_path / "unseen_pendulum.py"
+    model_file.write_text(UNSEEN, encoding="utf-8")
+    result = _run(str(model_file), "--dt", "0.1", "--x0", "q=0.1", "--x0", "w=0",
+                  "--u", "tau=0")  # fmt: skip
+    assert result.exit_code == 2 and "declares no measurements" in result.output, result.output

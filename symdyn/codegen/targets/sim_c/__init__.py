@@ -44,7 +44,7 @@ from ..batch_c.printer import GuardCode, RhsCode, event_code, guard_code, rhs_co
 from .blocks import jacobian_code, law_code
 
 __all__ = ["ALL_METHODS", "IMPLICIT", "METHODS", "STAGE_TIMES", "STRICT_FLAGS", "TARGET",
-           "build", "fast_flags", "file_name", "prefix", "symbol"]  # fmt: skip
+           "build", "fast_flags", "file_name", "method_plan", "prefix", "symbol"]  # fmt: skip
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 
@@ -92,8 +92,9 @@ def _coefficient(value: float | None, what: str) -> str:
     return what if value is None else f"{float(value)!r} * {what}"
 
 
-def _method(tableau: ButcherTableau) -> dict[str, object]:
-    """One method as the template writes it: the tableau's step and weight plans."""
+def method_plan(tableau: ButcherTableau) -> dict[str, object]:
+    """One explicit method as a scalar C template writes it: the tableau's step and weight
+    plans, the products ``c_i dt`` and ``a_ij dt`` named once (``hc0``, ``ha1``, ...)."""
     products: dict[str, str] = {}
 
     def product(value: float | None, tag: str) -> str:
@@ -160,7 +161,7 @@ def build(
         "reads": reads,
         "term_reads": term_reads,
         **_unused(rhs, guards, reads),
-        "methods": [_method(t) for t in METHODS.values()],
+        "methods": [method_plan(t) for t in METHODS.values()],
         "events": event_code(model),
         "jacobian": jacobian_code(model),
         "newton": {
