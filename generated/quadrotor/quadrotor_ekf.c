@@ -14,9 +14,9 @@
 //     SYMDYN_EKF_RK2: c = (0, 1), b = (1/2, 1/2);
 //     SYMDYN_EKF_RK4: c = (0, 1/2, 1/2, 1), b = (1/6, 1/3, 1/3, 1/6);
 //   the covariance P- = Ad P Ad^T + Qd at A = df/dx(t, x, u), from Van Loan's exponential
-//   E = e^{[[-A, W], [0, A^T]] dt}, W = G Qc G^T: Ad = E22^T, Qd = Ad E12. e^M is a Taylor
-//   series of degree 16 with scaling and squaring (the scaled 1-norm <= 0.5, at most
-//   40 squarings), as the c target's ZOH series. G (NX x nw) is given, or, with G NULL,
+//   E = e^{[[-A, W], [0, A^T]] dt}, W = G Qc G^T: Ad = E22^T, Qd = Ad E12. e^M is the c
+//   target's ZOH series, a Taylor series of degree 16 with scaling and squaring (the scaled
+//   1-norm <= 0.5, at most 40 squarings), after balancing M by powers of two. G (NX x nw) is given, or, with G NULL,
 //   it is the columns noise_inputs[0..nw) of df/du(t, x, u) (a white disturbance on those
 //   inputs); nw <= NX + NU.
 // quadrotor_ekf_update, by the readings z at time t: h and H = dh/dx at the prediction,
@@ -52,6 +52,7 @@
 #define THETA 0.5
 #define TAYLOR_DEGREE 16
 #define MAX_SQUARINGS 40
+#define BALANCE_SWEEPS 64
 
 const char *const quadrotor_ekf_state_names[] = {"x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r", NULL};
 const char *const quadrotor_ekf_input_names[] = {"T1", "T2", "T3", "T4", NULL};
@@ -670,17 +671,63 @@ static int all_finite(int count, const double *v)
     return ok;
 }
 
-/* E = e^{M dt} (N2 x N2): Taylor series of degree TAYLOR_DEGREE of M dt / 2^s by Horner's
- * rule, then s squarings, s the least with ||M dt||_1 / 2^s <= THETA; 1 when s would exceed
+/* Balance X in place (N2 x N2) by a diagonal similarity of powers of two, X <- D^-1 X D,
+ * the Parlett-Reinsch iteration of LAPACK's dgebal (without its permutations): each row and
+ * column of X off the diagonal is brought to about the same 1-norm, exactly (no rounding),
+ * so a model whose states have unlike units (metres and radians) does not need the many
+ * squarings its unbalanced norm asks for. The scaling d (N2) is returned. */
+static void balance(double *restrict X, double *restrict d)
+{
+    for (int i = 0; i < N2; ++i)
+        d[i] = 1.0;
+    for (int sweep = 0, changed = 1; changed && sweep < BALANCE_SWEEPS; ++sweep) {
+        changed = 0;
+        for (int i = 0; i < N2; ++i) {
+            double c = 0.0, r = 0.0;
+            for (int j = 0; j < N2; ++j)
+                if (j != i) {
+                    c += fabs(X[j * N2 + i]);
+                    r += fabs(X[i * N2 + j]);
+                }
+            if (c == 0.0 || r == 0.0 || !isfinite(c + r))
+                continue;
+            const double s = c + r;
+            double f = 1.0;
+            while (c < r / 2.0 && f < 0x1p500) {
+                f *= 2.0;
+                c *= 4.0;
+            }
+            while (c > r * 2.0 && f > 0x1p-500) {
+                f /= 2.0;
+                c /= 4.0;
+            }
+            if ((c + r) / f < 0.95 * s) {
+                changed = 1;
+                d[i] *= f;
+                for (int j = 0; j < N2; ++j) {
+                    X[i * N2 + j] /= f;
+                    X[j * N2 + i] *= f;
+                }
+            }
+        }
+    }
+}
+
+/* E = e^{M dt} (N2 x N2): M dt balanced (D^-1 M dt D), its Taylor series of degree
+ * TAYLOR_DEGREE at 1 / 2^s by Horner's rule, then s squarings, s the least with the
+ * balanced ||M dt||_1 / 2^s <= THETA, and E = D e^{D^-1 M dt D} D^-1; 1 when s would exceed
  * MAX_SQUARINGS or the norm is not finite. */
 static int exponential(const double *restrict M, double dt, double *restrict E)
 {
-    double X[N2 * N2], T[N2 * N2];
+    double X[N2 * N2], T[N2 * N2], d[N2];
+    for (int i = 0; i < N2 * N2; ++i)
+        X[i] = M[i] * dt;
+    balance(X, d);
     double norm = 0.0;
     for (int j = 0; j < N2; ++j) {
         double column = 0.0;
         for (int i = 0; i < N2; ++i)
-            column += fabs(M[i * N2 + j] * dt);
+            column += fabs(X[i * N2 + j]);
         norm = column > norm || isnan(column) ? column : norm;
     }
     if (!isfinite(norm))
@@ -690,7 +737,7 @@ static int exponential(const double *restrict M, double dt, double *restrict E)
         return 1;
     const double scale = ldexp(1.0, -s);
     for (int i = 0; i < N2 * N2; ++i) {
-        X[i] = M[i] * dt * scale;
+        X[i] *= scale;
         E[i] = i % (N2 + 1) == 0 ? 1.0 : 0.0;
     }
     for (int k = TAYLOR_DEGREE; k >= 1; --k) { /* E = I + X E / k */
@@ -703,6 +750,9 @@ static int exponential(const double *restrict M, double dt, double *restrict E)
         for (int i = 0; i < N2 * N2; ++i)
             E[i] = T[i];
     }
+    for (int i = 0; i < N2; ++i)
+        for (int j = 0; j < N2; ++j)
+            E[i * N2 + j] = E[i * N2 + j] * d[i] / d[j];
     return 0;
 }
 

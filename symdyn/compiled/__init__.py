@@ -1,7 +1,8 @@
 """The compiled stage: load and run generated C.
 
 :mod:`.compile` finds the C compiler and builds shared libraries; :class:`CompiledModel` runs
-the ``c`` target's code, :class:`BatchKernel` the ``batch-c`` Monte-Carlo kernel. The code
+the ``c`` target's code, :class:`BatchKernel` the ``batch-c`` Monte-Carlo kernel,
+:class:`CompiledEKF` the ``ekf-c`` extended Kalman filter. The code
 itself is written by :mod:`symdyn.codegen`, which never runs it.
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 from .batch import BatchKernel as BatchKernel
 from .batch import BatchResult as BatchResult
 from .casadi_c import CompiledModel as CompiledModel
+from .ekf import CompiledEKF as CompiledEKF
 from .compile import CompileError as CompileError
 from .compile import CompilerNotFoundError as CompilerNotFoundError
 from .compile import compile_shared as compile_shared
@@ -17,6 +19,7 @@ from .compile import find_compiler as find_compiler
 from .compile import has_compiler as has_compiler
 
 __all__ = [
-    "BatchKernel", "BatchResult", "CompileError", "CompiledModel", "CompilerNotFoundError",
+    "BatchKernel", "BatchResult", "CompileError", "CompiledEKF", "CompiledModel",
+    "CompilerNotFoundError",
     "compile_shared", "find_compiler", "has_compiler",
 ]  # fmt: skip

@@ -113,7 +113,8 @@ class MeasurementSet:
     def jacobians(self) -> tuple[sp.Matrix, sp.Matrix]:
         """The exact ``H = dh/dx`` (m, n) and ``D = dh/du`` (m, inputs)."""
         h = self.h
-        return h.jacobian(sp.Matrix(self.model.x)), h.jacobian(sp.Matrix(self.model.u))
+        D = h.jacobian(sp.Matrix(self.model.u)) if self.model.u else sp.zeros(h.rows, 0)
+        return h.jacobian(sp.Matrix(self.model.x)), D
 
     def evaluate(
         self, t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray
