@@ -11,12 +11,12 @@ from __future__ import annotations
 from .batch import BatchKernel as BatchKernel
 from .batch import BatchResult as BatchResult
 from .casadi_c import CompiledModel as CompiledModel
-from .ekf import CompiledEKF as CompiledEKF
 from .compile import CompileError as CompileError
 from .compile import CompilerNotFoundError as CompilerNotFoundError
 from .compile import compile_shared as compile_shared
 from .compile import find_compiler as find_compiler
 from .compile import has_compiler as has_compiler
+from .ekf import CompiledEKF as CompiledEKF
 
 __all__ = [
     "BatchKernel", "BatchResult", "CompileError", "CompiledEKF", "CompiledModel",
