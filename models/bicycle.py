@@ -38,11 +38,17 @@ STATES = (
 )
 
 _INPUTS = {
+    # psd: the white noise on the input a filter assumes (steering jitter, 0.1 rad/sqrt(Hz))
     "steering_angle": Input(
-        "delta", "rad", "front-wheel steering angle", lower=-sp.pi / 2, upper=sp.pi / 2
-    ),
-    "turn_rate": Input("omega", "rad/s", "turn rate thetadot"),
-    "curvature": Input("kappa", "1/m", "path curvature 1/R"),
+        "delta",
+        "rad",
+        "front-wheel steering angle",
+        lower=-sp.pi / 2,
+        upper=sp.pi / 2,
+        psd=0.01,
+    ),  # fmt: skip
+    "turn_rate": Input("omega", "rad/s", "turn rate thetadot", psd=0.01),
+    "curvature": Input("kappa", "1/m", "path curvature 1/R", psd=1e-4),
 }
 
 

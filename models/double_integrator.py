@@ -13,7 +13,8 @@ PARAMS = (Parameter("m", 1.0, "kg", "mass", positive=True),)
 def build() -> Model:
     """The lecture's double integrator (states x, v; input u; parameter m)."""
     (m,) = (p.symbol for p in PARAMS)
-    eom = point_mass(m, [ForceInput("u", description="force along +x")], axes="x",
+    # psd: a white force disturbance of 0.5 N^2 s, the process noise a filter assumes
+    eom = point_mass(m, [ForceInput("u", description="force along +x", psd=0.5)], axes="x",
                      velocity_names=["v"])  # fmt: skip
     return Model.from_eom(
         "double_integrator",

@@ -89,7 +89,13 @@ STATES = (
 
 INPUTS = (
     Input(
-        "sigma", "rad", "bank angle; sigma = 0 is lift up", r"\sigma", lower=-sp.pi, upper=sp.pi
+        "sigma",
+        "rad",
+        "bank angle; sigma = 0 is lift up",
+        r"\sigma",
+        lower=-sp.pi,
+        upper=sp.pi,
+        psd=1e-4,  # bank-angle noise of 0.01 rad/sqrt(Hz): the process noise a filter assumes
     ),  # fmt: skip
 )
 

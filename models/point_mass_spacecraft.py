@@ -34,7 +34,9 @@ def build(max_thrust: float | None = None) -> Model:
     """
     m, g = (p.symbol for p in PARAMS)
     thrusters = [
-        Thruster(name, direction, max_thrust=max_thrust, latex=latex, description=desc)
+        Thruster(
+            name, direction, max_thrust=max_thrust, latex=latex, description=desc, psd=1e-4
+        )  # thrust noise of 0.01 N/sqrt(Hz), the process noise a filter assumes
         for name, direction, latex, desc in _THRUSTERS
     ]
     eom = point_mass(m, [*thrusters, Gravity(g, direction=(0, 0, -1))])

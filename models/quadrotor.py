@@ -200,6 +200,7 @@ def build(
             max_thrust=max_thrust,
             latex=f"T_{i + 1}",
             description=f"thrust of rotor {i + 1} (>= 0)",
+            psd=1e-4,  # thrust noise of 0.01 N/sqrt(Hz): the process noise a filter assumes
         )
         for i, (arm, spin, tilt_i) in enumerate(zip(_arms(layout, l), _SPINS, _tilts(tilt)))
     ]

@@ -99,6 +99,8 @@ if TYPE_CHECKING:
     from .model.model import Model as Model
     from .model.model import OperatingPoint as OperatingPoint
     from .model.params import BoundParams as BoundParams
+    from .model.process_noise import ProcessNoise as ProcessNoise
+    from .model.process_noise import process_noise as process_noise
     from .model.registry import list_models as list_models
     from .model.registry import load_model as load_model
     from .model.variables import Input as Input
@@ -192,6 +194,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     ".model.events": ("Event",),
     ".model.expressions": ("parse_expression",),
     ".model.measurements": ("Measurement", "MeasurementSet", "measurement_set"),
+    ".model.process_noise": ("ProcessNoise", "process_noise"),
     ".model.model": ("TIME", "Model", "OperatingPoint"),
     ".model.params": ("BoundParams",),
     ".model.registry": ("list_models", "load_model"),
@@ -275,7 +278,7 @@ __all__ = [
     "GimbalLockError", "Gravity", "inertia_tensor", "InfeasiblePointError", "Input",
     "InputBoundsWarning", "InputSpecError", "integrate_fixed", "IntegratorError", "LinearDrag",
     "LinearFeedback", "Linearization", "linearize", "Measurement", "MeasurementSet",
-    "measurement_set",
+    "measurement_set", "ProcessNoise", "process_noise",
     "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
     "MissingFunctionError", "MissingJacobianError", "Model", "ModelError",
     "ModelFileNotFoundError", "KalmanFilter", "NewtonError", "NoClosedFormError",

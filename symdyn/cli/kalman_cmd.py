@@ -25,8 +25,8 @@ def _dt(ctx: click.Context, param: click.Parameter, value: float | None) -> floa
                                                 error=click.BadParameter)  # fmt: skip
 
 
-def _psd(ctx: click.Context, param: click.Parameter, value: float) -> float:
-    if not value > 0 or value == float("inf"):
+def _psd(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
+    if value is not None and (not value > 0 or value == float("inf")):
         raise click.BadParameter(f"the power spectral density must be positive, got {value}")
     return value
 
@@ -39,16 +39,17 @@ def _psd(ctx: click.Context, param: click.Parameter, value: float) -> float:
               help="A measurement the filter reads (symdyn show MODEL lists them); all by "
                    "default. Repeatable.")  # fmt: skip
 @click.option("--noise", "noise_inputs", multiple=True, metavar="INPUT",
-              help="An input a white disturbance enters with; all inputs by default. "
+              help="An input a white disturbance enters with; by default the inputs that "
+                   "declare a noise density (symdyn show MODEL), else all. "
                    "Repeatable.")  # fmt: skip
-@click.option("--psd", type=float, default=1.0, show_default=True, callback=_psd,
+@click.option("--psd", type=float, default=None, callback=_psd,
               help="The disturbance's power spectral density on each --noise input "
-                   "(input unit^2 s).")  # fmt: skip
+                   "(input unit^2 s); by default each input's declared one.")  # fmt: skip
 @click.option("--sigma", "sigmas", multiple=True, metavar="NAME=VALUE", callback=parse_numbers,
               help="A measurement's noise standard deviation instead of the declared one. "
                    "Repeatable.")  # fmt: skip
 @format_option("text", "json",
-               extra="Labelled tables (Ad, Qd, H, R, the gain K and covariance P) and the "
+               extra="Labelled tables (Qc, Ad, Qd, H, R, the gain K and covariance P) and the "
                      "observability rank, or JSON.")  # fmt: skip
 def kalman_command(
     model_name: str,
@@ -60,17 +61,18 @@ def kalman_command(
     options: dict[str, Any],
     measurements: tuple[str, ...],
     noise_inputs: tuple[str, ...],
-    psd: float,
+    psd: float | None,
     sigmas: dict[str, float],
     fmt: str,
 ) -> None:
     """Design MODEL's steady-state Kalman filter at a point, sampled every --dt.
 
     The model is linearised at --at and/or the --x0, --u values and discretised with a
-    zero-order hold; the process noise (white, --psd on each --noise input) by Van Loan's
-    method; the readings are the --measure measurements with their declared noise (or
-    --sigma). Prints Ad, Qd, H, R, the observability rank (naming the states no reading
-    sees) and, where every unstable mode is seen, the steady-state gain and covariance.
+    zero-order hold; the process noise (white, of each --noise input's declared density or
+    --psd) by Van Loan's method; the readings are the --measure measurements with their
+    declared noise (or --sigma). Prints Qc, Ad, Qd, H, R, the observability rank (naming the
+    states no reading sees) and, where every unstable mode is seen, the steady-state gain and
+    covariance.
 
     \b
     symdyn kalman double_integrator --at rest --dt 0.1

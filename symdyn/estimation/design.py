@@ -22,6 +22,7 @@ from ..linear.linearize import linearize
 from ..linear.noise import discretize_noise_linearization
 from ..model.measurements import measurement_set
 from ..model.model import Model
+from ..model.process_noise import process_noise
 from ..tables import matrix_json, matrix_text
 from .kalman import steady_state_of
 
@@ -37,6 +38,8 @@ class KalmanDesign:
     model : str
     dt : float
     state_names, measurement_names, noise_inputs : tuple of str
+    Qc : ndarray
+        The power spectral density of the noise on ``noise_inputs``.
     Ad, Qd, H, R : ndarray
         The ZOH transition, the process noise over a step, the measurement Jacobian and
         the readings' noise covariance.
@@ -54,6 +57,7 @@ class KalmanDesign:
     state_names: tuple[str, ...]
     measurement_names: tuple[str, ...]
     noise_inputs: tuple[str, ...]
+    Qc: np.ndarray
     Ad: np.ndarray
     Qd: np.ndarray
     H: np.ndarray
@@ -66,11 +70,14 @@ class KalmanDesign:
     note: str = ""
 
     def to_text(self) -> str:
-        """Labelled tables: Ad, Qd, H, R, the observability rank, K and P (what the CLI prints)."""
+        """Labelled tables: Qc, Ad, Qd, H, R, the observability rank, K and P (what the CLI
+        prints)."""
         x, z = list(self.state_names), list(self.measurement_names)
         lines = [f"{self.model}: steady-state Kalman filter, dt = {self.dt}, measuring "
                  f"{', '.join(z)}, process noise on {', '.join(self.noise_inputs)}\n"]  # fmt: skip
-        lines += [matrix_text("Ad", self.Ad, x, x), matrix_text("Qd", self.Qd, x, x),
+        w = list(self.noise_inputs)
+        lines += [matrix_text("Qc (noise density)", self.Qc, w, w),
+                  matrix_text("Ad", self.Ad, x, x), matrix_text("Qd", self.Qd, x, x),
                   matrix_text("H", self.H, z, x), matrix_text("R", self.R, z, z)]  # fmt: skip
         seen = f"observability rank {self.rank} of {len(x)}"
         if self.unobservable:
@@ -92,7 +99,8 @@ class KalmanDesign:
 
         return {"model": self.model, "dt": self.dt, "states": list(self.state_names),
                 "measurements": list(self.measurement_names),
-                "noise_inputs": list(self.noise_inputs), "Ad": m(self.Ad), "Qd": m(self.Qd),
+                "noise_inputs": list(self.noise_inputs), "Qc": m(self.Qc), "Ad": m(self.Ad),
+                "Qd": m(self.Qd),
                 "H": m(self.H), "R": m(self.R), "rank": self.rank,
                 "unobservable": [list(s) for s in self.unobservable], "K": m(self.K),
                 "P_prior": m(self.P_prior), "P_post": m(self.P_post),
@@ -109,7 +117,7 @@ def kalman_design(
     params: Mapping[str, float] | None = None,
     measurements: Sequence[str] | None = None,
     noise_inputs: Sequence[str] | None = None,
-    psd: float = 1.0,
+    psd: float | None = None,
     sigmas: Mapping[str, float] | None = None,
 ) -> KalmanDesign:
     """The steady-state discrete Kalman filter of ``model`` at a point.
@@ -124,9 +132,11 @@ def kalman_design(
     measurements : sequence of str, optional
         The model's measurements read (all by default).
     noise_inputs : sequence of str, optional
-        The inputs a white disturbance enters with (all by default).
-    psd : float
-        Its power spectral density on each of them (``Qc = psd I``).
+        The inputs a white disturbance enters with: by default those that declare a ``psd``
+        (:func:`symdyn.process_noise`), or every input when none does.
+    psd : float, optional
+        Its power spectral density on each of them (``Qc = psd I``); by default each input's
+        declared ``psd`` (an input without one is an error: give ``psd``).
     sigmas : mapping of str to float, optional
         Standard deviations replacing the declared ones, by measurement name.
 
@@ -144,9 +154,14 @@ def kalman_design(
     (2, (2, 1))
     """
     lin = linearize(model, at, x=x, u=u, params=params)
-    noise = tuple(model.input_names if noise_inputs is None else noise_inputs)
+    declared = tuple(i.name for i in model.inputs if i.psd is not None)
+    noise = tuple(noise_inputs or declared or model.input_names)
     if not noise:
         raise ModelError(f"model {model.name!r} has no inputs for the process noise to enter")
+    if psd is None:
+        Qc = process_noise(model, noise, params).Qc
+    else:
+        Qc = float(psd) * np.eye(len(noise))
     sensors = measurement_set(model, measurements)
     unknown = sorted(set(sigmas or {}) - set(sensors.names))
     if unknown:
@@ -158,7 +173,7 @@ def kalman_design(
     )
     sensors = replace(sensors, measurements=chosen)
     d = discretize_linearization(lin, dt)
-    Ad, Qd = discretize_noise_linearization(lin, psd * np.eye(len(noise)), dt, inputs=noise)
+    Ad, Qd = discretize_noise_linearization(lin, Qc, dt, inputs=noise)
     p = np.asarray(model.bind(params).array, dtype=float)
     _, H = sensors.evaluate(0.0, np.asarray(lin.x0), np.asarray(lin.u0), p)
     R = sensors.covariance(params)
@@ -170,6 +185,6 @@ def kalman_design(
         K, P, P_post = ss.K, ss.P_prior, ss.P_post
     except ModelError as exc:
         note = f"no steady state: {exc}"
-    return KalmanDesign(model.name, float(dt), model.state_names, sensors.names, noise,
+    return KalmanDesign(model.name, float(dt), model.state_names, sensors.names, noise, Qc,
                         np.asarray(Ad), np.asarray(Qd), H, R, obs.rank, obs.unobservable_states,
                         K, P, P_post, note)  # fmt: skip

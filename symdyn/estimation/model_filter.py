@@ -27,6 +27,7 @@ from ..linear.matrix_checks import covariance
 from ..linear.noise import discretize_noise
 from ..model.measurements import MeasurementSet, measurement_set
 from ..model.model import Model
+from ..model.process_noise import process_noise
 from ..model.vectors import VectorLike
 from ..numeric.numpy import NumpyRHS, numpy_rhs
 from ..simulation.integrators import get_stepper
@@ -44,14 +45,17 @@ class ModelFilter:
     model : Model
     dt : float
         The sampling interval (s), > 0.
-    Qc : array_like, shape (q, q)
+    Qc : array_like, shape (q, q), optional
         Power spectral density of the process noise ``w``, symmetric positive semidefinite.
+        Omitted: the model's declared densities (``Input(..., psd=...)``,
+        :func:`symdyn.process_noise`) of ``noise_inputs``.
     measurements : sequence of str, optional
         The model's measurements the filter reads, in order (all of them when omitted).
     noise_inputs : sequence of str, optional
         The inputs ``w`` disturbs: ``G`` is their columns of ``df/du`` at the estimate.
+        Omitted with ``G``: the inputs that declare a ``psd``.
     G : array_like, shape (n, q), optional
-        A constant noise matrix instead of ``noise_inputs``.
+        A constant noise matrix instead of ``noise_inputs`` (``Qc`` is then required).
     R : array_like, shape (m, m), optional
         The readings' noise covariance; default ``diag(sigma^2)`` of the measurements.
     params : mapping of str to float, optional
@@ -64,7 +68,7 @@ class ModelFilter:
 
     model: Model
     dt: float
-    Qc: Any
+    Qc: Any = None
     measurements: Sequence[str] | None = None
     noise_inputs: Sequence[str] | None = None
     G: Any = None
@@ -78,8 +82,14 @@ class ModelFilter:
         if not isinstance(self.model, Model):
             raise ModelError(f"model must be a symdyn Model, not {type(self.model).__name__}")
         object.__setattr__(self, "dt", time_step(self.dt))
-        if (self.noise_inputs is None) == (self.G is None):
+        if self.noise_inputs is not None and self.G is not None:
             raise ModelError("give the noise's way in: noise_inputs (names of inputs) or G")
+        if self.G is None and (self.Qc is None or self.noise_inputs is None):
+            declared = process_noise(self.model, self.noise_inputs, self.params)
+            object.__setattr__(self, "noise_inputs", declared.inputs)
+            object.__setattr__(self, "Qc", declared.Qc if self.Qc is None else self.Qc)
+        if self.Qc is None:
+            raise ModelError("with G, give Qc: the power spectral density of its columns' noise")
         sensors = measurement_set(self.model, self.measurements)
         object.__setattr__(self, "sensors", sensors)
         q = len(self.noise_inputs) if self.noise_inputs is not None else np.shape(self.G)[-1]

@@ -102,7 +102,8 @@ def adopted_declarations(model: Model) -> dict[str, Any]:
     """
     namespace = model.namespace
     exprs: list[sp.Basic] = [model.f]
-    exprs += [b for i in model.inputs for b in (i.lower, i.upper) if isinstance(b, sp.Basic)]
+    exprs += [b for i in model.inputs for b in (i.lower, i.upper, i.psd)
+              if isinstance(b, sp.Basic)]  # fmt: skip
     exprs += [e for c in model.constraints
               for e in (getattr(c, "expr", None), getattr(c, "scale", None))
               if isinstance(e, (sp.Basic, sp.MatrixBase))]  # fmt: skip
@@ -134,7 +135,7 @@ def adopted_declarations(model: Model) -> dict[str, Any]:
 
     return {
         "f": sp.ImmutableMatrix(model.f.xreplace(table)),
-        "inputs": tuple(replace(i, lower=adopt(i.lower), upper=adopt(i.upper))
+        "inputs": tuple(replace(i, lower=adopt(i.lower), upper=adopt(i.upper), psd=adopt(i.psd))
                         for i in model.inputs),
         "constraints": tuple(replace(c, expr=adopt(c.expr), scale=adopt(c.scale))
                              for c in model.constraints),
@@ -257,6 +258,7 @@ def check_expressions(model: Model) -> None:
         for bound in (inp.lower, inp.upper):
             if bound is not None:
                 check_expression(model, sp.sympify(bound), f"bound of {inp.name}", allowed_p)
+    _check_noise(model)
     for c in model.constraints:
         check_expression(model, sp.sympify(c.expr), f"constraint {c.description!r}", allowed_p)
     xup = frozenset(model.x) | frozenset(model.u) | allowed_p
@@ -369,13 +371,29 @@ def _check_measurements(model: Model) -> None:
                              "default parameters")  # fmt: skip
 
 
+def _check_noise(model: Model) -> None:
+    """Refuse an input's ``psd`` that is not an expression of parameters positive at their
+    defaults (a number is checked by :class:`~symdyn.model.variables.Input` itself)."""
+    defaults = {sp.Symbol(k): sp.Float(v) for k, v in model.defaults.items()}
+    for inp in model.inputs:
+        if isinstance(inp.psd, sp.Basic):
+            check_expression(model, inp.psd, f"psd of input {inp.name!r}", frozenset(model.p))
+            value = inp.psd.xreplace(defaults)
+            if not (value.is_number and value.is_real and float(value) > 0):
+                raise ModelError(
+                    f"model {model.name!r}, input {inp.name!r}: psd = {inp.psd} must be "
+                    f"positive, it is {value} at the default parameters"
+                )
+
+
 def _check_name_clashes(model: Model) -> None:
     # A declared name that sympy also uses for a constant or function appearing in the
     # model's expressions (a parameter "pi" next to a bound -pi/2) would print ambiguously.
     exprs: list[sp.Basic] = [model.f, *(sp.sympify(c.expr) for c in model.constraints)]
     exprs += [s.expr for s in model.singularities]
     exprs += [e.expr for e in model.events]
-    exprs += [sp.sympify(b) for i in model.inputs for b in (i.lower, i.upper) if b is not None]
+    exprs += [sp.sympify(b) for i in model.inputs for b in (i.lower, i.upper, i.psd)
+              if b is not None]  # fmt: skip
     exprs += [v for op in model.operating_points if isinstance(op, OperatingPoint)
               for v in (*op.x.values(), *op.u.values())]  # fmt: skip
     used: set[str] = set()

@@ -117,6 +117,11 @@ def _checks(model: Model) -> list[str]:
                    for m in model.measurements]  # fmt: skip
         header = ["measurement", "reads", "sigma", "unit", "description"]
         parts.append(html_table(header, sensors, caption="Measurements (noise std sigma)"))
+    noise = [(i.name, str(i.psd), i.psd_unit)
+             for i in model.inputs if i.psd is not None]  # fmt: skip
+    if noise:
+        header = ["input", "psd", "unit"]
+        parts.append(html_table(header, noise, caption="Process noise (white, on the inputs)"))
     return parts
 
 

@@ -89,6 +89,7 @@ def model_to_dict(model: Model) -> dict[str, Any]:
              "description": m.description}
             for m in model.measurements
         ],
+        "process_noise": {i.name: str(i.psd) for i in model.inputs if i.psd is not None},
     }  # fmt: skip
 
 
@@ -181,6 +182,10 @@ def model_to_text(model: Model) -> str:
     readings: tuple[str, ...] = ("name", "reads", "sigma", "unit", "description")
     lines += _section("Measurements (z = reads + noise of std sigma)",
                       _table(readings, sensors) if sensors else [])  # fmt: skip
+    noise = [(i.name, str(i.psd), i.psd_unit)
+             for i in model.inputs if i.psd is not None]  # fmt: skip
+    lines += _section("Process noise (white, on the inputs)",
+                      _table(("input", "psd", "unit"), noise) if noise else [])  # fmt: skip
     lhs = [f"d({name})/dt" for name in model.state_names]
     width = max(map(len, lhs))
     equations = [f"{_INDENT}{left.ljust(width)} = {expr}" for left, expr in zip(lhs, model.f)]

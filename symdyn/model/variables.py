@@ -124,6 +124,11 @@ class Input:
         As for :class:`State`.
     lower, upper : float or sympy expression of parameters, optional
         Bounds of the input; ``None`` means unbounded. A one-sided thruster has ``lower=0``.
+    psd : float or sympy expression of parameters, optional
+        The power spectral density (unit^2 s, > 0) of a white disturbance the input carries:
+        the model's declared process noise ``w``, which enters ``f`` through ``df/du`` of
+        this input (the filters' ``G``, exact). ``None``: no declared noise. An input that
+        only carries noise (a gust, nominally 0) is declared like any other.
     """
 
     name: str
@@ -132,9 +137,18 @@ class Input:
     latex: str | None = None
     lower: float | sp.Expr | None = None
     upper: float | sp.Expr | None = None
+    psd: float | sp.Expr | None = None
 
     def __post_init__(self) -> None:
         _check_name(self.name, "input")
+        psd = self.psd
+        if psd is not None and not isinstance(psd, sp.Basic):
+            if isinstance(psd, bool) or not isinstance(psd, numbers.Real):
+                raise ModelError(f"input {self.name!r}: psd must be a number, a sympy "
+                                 f"expression of parameters, or None, not {psd!r}")  # fmt: skip
+            if not (math.isfinite(psd) and float(psd) > 0.0):
+                raise ModelError(f"input {self.name!r}: psd must be a finite number > 0 (or "
+                                 f"None: no declared noise), not {psd!r}")  # fmt: skip
         for bound in (self.lower, self.upper):
             # Strings are refused rather than parsed: sympify would run them as code.
             ok = (
@@ -156,6 +170,12 @@ class Input:
     def symbol(self) -> sp.Symbol:
         """The sympy symbol of this input."""
         return sp.Symbol(self.name)
+
+    @property
+    def psd_unit(self) -> str:
+        """The unit of :attr:`psd`: the input's unit squared times seconds (``"N^2 s"``)."""
+        unit = self.unit if self.unit.isalnum() or not self.unit else f"({self.unit})"
+        return f"{unit}^2 s" if unit else "s"
 
 
 @dataclass(frozen=True)

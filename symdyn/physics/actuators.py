@@ -146,6 +146,9 @@ class Thruster(AbstractLoad):
         Upper bound of the thrust; unbounded above when omitted.
     latex, description : str, optional
         For printing.
+    psd : float or sympy expression, optional
+        Power spectral density of a white disturbance on the input (N^2 s): the model's
+        declared process noise (:attr:`symdyn.Input.psd`).
     """
 
     name: str
@@ -154,6 +157,7 @@ class Thruster(AbstractLoad):
     max_thrust: float | sp.Expr | None = None
     latex: str | None = None
     description: str = ""
+    psd: float | sp.Expr | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "direction", _unit(self.direction, f"{self.name} direction"))
@@ -166,6 +170,7 @@ class Thruster(AbstractLoad):
             latex=self.latex,
             lower=0.0,
             upper=self.max_thrust,
+            psd=self.psd,
         )
         object.__setattr__(self, "inputs", (inp,))
 
@@ -215,6 +220,9 @@ class Rotor(AbstractLoad):
         :func:`rotor_orientation`).
     max_thrust : float or sympy expression, optional
         Upper bound of the thrust.
+    psd : float or sympy expression, optional
+        Power spectral density of a white disturbance on the input (N^2 s): the model's
+        declared process noise (:attr:`symdyn.Input.psd`).
     """
 
     name: str
@@ -225,6 +233,7 @@ class Rotor(AbstractLoad):
     max_thrust: float | sp.Expr | None = None
     latex: str | None = None
     description: str = ""
+    psd: float | sp.Expr | None = None
 
     def __post_init__(self) -> None:
         if self.spin not in (1, -1):
@@ -244,6 +253,7 @@ class Rotor(AbstractLoad):
             latex=self.latex,
             lower=0.0,
             upper=self.max_thrust,
+            psd=self.psd,
         )
         object.__setattr__(self, "inputs", (inp,))
 
@@ -281,6 +291,9 @@ class ForceInput(AbstractLoad):
         Axes in which ``direction`` is fixed.
     lower, upper : float, optional
         Bounds of the input.
+    psd : float or sympy expression, optional
+        Power spectral density of a white disturbance on the input (N^2 s): the model's
+        declared process noise (:attr:`symdyn.Input.psd`).
     """
 
     name: str
@@ -290,6 +303,7 @@ class ForceInput(AbstractLoad):
     upper: float | None = None
     latex: str | None = None
     description: str = ""
+    psd: float | sp.Expr | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "direction", _unit(self.direction, f"{self.name} direction"))
@@ -300,6 +314,7 @@ class ForceInput(AbstractLoad):
             latex=self.latex,
             lower=self.lower,
             upper=self.upper,
+            psd=self.psd,
         )
         object.__setattr__(self, "inputs", (inp,))
 
