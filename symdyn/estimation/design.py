@@ -154,6 +154,7 @@ def kalman_design(
     (2, (2, 1))
     """
     lin = linearize(model, at, x=x, u=u, params=params)
+    sensors = measurement_set(model, measurements)
     declared = tuple(i.name for i in model.inputs if i.psd is not None)
     noise = tuple(noise_inputs or declared or model.input_names)
     if not noise:
@@ -162,7 +163,6 @@ def kalman_design(
         Qc = process_noise(model, noise, params).Qc
     else:
         Qc = float(psd) * np.eye(len(noise))
-    sensors = measurement_set(model, measurements)
     unknown = sorted(set(sigmas or {}) - set(sensors.names))
     if unknown:
         raise ModelError(f"--sigma names {unknown[0]!r}, not one of the measurements read: "

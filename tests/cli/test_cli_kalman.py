@@ -96,6 +96,6 @@ def build():
 def test_a_model_without_measurements_exits_2(tmp_path):
     model_file = tmp_path / "unseen_pendulum.py"
     model_file.write_text(UNSEEN, encoding="utf-8")
-    result = _run(str(model_file), "--dt", "0.1", "--x0", "q=0.1", "--x0", "w=0",
+    result = _run(str(model_file), "--dt", "0.1", "--x0", "q=0", "--x0", "w=0",
                   "--u", "tau=0")  # fmt: skip
     assert result.exit_code == 2 and "declares no measurements" in result.output, result.output

@@ -92,8 +92,10 @@ def test_on_the_bicycle_it_is_a_hand_written_ekf():
 
 def test_bad_filters_and_readings_are_refused():
     model = symdyn.load_model("bicycle")
-    with pytest.raises(ModelError, match="noise_inputs .* or G"):
-        ExtendedKalmanFilter(model, DT, [[0.01]])
+    with pytest.raises(ModelError, match="noise_inputs .* or G"):  # both ways in
+        ExtendedKalmanFilter(model, DT, [[0.01]], noise_inputs=["delta"], G=np.ones((3, 1)))
+    with pytest.raises(ShapeError, match="Qc"):  # the declared noise is on delta alone
+        ExtendedKalmanFilter(model, DT, np.eye(2))
     with pytest.raises(ModelError, match="no input 'steer'"):
         ExtendedKalmanFilter(model, DT, [[0.01]], noise_inputs=["steer"])
     with pytest.raises(ShapeError, match=r"G must have shape \(3, q\)"):
