@@ -18,7 +18,6 @@ compiled library serves every filter of a model.
 from __future__ import annotations
 
 import ctypes
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,7 +32,7 @@ from ..estimation.ekf import ExtendedKalmanFilter
 from ..estimation.kalman import Estimate, FilterRun, Innovation
 from ..model.vectors import VectorLike
 from ..suggest import with_hint
-from .library_cache import cached_library, default_cache
+from .library_cache import library_for
 
 __all__ = ["CompiledEKF"]
 
@@ -142,12 +141,7 @@ class CompiledEKF:
         files = ekf_c.build(model, None, header_lines(model, ekf_c.TARGET.name, None))
         flags = sim_c.fast_flags() if fast else sim_c.STRICT_FLAGS
         _, source_name = ekf_c.file_names(model)
-        folder = default_cache() if cache is None else Path(cache)
-        try:
-            library = cached_library(folder, files, source_name, flags, fast)
-        except OSError:  # an unwritable cache: a private one for this process
-            folder = Path(tempfile.mkdtemp(prefix="symdyn-ekf-"))
-            library = cached_library(folder, files, source_name, flags, fast)
+        library = library_for(cache, files, source_name, flags, fast)
         return cls(ekf, library, fast=fast, flags=tuple(flags), source=files[1].text)
 
     def _names(self, kind: str, count: int) -> list[str]:

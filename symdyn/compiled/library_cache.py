@@ -23,7 +23,8 @@ from ..files import inside
 from ..progress import progress_bar
 from .compile import compile_shared, find_compiler
 
-__all__ = ["CACHE_ENTRIES", "cached_library", "compile_library", "default_cache", "prune"]
+__all__ = ["CACHE_ENTRIES", "cached_library", "compile_library", "default_cache", "library_for",
+           "prune"]  # fmt: skip
 
 #: The most libraries a cache folder keeps (about 100 kB each).
 CACHE_ENTRIES = 64
@@ -97,6 +98,20 @@ def cached_library(
     _mark_used(folder)
     prune(cache)
     return library
+
+
+def library_for(
+    cache: Path | str | None, files: Sequence[Any], source_name: str, flags: Sequence[str],
+    fast: bool,
+) -> Path:  # fmt: skip
+    """:func:`cached_library` in ``cache`` (:func:`default_cache` when None), or in a private
+    temporary folder of this process when the cache cannot be written."""
+    folder = default_cache() if cache is None else Path(cache)
+    try:
+        return cached_library(folder, files, source_name, flags, fast)
+    except OSError:  # an unwritable cache: a private one for this process
+        private = Path(tempfile.mkdtemp(prefix="symdyn-build-"))
+        return cached_library(private, files, source_name, flags, fast)
 
 
 def _mark_used(folder: Path) -> None:

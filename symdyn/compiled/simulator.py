@@ -17,7 +17,6 @@ evaluated on the state of every stage; inputs are clipped to the model's bounds 
 from __future__ import annotations
 
 import ctypes
-import tempfile
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -35,7 +34,7 @@ from ..model.model import Model
 from ..model.params import BoundParams
 from ..suggest import with_hint
 from .batch_args import finite_array, kernel_bounds, kernel_inputs, kernel_params
-from .library_cache import cached_library, default_cache
+from .library_cache import default_cache, library_for
 
 #: ``default_cache`` lives in :mod:`.library_cache` (``symdyn cache`` reads it without loading
 #: this module); it stays importable from here.
@@ -189,12 +188,7 @@ class CSimulator:
         files = sim_c.build(model, None, header_lines(model, sim_c.TARGET.name, None), law=law)
         flags = sim_c.fast_flags() if fast else sim_c.STRICT_FLAGS
         name = sim_c.file_name(model)
-        folder = default_cache() if cache is None else Path(cache)
-        try:
-            library = cached_library(folder, files, name, flags, fast)
-        except OSError:  # an unwritable cache: a private one for this process
-            folder = Path(tempfile.mkdtemp(prefix="symdyn-sim-"))
-            library = cached_library(folder, files, name, flags, fast)
+        library = library_for(cache, files, name, flags, fast)
         return cls(model, library, fast=fast, flags=tuple(flags), source=files[0].text,
                    defaults=bound.array.copy(), law=law)  # fmt: skip
 
