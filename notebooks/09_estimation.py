@@ -26,6 +26,7 @@ from IPython.display import display
 from scipy import stats
 
 import symdyn
+from symdyn.compiled import CompiledEKF, has_compiler
 
 # %% [markdown]
 # ## 1. Process noise over one step, by hand and by Van Loan
@@ -203,3 +204,31 @@ plt.show()
 # narrows the bands; far from hover, or with a larger initial error, the linearisation at
 # the estimate is where an EKF stops being consistent, and the unscented filter
 # (`symdyn.UnscentedKalmanFilter`, the same arguments) is the next thing to try.
+
+# %% [markdown]
+# ## 4. The same filter as generated C
+#
+# The thrust noise above is the quadrotor's declared process noise (`psd` on each rotor's
+# input), so `symdyn.ExtendedKalmanFilter(quad, 0.02)` builds this filter too. The `ekf-c`
+# code-generation target writes the filter's predict, update and whole run as plain C99
+# (committed for every built-in model in `generated/<model>/<model>_ekf.c`);
+# `symdyn.compiled.CompiledEKF` compiles it for a configured filter and runs it with the
+# Python filter's arguments. On one run's readings both give the same estimates to rounding
+# (the benchmark `benchmarks/bench_filter.py` measures the speed: tens of times faster).
+
+# %%
+print("declared:", symdyn.process_noise(quad).inputs, symdyn.process_noise(quad).Qc[0, 0])
+rng = np.random.default_rng(0)
+x = x_hover + rng.multivariate_normal(np.zeros(12), P0)
+readings = []
+for _ in range(60):
+    x = true_step(x, rng)
+    readings.append(H_all @ x + sigmas * rng.normal(size=len(sigmas)))
+u_steps = np.tile(u_hover, (60, 1))
+python_run = ekf.run(x_hover, P0, readings, u_steps)
+if has_compiler():
+    c_run = CompiledEKF.build(ekf).run(x_hover, P0, readings, u_steps)
+    print("largest difference of the estimates, C - Python:",
+          f"{np.abs(c_run.x_post - python_run.x_post).max():.1e}")  # fmt: skip
+else:
+    print("no C compiler here: the generated filter is not compiled")
