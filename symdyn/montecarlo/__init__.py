@@ -23,8 +23,10 @@ give its statistics and its footprint.
 
 from __future__ import annotations
 
+from .control import ControlSpec as ControlSpec
 from .convert import convert_campaign as convert_campaign
 from .engines import KernelEngine as KernelEngine
+from .engines import LinearLaw as LinearLaw
 from .engines import NumpyEngine as NumpyEngine
 from .engines import select_engine as select_engine
 from .plots import plot_footprint as plot_footprint
@@ -57,7 +59,8 @@ from .storage import CampaignData as CampaignData
 from .storage import load_campaign as load_campaign
 
 __all__ = [
-    "STATUS", "CampaignData", "CampaignRun", "Choice", "Constant", "Dispersion", "Ellipse",
+    "STATUS", "CampaignData", "CampaignRun", "Choice", "Constant", "ControlSpec", "Dispersion",
+    "Ellipse", "LinearLaw",
     "KernelEngine", "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
     "TruncatedNormal", "Uniform", "campaign_figure", "campaign_summaries", "campaign_summary",
     "convert_campaign", "dask_executor", "ellipse_scale", "footprint_ellipses", "load_campaign",

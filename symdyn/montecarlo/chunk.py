@@ -20,9 +20,10 @@ from ..errors import CampaignError
 from ..model.constraints import check_param_rows
 from ..model.lowering import numeric_function
 from ..model.model import Model
+from ..model.params import BoundParams
 from ..model.registry import load_model
 from ..simulation.simulate import time_grid
-from .engines import AbstractEngine, Backend, select_engine
+from .engines import AbstractEngine, Backend, LinearLaw, select_engine
 from .propagate import propagate
 from .spec import Spec, load_spec
 
@@ -76,6 +77,20 @@ class ChunkContext:
     u0: np.ndarray
     p0: np.ndarray
     outside_bounds: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    law: LinearLaw | None = None
+
+    @classmethod
+    def build(
+        cls, model: Model, spec: Spec, engine: AbstractEngine, params: BoundParams
+    ) -> ChunkContext:
+        """The context of a campaign at its nominal parameters ``params`` (bound): the nominal
+        point, the bounds check and, under ``[control]``, the feedback (designed here)."""
+        x0, u0 = spec.nominal(model, params)
+        law = None
+        if spec.control is not None:
+            law, u0 = spec.control.law(model, params)
+        return cls(model, spec, engine, x0, u0, params.array.copy(), bounds_check(model, spec),
+                   law)  # fmt: skip
 
 
 # Per process: campaigns' contexts by ChunkTask.key (a worker serves many chunks of one run).
@@ -93,9 +108,7 @@ def _context(task: ChunkTask, model: Model | None = None) -> ChunkContext:
         backend: Backend = "c" if task.backend == "batch-c" else "numpy"
         params = model.bind()  # the defaults, checked once per process
         engine = select_engine(model, backend, n_threads=task.n_threads, params=params)
-        x0, u0 = spec.nominal(model, params)
-        ctx = ChunkContext(model, spec, engine, x0, u0, params.array.copy(),
-                           bounds_check(model, spec))  # fmt: skip
+        ctx = ChunkContext.build(model, spec, engine, params)  # once per process
         _CONTEXTS.clear()  # one campaign at a time: compiled kernels are not kept forever
         _CONTEXTS[task.key] = ctx
     return ctx
@@ -135,7 +148,7 @@ def compute_chunk(ctx: ChunkContext, task: ChunkTask) -> dict[str, np.ndarray]:
     _, n_steps = time_grid(spec.t_final, spec.dt)
     event = model.event(spec.event) if spec.event else None
     outcome = propagate(ctx.engine, x0, u, p, dt=spec.dt, n_steps=n_steps, event=event,
-                        rejected=rejected if rejected.any() else None)  # fmt: skip
+                        rejected=rejected if rejected.any() else None, law=ctx.law)  # fmt: skip
     columns: dict[str, np.ndarray] = {
         "index": np.arange(task.start, task.stop, dtype=np.int64),
         "status": outcome.status,
@@ -143,6 +156,8 @@ def compute_chunk(ctx: ChunkContext, task: ChunkTask) -> dict[str, np.ndarray]:
     }
     for j, name in enumerate(model.state_names):
         columns[name] = np.ascontiguousarray(outcome.x_end[:, j])
+    if outcome.clipped is not None:
+        columns["clipped"] = outcome.clipped.astype(np.int8)
     columns.update(samples)
     return columns
 

@@ -29,7 +29,7 @@ import tempfile
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -43,10 +43,56 @@ from ..simulation.integrators import get_stepper
 from ..suggest import with_hint
 
 __all__ = [
-    "AbstractEngine", "KernelEngine", "NumpyEngine", "Segment", "kernel_cache", "select_engine",
+    "AbstractEngine", "KernelEngine", "LinearLaw", "NumpyEngine", "Segment", "kernel_cache",
+    "select_engine",
 ]  # fmt: skip
 
 Backend = Literal["auto", "c", "numpy"]
+
+
+@dataclass(frozen=True, eq=False)
+class LinearLaw:
+    """The linear state feedback every sample of a closed-loop campaign runs under.
+
+    At every stage of every step, ``u = clip(u0 - K (x - x_ref), lower, upper)`` with the
+    sample's own ``u0`` (its row of the inputs); the sum ``K (x - x_ref)`` is taken over the
+    states in order, as the batch kernel takes it, so a sample's numbers never depend on its
+    batch. A sample whose raw input left the bounds at any stage is flagged ``clipped``.
+
+    Attributes
+    ----------
+    K : ndarray, shape (m, n)
+    x_ref : ndarray, shape (n,)
+    lower, upper : ndarray, shape (m,)
+        The saturation (``-inf``, ``inf`` where an input is unbounded).
+    """
+
+    K: np.ndarray
+    x_ref: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def soa(self, X: np.ndarray, U0: np.ndarray, clipped: np.ndarray) -> np.ndarray:
+        """The inputs (m, N) at the states ``X`` (n, N), structure of arrays; ``clipped`` (N,)
+        is or-ed with the samples whose raw input was outside the bounds."""
+        U = np.empty_like(U0)
+        for j in range(U0.shape[0]):
+            dot = np.zeros(X.shape[1])
+            for l in range(X.shape[0]):  # noqa: E741 (the kernel's name for the state index)
+                dot = dot + self.K[j, l] * (X[l] - self.x_ref[l])
+            raw = U0[j] - dot
+            clipped |= (raw < self.lower[j]) | (raw > self.upper[j])
+            U[j] = np.clip(raw, self.lower[j], self.upper[j])
+        return U
+
+    def at(self, X: np.ndarray, U0: np.ndarray) -> np.ndarray:
+        """The inputs (..., m) at the states ``X`` (..., n), rows broadcast against ``U0``
+        (..., m): what :meth:`soa` computes, for the event function and its interpolant."""
+        X = np.asarray(X, dtype=float)
+        lead, m = X.shape[:-1], U0.shape[-1]
+        rows = np.broadcast_to(U0, (*lead, m)).reshape(-1, m)
+        U = self.soa(X.reshape(-1, X.shape[-1]).T, rows.T, np.zeros(len(rows), dtype=bool))
+        return U.T.reshape(*lead, m)
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,11 +109,15 @@ class Segment:
     singular : ndarray of bool, shape (N,)
         Trajectories that reached a declared singularity (frozen at NaN from that grid
         point); never also ``diverged``.
+    clipped : ndarray of bool, shape (N,)
+        Trajectories whose feedback (a :class:`LinearLaw`) was clipped at some stage; all
+        False without one.
     """
 
     states: np.ndarray
     diverged: np.ndarray
     singular: np.ndarray
+    clipped: np.ndarray
 
 
 class AbstractEngine(ABC):
@@ -85,9 +135,11 @@ class AbstractEngine(ABC):
     events_in_kernel: bool = False
 
     def run_to_event(
-        self, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, n_steps: int, event: Event
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(t_end, x_end, status)`` of every trajectory run to ``event`` (``events_in_kernel``).
+        self, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, n_steps: int,
+        event: Event, law: LinearLaw | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """``(t_end, x_end, status, clipped)`` of every trajectory run to ``event``
+        (``events_in_kernel``).
 
         The statuses are those of :data:`symdyn.montecarlo.propagate.STATUS`, ``rejected``
         excepted (the caller leaves such rows out).
@@ -97,12 +149,13 @@ class AbstractEngine(ABC):
     @abstractmethod
     def advance(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, t0: float, dt: float, steps: int,
-        path: bool,
+        path: bool, law: LinearLaw | None = None,
     ) -> Segment:  # fmt: skip
         """Advance ``x`` (N, n) from ``t0`` by ``steps`` steps of ``dt``.
 
-        ``u`` (N, m) and ``p`` (N, np) are held over the whole segment; ``path`` asks for every
-        state of the segment instead of the last one only.
+        ``u`` (N, m) and ``p`` (N, np) are held over the whole segment (with ``law``, ``u`` is
+        each sample's ``u0`` of the feedback); ``path`` asks for every state of the segment
+        instead of the last one only.
         """
 
 
@@ -124,7 +177,7 @@ class NumpyEngine(AbstractEngine):
 
     def advance(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, t0: float, dt: float, steps: int,
-        path: bool,
+        path: bool, law: LinearLaw | None = None,
     ) -> Segment:  # fmt: skip
         X = np.ascontiguousarray(x.T)
         U = np.ascontiguousarray(u.T)
@@ -134,10 +187,11 @@ class NumpyEngine(AbstractEngine):
         out = np.empty((X.shape[0], steps + 1 if path else 1, N))
         bad = ~np.isfinite(X).all(axis=0)
         singular = np.zeros(N, dtype=bool)
+        clipped = np.zeros(N, dtype=bool)
         soa = self.rhs.soa
 
         def f(t: float, state: np.ndarray) -> np.ndarray:
-            return soa(t, state, U, P)
+            return soa(t, state, U if law is None else law.soa(state, U, clipped), P)
 
         with np.errstate(all="ignore"):
             self._singular(X, U, P, bad, singular)
@@ -153,7 +207,8 @@ class NumpyEngine(AbstractEngine):
                     out[:, k + 1] = X
         if not path:
             out[:, 0] = X
-        return Segment(states=out.transpose(1, 2, 0), diverged=bad & ~singular, singular=singular)
+        return Segment(states=out.transpose(1, 2, 0), diverged=bad & ~singular, singular=singular,
+                       clipped=clipped)  # fmt: skip
 
     def _singular(
         self, X: np.ndarray, U: np.ndarray, P: np.ndarray, bad: np.ndarray, singular: np.ndarray
@@ -199,42 +254,53 @@ class KernelEngine(AbstractEngine):
         self.events_in_kernel = bool(events_in_kernel) and bool(model.events)
         self.description = f"C batch kernel, RK4 ({' '.join(self.kernel.flags)})"
 
-    def run_to_event(
-        self, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, n_steps: int, event: Event
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One call of the kernel to ``event``: ``(t_end, x_end, status)`` (see the base class).
+    def _feedback(self, u: np.ndarray, law: LinearLaw | None) -> tuple[Any, Any]:
+        """The kernel's ``feedback`` and ``bounds`` for constant inputs or ``law``. Constant
+        inputs are the feedback with zero gain, ``u = u0 - 0 (x - x)``: exactly ``u0`` at every
+        stage, without a table of ``n_steps`` rows per trajectory."""
+        m, n = u.shape[1], self.model.n_states
+        if law is not None:
+            return (u, law.K, law.x_ref), (law.lower, law.upper)
+        return ((u, np.zeros((m, n)), np.zeros(n)) if m else None), False
 
-        The constant inputs are the kernel's feedback with zero gain, ``u = u0 - 0 (x - x)``:
-        exactly ``u0`` at every stage, without a table of ``n_steps`` rows per trajectory.
-        """
-        N, m = u.shape
-        n = self.model.n_states
-        feedback = (u, np.zeros((m, n)), np.zeros(n)) if m else None
+    def run_to_event(
+        self, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, n_steps: int,
+        event: Event, law: LinearLaw | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """One call of the kernel to ``event``: ``(t_end, x_end, status, clipped)`` (see the
+        base class)."""
+        feedback, bounds = self._feedback(u, law)
         result = self.kernel.run_to_event(
-            x, p, event=event.name, dt=dt, n_steps=n_steps, feedback=feedback, bounds=False,
+            x, p, event=event.name, dt=dt, n_steps=n_steps, feedback=feedback, bounds=bounds,
             n_threads=self.n_threads, allow_unstable=True,
         )  # fmt: skip
-        return result.t_end, result.x_end, result.status
+        return result.t_end, result.x_end, result.status, result.clipped
 
     def advance(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, t0: float, dt: float, steps: int,
-        path: bool,
+        path: bool, law: LinearLaw | None = None,
     ) -> Segment:  # fmt: skip
         N, m = u.shape
-        table = np.broadcast_to(u[:, None, :], (N, steps, m)) if m else None
+        if law is None:  # constant inputs: a table (its rows are views of u, no copies)
+            inputs: dict[str, Any] = {"u_table": np.broadcast_to(u[:, None, :], (N, steps, m))
+                                      if m else None, "bounds": False}  # fmt: skip
+        else:
+            feedback, bounds = self._feedback(u, law)
+            inputs = {"feedback": feedback, "bounds": bounds}
         # allow_unstable: a campaign checks dt once, at its nominal (montecarlo.preflight),
         # not at the start of every segment of every chunk
         result = self.kernel.run(
-            x, p, dt=dt, n_steps=steps, u_table=table, bounds=False,
-            every=1 if path else None, n_threads=self.n_threads, views=True,
-            allow_unstable=True,
+            x, p, dt=dt, n_steps=steps, every=1 if path else None, n_threads=self.n_threads,
+            views=True, allow_unstable=True, **inputs,
         )  # fmt: skip
         if path:
             assert result.samples is not None  # every=1 records them
             states = result.samples
         else:
             states = result.final[None]
-        return Segment(states=states, diverged=result.diverged, singular=result.singular)
+        clipped = result.clipped if law is not None else np.zeros(len(x), dtype=bool)
+        return Segment(states=states, diverged=result.diverged, singular=result.singular,
+                       clipped=clipped)  # fmt: skip
 
 
 def kernel_cache() -> Path:

@@ -51,7 +51,7 @@ from ..simulation.driver import (
     run_fixed_grid,
 )
 from ..simulation.driver import SKIPPED as REJECTED
-from .engines import AbstractEngine
+from .engines import AbstractEngine, LinearLaw
 
 __all__ = ["SEGMENT", "SINGULAR", "STATUS", "Outcome", "propagate"]
 
@@ -84,11 +84,14 @@ class Outcome:
     x_end : ndarray, shape (N, n)
     status : ndarray of int8, shape (N,)
         Codes of :data:`STATUS`.
+    clipped : ndarray of bool, shape (N,), or None
+        With a feedback law: the samples whose input was clipped to its bounds at some stage.
     """
 
     t_end: np.ndarray
     x_end: np.ndarray
     status: np.ndarray
+    clipped: np.ndarray | None = None
 
 
 def propagate(
@@ -101,6 +104,7 @@ def propagate(
     n_steps: int,
     event: Event | None = None,
     rejected: np.ndarray | None = None,
+    law: LinearLaw | None = None,
 ) -> Outcome:
     """Advance every sample from ``t = 0`` to its event, ``n_steps dt``, or its divergence.
 
@@ -118,35 +122,49 @@ def propagate(
         A terminal event of the model.
     rejected : ndarray of bool, shape (N,), optional
         Samples not to integrate (their parameters are invalid).
+    law : LinearLaw, optional
+        A feedback every sample runs under, ``u`` its ``u0`` (:class:`LinearLaw`).
 
     Returns
     -------
     Outcome
     """
     if event is not None and engine.events_in_kernel and event in engine.model.events:
-        return _in_kernel(engine, x0, u, p, dt, n_steps, event, rejected)
+        return _in_kernel(engine, x0, u, p, dt, n_steps, event, rejected, law)
+
+    def inputs(rows: np.ndarray, X: np.ndarray) -> np.ndarray:
+        return u[rows] if law is None else law.at(X, u[rows])
+
+    def event_at(rows: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """g at the rows' states ``X`` (rows, n) or (points, rows, n), each with its input."""
+        if law is None or X.ndim == 2:
+            return np.asarray(g(X, inputs(rows, X), p[rows]))
+        return np.stack([np.asarray(g(Xs, inputs(rows, Xs), p[rows])) for Xs in X])
+
     terminal = None
     if event is not None:
         g = event_function(engine.model, event)
         terminal = TerminalEvent(
-            g=lambda rows, t, X: g(X, u[rows], p[rows]),
-            rhs=lambda rows, t, X: _rhs_at(engine, t, X, u[rows], p[rows]),
+            g=lambda rows, t, X: event_at(rows, X),
+            rhs=lambda rows, t, X: _rhs_at(engine, t, X, inputs(rows, X), p[rows]),
             direction=event.direction,
         )
     singular = np.zeros(x0.shape[0], dtype=bool)
+    clipped = np.zeros(x0.shape[0], dtype=bool)
     run = run_fixed_grid(
-        _engine_advance(engine, u, p, dt, singular), x0, dt=dt, n_steps=n_steps,
+        _engine_advance(engine, u, p, dt, singular, clipped, law), x0, dt=dt, n_steps=n_steps,
         event=terminal, segment=SEGMENT, skip=rejected,
     )  # fmt: skip
     # the driver ends a frozen trajectory as diverged; the engine said which were singular
     status = run.status.copy()
     status[singular & (status == DIVERGED)] = SINGULAR
-    return Outcome(t_end=run.t_end, x_end=run.x_end, status=status)
+    return Outcome(t_end=run.t_end, x_end=run.x_end, status=status,
+                   clipped=None if law is None else clipped)  # fmt: skip
 
 
 def _in_kernel(
     engine: AbstractEngine, x0: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float,
-    n_steps: int, event: Event, rejected: np.ndarray | None,
+    n_steps: int, event: Event, rejected: np.ndarray | None, law: LinearLaw | None,
 ) -> Outcome:  # fmt: skip
     """The batch to ``event`` in one call of the engine, rejected samples left out.
 
@@ -156,35 +174,41 @@ def _in_kernel(
     """
     N, n = x0.shape
     if N and (rejected is None or not np.any(rejected)):  # every row: no copies of the samples
-        t_end, x_end, status = engine.run_to_event(x0, u, p, dt, n_steps, event)
-        return Outcome(t_end=t_end, x_end=x_end, status=np.asarray(status, dtype=np.int8))
+        t_end, x_end, status, clipped = engine.run_to_event(x0, u, p, dt, n_steps, event, law)
+        return Outcome(t_end=t_end, x_end=x_end, status=np.asarray(status, dtype=np.int8),
+                       clipped=None if law is None else clipped)  # fmt: skip
     status = np.full(N, REJECTED, dtype=np.int8)
     t_end = np.full(N, np.nan)
     x_end = np.full((N, n), np.nan)
+    clipped = np.zeros(N, dtype=bool)
     rows = np.flatnonzero(
         np.ones(N, dtype=bool) if rejected is None else ~np.asarray(rejected, dtype=bool)
     )
     if rows.size:
-        t_end[rows], x_end[rows], status[rows] = engine.run_to_event(
-            x0[rows], u[rows], p[rows], dt, n_steps, event
+        t_end[rows], x_end[rows], status[rows], clipped[rows] = engine.run_to_event(
+            x0[rows], u[rows], p[rows], dt, n_steps, event, law
         )
-    return Outcome(t_end=t_end, x_end=x_end, status=status)
+    return Outcome(t_end=t_end, x_end=x_end, status=status,
+                   clipped=None if law is None else clipped)  # fmt: skip
 
 
 def _engine_advance(
-    engine: AbstractEngine, u: np.ndarray, p: np.ndarray, dt: float, singular: np.ndarray
-) -> Advance:
+    engine: AbstractEngine, u: np.ndarray, p: np.ndarray, dt: float, singular: np.ndarray,
+    clipped: np.ndarray, law: LinearLaw | None,
+) -> Advance:  # fmt: skip
     """The driver's ``advance``: the engine on a segment, with the rows' inputs and parameters.
 
     A trajectory the engine froze at a singularity ends for the driver as a diverged one; it
-    is marked in ``singular`` (N,), by batch row.
+    is marked in ``singular`` (N,), by batch row; one whose feedback was clipped in
+    ``clipped``.
     """
 
     def advance(
         rows: np.ndarray, x: np.ndarray, k: int, steps: int, path: bool
     ) -> tuple[np.ndarray, np.ndarray]:
-        seg = engine.advance(x, u[rows], p[rows], k * dt, dt, steps, path=path)
+        seg = engine.advance(x, u[rows], p[rows], k * dt, dt, steps, path=path, law=law)
         singular[rows[seg.singular]] = True
+        clipped[rows[seg.clipped]] = True
         return seg.states, seg.diverged | seg.singular
 
     return advance

@@ -51,7 +51,7 @@ from ..model.model import Model
 from ..model.params import BoundParams
 from ..progress import progress_bar
 from ..simulation.simulate import time_grid
-from .chunk import ChunkContext, ChunkTask, bounds_check, run_chunk
+from .chunk import ChunkContext, ChunkTask, run_chunk
 from .engines import AbstractEngine, Backend, select_engine
 from .folder import new_manifest, prepare_folder, resumed_settings
 from .lock import campaign_lock
@@ -340,8 +340,7 @@ def _run_chunks(
     finish = ChunkWriter(out, key, bar, on_chunk)
     ctx = None
     if executor is None and workers == 1:
-        ctx = ChunkContext(model, spec, engine, *spec.nominal(model, params), params.array.copy(),
-                           bounds_check(model, spec))  # fmt: skip
+        ctx = ChunkContext.build(model, spec, engine, params)
     compute_chunks(ctx, out, todo, task, n_chunks, finish, workers=workers,  # type: ignore[arg-type]
                    executor=executor, max_pending=max_pending)  # fmt: skip
     return finish

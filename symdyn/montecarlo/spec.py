@@ -58,6 +58,7 @@ import numpy as np
 
 from ..checks import time_step
 from ..errors import DispersionError
+from .control import ControlSpec
 from .dispersion import SECTIONS, Dispersion, check_keys, unknown_name
 from .distributions import (
     DISTRIBUTIONS,
@@ -93,7 +94,7 @@ __all__ = [
 
 _SIMULATION_KEYS = ("dt", "t_final", "event", "start")
 _REPORT_KEYS = ("footprint",)
-_TOP_KEYS = ("seed", "simulation", *SECTIONS, "report")
+_TOP_KEYS = ("seed", "simulation", *SECTIONS, "control", "report")
 
 
 @dataclass(frozen=True)
@@ -115,6 +116,9 @@ class Spec:
     footprint : (str, str), optional
         The two outcome columns of the report's footprint (``[report] footprint = ["s",
         "V"]``): end states, ``t_end`` or dispersed targets.
+    control : ControlSpec, optional
+        A state feedback every sample runs under (``[control]``,
+        :mod:`symdyn.montecarlo.control`) instead of constant inputs.
 
     Raises
     ------
@@ -136,6 +140,7 @@ class Spec:
     event: str | None = None
     start: str | None = None
     footprint: tuple[str, str] | None = None
+    control: ControlSpec | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.dispersion, Dispersion):
@@ -164,6 +169,13 @@ class Spec:
                     f"report.footprint must be two different column names, not {pair!r}"
                 )
             object.__setattr__(self, "footprint", (pair[0], pair[1]))
+        if self.control is not None:
+            if not isinstance(self.control, ControlSpec):
+                raise DispersionError(f"control must be a ControlSpec, not {self.control!r}")
+            if self.dispersion.inputs:
+                raise DispersionError("[inputs] and [control] both give the inputs: a campaign "
+                                      "under feedback takes them from its law; leave [inputs] "
+                                      "out")  # fmt: skip
 
     def validate(self, model: Model, params: BoundParams | None = None) -> None:
         """Check the spec against a model (at ``params``, bound by the caller; the defaults).
@@ -192,6 +204,8 @@ class Spec:
                 if name not in columns:
                     raise unknown_name("report.footprint", model, "column", name, columns, "")
         points = tuple(op.name for op in model.operating_points)
+        if self.control is not None:
+            self.control.law(model, params)  # its point, its gain's shape, the LQR problem
         if self.start is not None and self.start not in points:
             hint = " (leave start out and give every state in [x0] and input in [inputs])"
             raise unknown_name(
@@ -258,6 +272,8 @@ class Spec:
                 simulation[what] = getattr(self, what)
         d = self.dispersion.to_dict()
         out = {"seed": d.pop("seed"), "simulation": simulation, **d}
+        if self.control is not None:
+            out["control"] = self.control.to_dict()
         if self.footprint is not None:
             out["report"] = {"footprint": list(self.footprint)}
         return out
@@ -290,7 +306,7 @@ class Spec:
             raise DispersionError(f"[report] must be a table, got {report!r}")
         check_keys(report, _REPORT_KEYS, "[report]")
         footprint = report.get("footprint")
-        sections = {k: v for k, v in d.items() if k not in ("simulation", "report")}
+        sections = {k: v for k, v in d.items() if k not in ("simulation", "report", "control")}
         return cls(
             Dispersion.from_dict(sections),
             dt=simulation["dt"],
@@ -298,6 +314,7 @@ class Spec:
             event=simulation.get("event"),
             start=simulation.get("start"),
             footprint=None if footprint is None else tuple(footprint),
+            control=None if d.get("control") is None else ControlSpec.from_dict(d["control"]),
         )
 
 

@@ -1,0 +1,158 @@
+"""The ``[control]`` section of a campaign spec: the state feedback every sample runs under.
+
+.. code-block:: toml
+
+    [control]
+    at = "hover"                    # the point regulated to: x_ref and u0 (its inputs)
+    lqr = { Q = { x = 1.0, y = 1.0, z = 10.0 }, R = [0.1, 0.1, 0.1, 0.1] }
+    # or a gain of your own instead of lqr, m rows of n numbers:
+    # K = [[...], ...]
+
+Every sample then runs ``u = clip(u0 - K (x - x_ref), lower, upper)`` at every stage of every
+step, the model's input bounds as the saturation (at the nominal parameters), in both
+engines (:class:`~symdyn.montecarlo.engines.LinearLaw`). ``lqr`` designs ``K`` once, by
+:func:`symdyn.lqr` on the linearisation at ``at`` at the nominal parameters; its weights are
+the diagonal (a list of n or m numbers, or a table of names; a state a table leaves out
+weighs 0, an input must be given) or the whole matrix (a list of rows). The table of the
+campaign gains a column ``clipped``: whether a sample's feedback met its bounds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import DispersionError, ModelError
+from ..model.model import Model
+from ..model.params import BoundParams
+from .dispersion import check_keys
+from .engines import LinearLaw
+
+__all__ = ["ControlSpec"]
+
+_KEYS = ("at", "lqr", "K")
+
+
+def _weights(value: Any, names: tuple[str, ...], what: str, every: bool) -> np.ndarray:
+    """An LQR weight matrix from a list (the diagonal), rows, or a table of names."""
+    n = len(names)
+    if isinstance(value, Mapping):
+        unknown = [k for k in value if k not in names]
+        if unknown:
+            raise DispersionError(f"[control] lqr.{what} names {unknown[0]!r}, not one of "
+                                  f"{', '.join(names)}")  # fmt: skip
+        missing = [k for k in names if k not in value]
+        if every and missing:
+            raise DispersionError(f"[control] lqr.{what} must weigh every input; missing: "
+                                  f"{', '.join(missing)}")  # fmt: skip
+        value = [value.get(k, 0.0) for k in names]
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DispersionError(f"[control] lqr.{what} must be numbers, got {value!r}") from None
+    if array.shape == (n,):
+        array = np.diag(array)
+    if array.shape != (n, n) or not np.isfinite(array).all():
+        raise DispersionError(f"[control] lqr.{what} must be {n} finite numbers (the diagonal) "
+                              f"or {n} rows of {n}, got shape {array.shape}")  # fmt: skip
+    return array
+
+
+@dataclass(frozen=True)
+class ControlSpec:
+    """``[control]``: a linear state feedback about an operating point.
+
+    Parameters
+    ----------
+    at : str
+        The operating point: ``x_ref`` and ``u0``.
+    K : sequence of sequences of float, optional
+        The gain (m, n); or
+    Q, R : weights, optional
+        The LQR weights (see the module docstring).
+    """
+
+    at: str
+    K: Any = None
+    Q: Any = None
+    R: Any = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.at, str) or not self.at:
+            raise DispersionError(f"[control] at must name an operating point, not {self.at!r}")
+        if (self.K is None) == (self.Q is None and self.R is None):
+            raise DispersionError("[control] needs lqr = { Q = ..., R = ... } or a gain K (not "
+                                  "both)")  # fmt: skip
+        if self.K is None and (self.Q is None or self.R is None):
+            raise DispersionError("[control] lqr needs both Q and R")
+
+    @classmethod
+    def from_dict(cls, d: Any) -> ControlSpec:
+        """The section of a spec file (a mapping of ``at``, ``lqr`` or ``K``)."""
+        if not isinstance(d, Mapping):
+            raise DispersionError(f"[control] must be a table, got {d!r}")
+        check_keys(d, _KEYS, "[control]")
+        lqr = d.get("lqr")
+        if lqr is not None:
+            if not isinstance(lqr, Mapping):
+                raise DispersionError(f"[control] lqr must be a table of Q and R, got {lqr!r}")
+            check_keys(lqr, ("Q", "R"), "[control] lqr")
+        return cls(d.get("at", ""), K=d.get("K"), Q=None if lqr is None else lqr.get("Q"),
+                   R=None if lqr is None else lqr.get("R"))  # fmt: skip
+
+    def to_dict(self) -> dict[str, Any]:
+        """The section as the spec file writes it."""
+        if self.K is not None:
+            return {"at": self.at, "K": _plain(self.K)}
+        return {"at": self.at, "lqr": {"Q": _plain(self.Q), "R": _plain(self.R)}}
+
+    def law(self, model: Model, params: BoundParams | None = None) -> tuple[LinearLaw, np.ndarray]:
+        """The feedback at the nominal parameters ``params`` (the defaults when None), and its
+        ``u0`` (m,): the inputs of the point ``at``.
+
+        Raises
+        ------
+        DispersionError
+            An unknown point, weights or a gain of the wrong shape, or an LQR problem
+            :func:`symdyn.lqr` refuses (its message).
+        """
+        from ..interop.control.regulator import lqr
+        from ..linear.linearize import linearize
+
+        bound = model.bind(params)
+        points = tuple(op.name for op in model.operating_points)
+        if self.at not in points:
+            raise DispersionError(
+                f"[control] at: model {model.name!r} has no operating point {self.at!r}; its "
+                f"points are {', '.join(points) or 'none'}"
+            )
+        x_ref, u0 = model.operating_point_values(self.at, bound)
+        n, m = model.n_states, model.n_inputs
+        if self.K is not None:
+            K = np.asarray(self.K, dtype=float)
+            if K.shape != (m, n) or not np.isfinite(K).all():
+                raise DispersionError(f"[control] K must be {m} rows of {n} finite numbers "
+                                      f"(inputs by states), got shape {K.shape}")  # fmt: skip
+        else:
+            Q = _weights(self.Q, model.state_names, "Q", every=False)
+            R = _weights(self.R, model.input_names, "R", every=True)
+            try:
+                K = np.asarray(lqr(linearize(model, self.at, params=bound), Q, R)[0])
+            except ModelError as exc:
+                raise DispersionError(f"[control] lqr: {exc}") from None
+        lower, upper = model.input_bounds(bound)
+        law = LinearLaw(K, np.asarray(x_ref, dtype=float), np.asarray(lower, dtype=float),
+                        np.asarray(upper, dtype=float))  # fmt: skip
+        return law, np.asarray(u0, dtype=float)
+
+
+def _plain(value: Any) -> Any:
+    """JSON- and TOML-safe: numbers as floats, arrays as lists, tables as dicts."""
+    if isinstance(value, Mapping):
+        return {str(k): float(v) for k, v in value.items()}
+    if isinstance(value, Sequence | np.ndarray) and not isinstance(value, str):
+        return [_plain(v) for v in value]
+    return float(value)
