@@ -33,6 +33,9 @@ A complete spec file:
     [report]                        # optional
     footprint = ["s", "V"]          # the footprint's columns: end states, t_end, targets
 
+A ``[control]`` section (:mod:`symdyn.montecarlo.control`) flies every sample under a state
+feedback instead of constant inputs (and excludes ``[inputs]``).
+
 Every dispersed quantity is a *target* named ``section.name`` (``"params.beta"``). Sample
 ``i`` of target ``T`` is ``dist.ppf(u)`` of the uniform ``u`` that
 :func:`symdyn.montecarlo.seeds.uniforms` derives from ``(seed, i, T)`` alone, so a sample is

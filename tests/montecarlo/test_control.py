@@ -131,3 +131,6 @@ def test_inputs_and_control_exclude_each_other_and_the_section_round_trips():
         load_spec(spec)
     again = load_spec(load_spec(HOVER).to_dict())
     assert again == load_spec(HOVER) and isinstance(again.control, ControlSpec)
+    built_in = load_spec("quadrotor_hover_lqr")  # models/quadrotor_hover_lqr.toml
+    built_in.validate(symdyn.load_model("quadrotor"))
+    assert built_in.control == ControlSpec("hover", Q=[1.0] * 12, R=[1.0] * 4)
