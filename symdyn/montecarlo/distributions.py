@@ -91,6 +91,11 @@ class AbstractDistribution(abc.ABC):
         """``ppf(0.5)``: a value in the support, used as the nominal value."""
         return float(self.ppf(np.array([0.5]))[0])
 
+    @property
+    @abc.abstractmethod
+    def moments(self) -> tuple[float, float]:
+        """``(mean, variance)`` in closed form (linear covariance analysis starts from them)."""
+
     def to_dict(self) -> dict[str, Any]:
         """The spec-file form, ``{"dist": name, key: value, ...}``, JSON- and TOML-safe."""
         out: dict[str, Any] = {"dist": self.dist}
@@ -140,6 +145,11 @@ class Normal(AbstractDistribution):
             return (self.mean, self.mean)
         return (-math.inf, math.inf)
 
+    @property
+    def moments(self) -> tuple[float, float]:
+        """``(mean, std^2)``."""
+        return float(self.mean), float(self.std) ** 2
+
 
 @dataclass(frozen=True)
 class Uniform(AbstractDistribution):
@@ -181,6 +191,11 @@ class Uniform(AbstractDistribution):
     @property
     def support(self) -> tuple[float, float]:
         return (self.low, self.high)
+
+    @property
+    def moments(self) -> tuple[float, float]:
+        """``((low + high) / 2, (high - low)^2 / 12)``."""
+        return (self.low + self.high) / 2, (self.high - self.low) ** 2 / 12
 
 
 @dataclass(frozen=True)
@@ -244,6 +259,15 @@ class TruncatedNormal(AbstractDistribution):
     @property
     def support(self) -> tuple[float, float]:
         return (self.low, self.high)
+
+    @property
+    def moments(self) -> tuple[float, float]:
+        """The truncated normal's mean and variance (``scipy.stats.truncnorm``)."""
+        from scipy import stats
+
+        a, b = self._bounds
+        mean, var = stats.truncnorm(a, b, loc=self.mean, scale=self.std).stats("mv")
+        return float(mean), float(var)
 
 
 @dataclass(frozen=True)
@@ -312,6 +336,13 @@ class Choice(AbstractDistribution):
         drawn = [v for v, p in zip(self.values, self.probabilities) if p > 0]
         return (min(drawn), max(drawn))
 
+    @property
+    def moments(self) -> tuple[float, float]:
+        """The weighted mean and variance of the values."""
+        values, weights = np.array(self.values), np.array(self.probabilities)
+        mean = float(weights @ values)
+        return mean, float(weights @ (values - mean) ** 2)
+
 
 @dataclass(frozen=True)
 class Constant(AbstractDistribution):
@@ -335,6 +366,11 @@ class Constant(AbstractDistribution):
     @property
     def support(self) -> tuple[float, float]:
         return (self.value, self.value)
+
+    @property
+    def moments(self) -> tuple[float, float]:
+        """``(value, 0)``."""
+        return float(self.value), 0.0
 
 
 #: The distributions a spec may name, by their ``dist`` key.

@@ -1,0 +1,204 @@
+"""Linear covariance analysis (LinCov) of a campaign: its dispersion in one run, no samples.
+
+:func:`lincov` propagates the mean and covariance of a spec's dispersions along its nominal
+trajectory, to first order. The state is augmented with the dispersed parameters and the
+dispersed constant inputs (constants: their rows of the transition are the identity), so
+``z = [x, p_d, u_d]``, and each step of the campaign's integrator is linearised exactly:
+the derivative of the RK4 step map itself, by the chain rule through its four stages with the
+model's exact Jacobians (``df/dx``, ``df/du`` and, through the augmented model, ``df/dp``)
+and, under ``[control]``, the feedback's ``du/dx = -K`` (0 for an input its bounds clip at
+the nominal). So ``z_{k+1} - z*_{k+1} = Phi_k (z_k - z*_k)`` is the campaign's own discrete
+map, linearised, and for a linear model with Gaussian dispersions the Monte-Carlo covariance
+converges to LinCov's exactly; for a nonlinear one, to within the second-order terms of the
+dispersions. The initial covariance is diagonal, each dispersed quantity's variance
+(:attr:`~symdyn.montecarlo.distributions.AbstractDistribution.moments`); the mean starts at
+the distributions' means, which the nominal (their medians) may differ from.
+
+What it does not do yet: a terminal event (the map to the event through its time
+sensitivity) and noise processes in time; a spec with an event is refused.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import sympy as sp
+
+from ..errors import CampaignError
+from ..model.model import Model
+from ..model.params import BoundParams
+from ..model.variables import State
+from ..numeric.numpy import NumpyRHS, numpy_rhs
+from ..simulation.simulate import time_grid
+from .engines import LinearLaw
+from .spec import Spec
+
+__all__ = ["LinCov", "lincov"]
+
+
+@dataclass(frozen=True, eq=False)
+class LinCov:
+    """The first-order mean and covariance of a campaign's state along its nominal.
+
+    Attributes
+    ----------
+    state_names : tuple of str
+    t : ndarray, shape (K + 1,)
+        The grid, ``k dt``.
+    nominal : ndarray, shape (K + 1, n)
+        The nominal trajectory (every quantity at its median).
+    mean : ndarray, shape (K + 1, n)
+        The first-order mean: the nominal moved by the propagated offset of the means.
+    cov : ndarray, shape (K + 1, n, n)
+        The covariance of the state.
+    """
+
+    state_names: tuple[str, ...]
+    t: np.ndarray
+    nominal: np.ndarray
+    mean: np.ndarray
+    cov: np.ndarray
+
+    @property
+    def std(self) -> np.ndarray:
+        """The standard deviation of each state at each time, shape (K + 1, n)."""
+        return np.sqrt(np.maximum(np.diagonal(self.cov, axis1=1, axis2=2), 0.0))
+
+
+@dataclass(frozen=True, eq=False)
+class _Augmented:
+    """The model with its dispersed parameters as constant states, and how ``z`` is cut."""
+
+    rhs: NumpyRHS
+    n: int
+    params: tuple[int, ...]  # rows of the model's p that became states
+    inputs: tuple[int, ...]  # the dispersed constant inputs
+
+
+def _augmented(model: Model, spec: Spec, bound: BoundParams) -> _Augmented:
+    dispersed = [t.partition(".")[2] for t in spec.dispersion.targets if t.startswith("params.")]
+    kept = tuple(p for p in model.params if p.name not in dispersed)
+    states = (*model.states, *(State(name) for name in dispersed))
+    inputs = tuple(replace(i, lower=None, upper=None, psd=None) for i in model.inputs)
+    f = [*model.f, *([sp.Integer(0)] * len(dispersed))]
+    aug = Model(f"{model.name}_lincov", states, inputs, kept, f)
+    values = {p.name: bound.values[p.name] for p in kept}
+    rhs = numpy_rhs(aug, values, check_singularities=False)
+    columns = tuple(model.param_names.index(name) for name in dispersed)
+    targets = [t.partition(".")[2] for t in spec.dispersion.targets if t.startswith("inputs.")]
+    return _Augmented(rhs, model.n_states, columns,
+                      tuple(model.input_names.index(n) for n in targets))  # fmt: skip
+
+
+def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCov:
+    """The linear covariance analysis of ``spec`` on ``model`` (see the module docstring).
+
+    Parameters
+    ----------
+    model : Model
+    spec : Spec
+        Without an event; its ``[control]``, if any, is designed at ``params``.
+    params : BoundParams, optional
+        The nominal parameters (the model's defaults when None).
+
+    Raises
+    ------
+    CampaignError
+        A spec with a terminal event (not mapped yet), or a nominal that is not finite.
+    DispersionError
+        A spec that does not fit the model.
+    """
+    if spec.event is not None:
+        raise CampaignError(
+            "lincov maps the dispersion to t_final; a spec with a terminal event (the map "
+            "through its time sensitivity) is not done yet"
+        )
+    bound = model.bind(params)
+    x0, u0 = spec.nominal(model, bound)
+    law = None
+    if spec.control is not None:
+        law, u0 = spec.control.law(model, bound)
+    aug = _augmented(model, spec, bound)
+    z, mean0, var0 = _start(model, spec, bound, x0, u0, aug)
+    _, n_steps = time_grid(spec.t_final, spec.dt)
+    dt, n = spec.dt, model.n_states
+    nominal, offset = np.empty((n_steps + 1, n)), np.empty((n_steps + 1, n))
+    cov = np.empty((n_steps + 1, n, n))
+    P, d = np.diag(var0), mean0 - z
+    for k in range(n_steps + 1):
+        nominal[k], offset[k], cov[k] = z[:n], d[:n], P[:n, :n]
+        if k == n_steps:
+            break
+        z, Phi = _step(aug, law, u0, z, k * dt, dt)
+        if not np.isfinite(z).all():
+            raise CampaignError(f"the nominal trajectory is not finite at t = {(k + 1) * dt}")
+        P, d = Phi @ P @ Phi.T, Phi @ d
+    t = dt * np.arange(n_steps + 1)
+    return LinCov(
+        model.state_names, t, nominal, nominal + offset, (cov + cov.transpose(0, 2, 1)) / 2
+    )
+
+
+def _start(
+    model: Model, spec: Spec, bound: BoundParams, x0: np.ndarray, u0: np.ndarray,
+    aug: _Augmented,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The nominal ``z0``, the mean of ``z0`` and its variances (diagonal)."""
+    z = np.concatenate([x0, bound.array[list(aug.params)], u0[list(aug.inputs)]])
+    mean, var = z.copy(), np.zeros_like(z)
+    where = {**{f"x0.{s}": i for i, s in enumerate(model.state_names)},
+             **{f"params.{model.param_names[j]}": aug.n + k for k, j in enumerate(aug.params)},
+             **{f"inputs.{model.input_names[j]}": aug.n + len(aug.params) + k
+                for k, j in enumerate(aug.inputs)}}  # fmt: skip
+    for target, dist in spec.dispersion.items():
+        mean[where[target]], var[where[target]] = dist.moments
+    return z, mean, var
+
+
+def _step(
+    aug: _Augmented, law: LinearLaw | None, u0: np.ndarray, z: np.ndarray, t: float, h: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One RK4 step of the augmented state and its exact derivative ``Phi`` (the chain rule
+    through the stages: ``J_i = (f_z + f_u du/dz) dz_i/dz``)."""
+    size, n, q = len(z), aug.n, len(aug.params)
+    identity = np.eye(size)
+
+    def stage(zi: np.ndarray, ti: float) -> tuple[np.ndarray, np.ndarray]:
+        u, du = _inputs(law, u0, zi, aug, size)
+        xa = zi[: n + q]
+        f = np.concatenate([aug.rhs(ti, xa, u), np.zeros(size - n - q)])
+        G = np.zeros((size, size))
+        G[: n + q, : n + q] = aug.rhs.jacobian_x(ti, xa, u)
+        G[: n + q] += aug.rhs.jacobian_u(ti, xa, u) @ du
+        return f, G
+
+    k1, G1 = stage(z, t)
+    J1 = G1
+    k2, G2 = stage(z + h / 2 * k1, t + h / 2)
+    J2 = G2 @ (identity + h / 2 * J1)
+    k3, G3 = stage(z + h / 2 * k2, t + h / 2)
+    J3 = G3 @ (identity + h / 2 * J2)
+    k4, G4 = stage(z + h * k3, t + h)
+    J4 = G4 @ (identity + h * J3)
+    z_next = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return z_next, identity + h / 6 * (J1 + 2 * J2 + 2 * J3 + J4)
+
+
+def _inputs(
+    law: LinearLaw | None, u0: np.ndarray, z: np.ndarray, aug: _Augmented, size: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The inputs at ``z`` and their derivative ``du/dz`` (m, size)."""
+    m, n = len(u0), aug.n
+    du = np.zeros((m, size))
+    if law is None:
+        u = u0.copy()
+        base = n + len(aug.params)
+        for k, j in enumerate(aug.inputs):
+            u[j] = z[base + k]
+            du[j, base + k] = 1.0
+        return u, du
+    raw = u0 - law.K @ (z[:n] - law.x_ref)
+    inside = (raw >= law.lower) & (raw <= law.upper)
+    du[:, :n] = -law.K * inside[:, None]
+    return np.clip(raw, law.lower, law.upper), du
