@@ -1,4 +1,4 @@
-"""``symdyn montecarlo run|report|convert``: dispersion campaigns from the command line.
+"""``symdyn montecarlo run|report|lincov|convert``: dispersion campaigns from the command line.
 
 Exit codes (also in each command's help): 0 done; 2 a usage error (bad options, a folder that
 is not a campaign, another live writer holding the folder's lock, a chunk size too large for
@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
+import numpy as np
 
 from ..errors import CampaignDataError, CampaignInterrupted, CampaignWriteError, SymdynError
 from ._boundary import CommandError
@@ -58,7 +59,7 @@ nothing is removed) or a folder that cannot be written."""
 
 @click.group("montecarlo")
 def montecarlo() -> None:
-    """Monte-Carlo dispersion campaigns: run, report, convert old folders."""
+    """Monte-Carlo campaigns: run, report, LinCov, convert old folders."""
 
 
 @montecarlo.command("run", epilog=_RUN_EXITS)
@@ -212,6 +213,48 @@ def report_command(
     if plot is not None:
         _write_figure(data, plot, pair)
         click.echo(f"wrote {plot}", err=True)
+
+
+@montecarlo.command("lincov")
+@click.argument("model_name", metavar="MODEL")
+@click.option("--spec", "spec_path", required=True,
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="The dispersion spec, a TOML file or a built-in spec's name.")  # fmt: skip
+@click.option("--compare", "campaign", default=None, metavar="DIR",
+              type=click.Path(file_okay=False, exists=True, path_type=Path),
+              help="A campaign of MODEL and this spec: its end states' mean and std beside "
+                   "LinCov's.")  # fmt: skip
+@format_option("text", "json")
+@build_option()
+def lincov_command(
+    model_name: str, spec_path: Path, campaign: Path | None, fmt: str, options: dict[str, Any]
+) -> None:
+    """Linear covariance analysis of a spec: its end state's spread, in one run.
+
+    The spec's dispersions (initial states, parameters, constant inputs) are propagated to
+    t_final along the nominal trajectory by the exact derivative of each RK4 step, under the
+    spec's [control] if it has one. A spec with a terminal event is refused (not mapped yet).
+    """
+    from ..montecarlo import load_campaign, load_spec
+    from ..montecarlo.lincov import lincov
+
+    model = load(model_name, options)
+    with usage_errors():
+        spec = load_spec(spec_path)
+        result = lincov(model, spec)
+        end = None
+        if campaign is not None:
+            try:
+                data = load_campaign(campaign)
+            except CampaignDataError as exc:  # a damaged file: not a usage error
+                raise CommandError(str(exc)) from None
+            if data.manifest["spec"] != spec.to_dict() or (
+                data.manifest["model"]["name"] != model.name
+            ):
+                raise click.UsageError(f"the campaign in {campaign} was not run with model "
+                                       f"{model.name!r} and this spec")  # fmt: skip
+            end = np.column_stack([data.columns[s] for s in model.state_names])
+    echo_formatted(result.compared(end), fmt, allow_nan=True)
 
 
 @montecarlo.command("convert", epilog=_CONVERT_EXITS)

@@ -29,6 +29,8 @@ from .engines import KernelEngine as KernelEngine
 from .engines import LinearLaw as LinearLaw
 from .engines import NumpyEngine as NumpyEngine
 from .engines import select_engine as select_engine
+from .lincov import LinCov as LinCov
+from .lincov import lincov as lincov
 from .plots import plot_footprint as plot_footprint
 from .plots import plot_histograms as plot_histograms
 from .plots import report_figure as report_figure
@@ -60,11 +62,11 @@ from .storage import load_campaign as load_campaign
 
 __all__ = [
     "STATUS", "CampaignData", "CampaignRun", "Choice", "Constant", "ControlSpec", "Dispersion",
-    "Ellipse", "LinearLaw",
+    "Ellipse", "LinCov", "LinearLaw",
     "KernelEngine", "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
     "TruncatedNormal", "Uniform", "campaign_figure", "campaign_summaries", "campaign_summary",
     "convert_campaign", "dask_executor", "ellipse_scale", "footprint_ellipses", "load_campaign",
-    "load_spec", "plot_footprint",
+    "lincov", "load_spec", "plot_footprint",
     "plot_histograms", "propagate", "report_figure", "run_campaign", "select_engine",
     "sigma_probability", "summarize",
 ]  # fmt: skip

@@ -21,6 +21,7 @@ sensitivity) and noise processes in time; a spec with an event is refused.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -34,7 +35,7 @@ from ..simulation.simulate import time_grid
 from .engines import LinearLaw
 from .spec import Spec
 
-__all__ = ["LinCov", "lincov"]
+__all__ = ["LinCov", "LinCovReport", "lincov"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +65,52 @@ class LinCov:
     def std(self) -> np.ndarray:
         """The standard deviation of each state at each time, shape (K + 1, n)."""
         return np.sqrt(np.maximum(np.diagonal(self.cov, axis1=1, axis2=2), 0.0))
+
+    def compared(self, end: np.ndarray | None = None) -> LinCovReport:
+        """The end of the analysis, beside the end states ``end`` (N, n) of a campaign."""
+        return LinCovReport(self, None if end is None else np.asarray(end, dtype=float))
+
+
+@dataclass(frozen=True, eq=False)
+class LinCovReport:
+    """LinCov's mean and spread at ``t_final``, and a campaign's beside them (what ``symdyn
+    montecarlo lincov`` prints)."""
+
+    lincov: LinCov
+    end: np.ndarray | None = None
+
+    def _rows(self) -> list[dict[str, Any]]:
+        lc, rows = self.lincov, []
+        for j, name in enumerate(lc.state_names):
+            row: dict[str, Any] = {
+                "state": name, "nominal": float(lc.nominal[-1, j]),
+                "mean": float(lc.mean[-1, j]), "std": float(lc.std[-1, j]),
+            }  # fmt: skip
+            if self.end is not None:
+                column = self.end[:, j][np.isfinite(self.end[:, j])]
+                row["mc_mean"] = float(column.mean()) if column.size else float("nan")
+                row["mc_std"] = float(column.std(ddof=1)) if column.size > 1 else float("nan")
+            rows.append(row)
+        return rows
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``t``, ``states`` (one row each), ``cov`` at ``t``, ``samples``."""
+        return {"t": float(self.lincov.t[-1]), "states": self._rows(),
+                "cov": self.lincov.cov[-1].tolist(),
+                "samples": None if self.end is None else int(len(self.end))}  # fmt: skip
+
+    def to_text(self) -> str:
+        """A table: each state's nominal, first-order mean and std (and the campaign's)."""
+        rows, t = self._rows(), float(self.lincov.t[-1])
+        keys = ["nominal", "mean", "std"] + (["mc_mean", "mc_std"] if self.end is not None else [])
+        head = f"linear covariance analysis at t = {t:g} s"
+        if self.end is not None:
+            head += f", beside the campaign's {len(self.end)} samples (mc_*)"
+        width = max(len(r["state"]) for r in rows)
+        lines = [head, "  " + "state".ljust(width) + "".join(f"{k:>14}" for k in keys)]
+        lines += ["  " + r["state"].ljust(width) + "".join(f"{r[k]:>14.6g}" for k in keys)
+                  for r in rows]  # fmt: skip
+        return "\n".join(lines)
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,11 +16,15 @@ References:
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
+from click.testing import CliRunner
 from scipy import stats
 
 import symdyn
+from symdyn.cli import main
 from symdyn.errors import CampaignError
 from symdyn.montecarlo import load_campaign, load_spec, run_campaign
 from symdyn.montecarlo.lincov import _augmented, _step, lincov
@@ -102,3 +106,29 @@ def test_an_event_is_not_mapped_yet():
     entry = symdyn.load_model("mars_entry")
     with pytest.raises(CampaignError, match="terminal event"):
         lincov(entry, load_spec("mars_entry_edl"))
+
+
+def test_the_cli_prints_lincov_beside_a_campaign(tmp_path):
+    run_campaign(symdyn.load_model("double_integrator"), load_spec(DI), 500, tmp_path / "di")
+    spec_file = tmp_path / "di.toml"
+    spec_file.write_text(
+        'seed = 1\n[simulation]\ndt = 0.01\nt_final = 5.0\nstart = "rest"\n'
+        '[x0]\nx = { dist = "normal", mean = 0.0, std = 0.3 }\n'
+        'v = { dist = "normal", mean = 0.0, std = 0.1 }\n'
+        '[control]\nat = "rest"\nK = [[2.0, 1.5]]\n'
+    )  # the spec of DI, as a file
+    args = ["montecarlo", "lincov", "double_integrator", "--spec", str(spec_file)]
+    out = CliRunner().invoke(main, [*args, "--compare", str(tmp_path / "di"), "--format", "json"])
+    assert out.exit_code == 0, out.output
+    data = json.loads(out.output)
+    expected = lincov(symdyn.load_model("double_integrator"), load_spec(DI))
+    assert [r["std"] for r in data["states"]] == expected.std[-1].tolist()
+    assert data["samples"] == 500 and all("mc_std" in r for r in data["states"])
+    spec_file.write_text(spec_file.read_text().replace("[[2.0, 1.5]]", "[[1.0, 1.0]]"))
+    other = CliRunner().invoke(main, [*args, "--compare", str(tmp_path / "di")])
+    assert (
+        other.exit_code == 2 and "not run with model 'double_integrator' and this" in other.output
+    )
+    entry = CliRunner().invoke(main, ["montecarlo", "lincov", "mars_entry", "--spec",
+                                      "mars_entry_edl"])  # fmt: skip
+    assert entry.exit_code == 2 and "terminal event" in entry.output
