@@ -233,7 +233,8 @@ def lincov_command(
 
     The spec's dispersions (initial states, parameters, constant inputs) are propagated to
     t_final along the nominal trajectory by the exact derivative of each RK4 step, under the
-    spec's [control] if it has one. A spec with a terminal event is refused (not mapped yet).
+    spec's [control] if it has one; with a terminal event, to where each sample meets it
+    (through the event time's sensitivity), with the event time's standard deviation.
     """
     from ..montecarlo import load_campaign, load_spec
     from ..montecarlo.lincov import lincov
@@ -254,7 +255,8 @@ def lincov_command(
                 raise click.UsageError(f"the campaign in {campaign} was not run with model "
                                        f"{model.name!r} and this spec")  # fmt: skip
             end = np.column_stack([data.columns[s] for s in model.state_names])
-    echo_formatted(result.compared(end), fmt, allow_nan=True)
+    times = None if end is None or spec.event is None else data.columns["t_end"]
+    echo_formatted(result.compared(end, times), fmt, allow_nan=True)
 
 
 @montecarlo.command("convert", epilog=_CONVERT_EXITS)

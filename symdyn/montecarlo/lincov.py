@@ -14,8 +14,10 @@ dispersions. The initial covariance is diagonal, each dispersed quantity's varia
 (:attr:`~symdyn.montecarlo.distributions.AbstractDistribution.moments`); the mean starts at
 the distributions' means, which the nominal (their medians) may differ from.
 
-What it does not do yet: a terminal event (the map to the event through its time
-sensitivity) and noise processes in time; a spec with an event is refused.
+With a terminal event the covariance is mapped to where each sample meets it: at the
+nominal's crossing ``t*`` (inside its step, by an RK4 step of the found length),
+``dz* = (I - f g_z / (g_z f)) dz(t*)`` with the event function's exact gradient ``g_z`` and
+``f`` there: the first-order footprint. Noise processes in time are not modelled yet.
 """
 
 from __future__ import annotations
@@ -53,6 +55,9 @@ class LinCov:
         The first-order mean: the nominal moved by the propagated offset of the means.
     cov : ndarray, shape (K + 1, n, n)
         The covariance of the state.
+    t_event, t_std : float or None
+        With a terminal event: the nominal's event time (``t[-1]``, the last row being the
+        state at the event) and the event time's standard deviation.
     """
 
     state_names: tuple[str, ...]
@@ -60,15 +65,21 @@ class LinCov:
     nominal: np.ndarray
     mean: np.ndarray
     cov: np.ndarray
+    t_event: float | None = None
+    t_std: float | None = None
 
     @property
     def std(self) -> np.ndarray:
         """The standard deviation of each state at each time, shape (K + 1, n)."""
         return np.sqrt(np.maximum(np.diagonal(self.cov, axis1=1, axis2=2), 0.0))
 
-    def compared(self, end: np.ndarray | None = None) -> LinCovReport:
-        """The end of the analysis, beside the end states ``end`` (N, n) of a campaign."""
-        return LinCovReport(self, None if end is None else np.asarray(end, dtype=float))
+    def compared(
+        self, end: np.ndarray | None = None, t_end: np.ndarray | None = None
+    ) -> LinCovReport:
+        """The end of the analysis, beside the end states ``end`` (N, n) of a campaign (and
+        its event times ``t_end``)."""
+        return LinCovReport(self, None if end is None else np.asarray(end, dtype=float),
+                            None if t_end is None else np.asarray(t_end, dtype=float))  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +89,7 @@ class LinCovReport:
 
     lincov: LinCov
     end: np.ndarray | None = None
+    t_end: np.ndarray | None = None
 
     def _rows(self) -> list[dict[str, Any]]:
         lc, rows = self.lincov, []
@@ -93,10 +105,21 @@ class LinCovReport:
             rows.append(row)
         return rows
 
+    def _event_times(self) -> dict[str, Any] | None:
+        lc = self.lincov
+        if lc.t_event is None:
+            return None
+        out: dict[str, Any] = {"t_event": lc.t_event, "t_std": lc.t_std}
+        if self.t_end is not None:
+            times = self.t_end[np.isfinite(self.t_end)]
+            out |= {"mc_mean": float(times.mean()), "mc_std": float(times.std(ddof=1))}
+        return out
+
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: ``t``, ``states`` (one row each), ``cov`` at ``t``, ``samples``."""
+        """JSON-ready: ``t``, ``states`` (one row each), ``cov`` at ``t``, ``event`` (the event
+        time's nominal and std, or None), ``samples``."""
         return {"t": float(self.lincov.t[-1]), "states": self._rows(),
-                "cov": self.lincov.cov[-1].tolist(),
+                "cov": self.lincov.cov[-1].tolist(), "event": self._event_times(),
                 "samples": None if self.end is None else int(len(self.end))}  # fmt: skip
 
     def to_text(self) -> str:
@@ -104,6 +127,12 @@ class LinCovReport:
         rows, t = self._rows(), float(self.lincov.t[-1])
         keys = ["nominal", "mean", "std"] + (["mc_mean", "mc_std"] if self.end is not None else [])
         head = f"linear covariance analysis at t = {t:g} s"
+        event = self._event_times()
+        if event is not None:
+            head += f" (the nominal's event; its time's std {event['t_std']:.6g} s"
+            if "mc_std" in event:
+                head += f", the samples' {event['mc_std']:.6g} s"
+            head += ")"
         if self.end is not None:
             head += f", beside the campaign's {len(self.end)} samples (mc_*)"
         width = max(len(r["state"]) for r in rows)
@@ -117,10 +146,12 @@ class LinCovReport:
 class _Augmented:
     """The model with its dispersed parameters as constant states, and how ``z`` is cut."""
 
+    model: Model
     rhs: NumpyRHS
     n: int
     params: tuple[int, ...]  # rows of the model's p that became states
     inputs: tuple[int, ...]  # the dispersed constant inputs
+    p: np.ndarray  # the values of the parameters that stayed parameters
 
 
 def _augmented(model: Model, spec: Spec, bound: BoundParams) -> _Augmented:
@@ -134,8 +165,9 @@ def _augmented(model: Model, spec: Spec, bound: BoundParams) -> _Augmented:
     rhs = numpy_rhs(aug, values, check_singularities=False)
     columns = tuple(model.param_names.index(name) for name in dispersed)
     targets = [t.partition(".")[2] for t in spec.dispersion.targets if t.startswith("inputs.")]
-    return _Augmented(rhs, model.n_states, columns,
-                      tuple(model.input_names.index(n) for n in targets))  # fmt: skip
+    return _Augmented(aug, rhs, model.n_states, columns,
+                      tuple(model.input_names.index(n) for n in targets),
+                      np.asarray(aug.bind(values).array, dtype=float))  # fmt: skip
 
 
 def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCov:
@@ -145,22 +177,25 @@ def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCo
     ----------
     model : Model
     spec : Spec
-        Without an event; its ``[control]``, if any, is designed at ``params``.
+        Its ``[control]``, if any, is designed at ``params``.
     params : BoundParams, optional
         The nominal parameters (the model's defaults when None).
+
+    Returns
+    -------
+    LinCov
+        On the grid up to ``t_final``, or up to the step in which the nominal meets the
+        spec's terminal event, whose last row is then the state at the event (``t_event``
+        and its standard deviation ``t_std`` set).
 
     Raises
     ------
     CampaignError
-        A spec with a terminal event (not mapped yet), or a nominal that is not finite.
+        A nominal trajectory that is not finite, or that does not meet the spec's event
+        before ``t_final``.
     DispersionError
         A spec that does not fit the model.
     """
-    if spec.event is not None:
-        raise CampaignError(
-            "lincov maps the dispersion to t_final; a spec with a terminal event (the map "
-            "through its time sensitivity) is not done yet"
-        )
     bound = model.bind(params)
     x0, u0 = spec.nominal(model, bound)
     law = None
@@ -168,23 +203,125 @@ def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCo
         law, u0 = spec.control.law(model, bound)
     aug = _augmented(model, spec, bound)
     z, mean0, var0 = _start(model, spec, bound, x0, u0, aug)
+    event = None if spec.event is None else _event_of(model.event(spec.event), aug, len(z))
     _, n_steps = time_grid(spec.t_final, spec.dt)
     dt, n = spec.dt, model.n_states
-    nominal, offset = np.empty((n_steps + 1, n)), np.empty((n_steps + 1, n))
-    cov = np.empty((n_steps + 1, n, n))
+    rows: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
     P, d = np.diag(var0), mean0 - z
+    g0 = None if event is None else event.value(z, law, u0, 0.0, aug)
     for k in range(n_steps + 1):
-        nominal[k], offset[k], cov[k] = z[:n], d[:n], P[:n, :n]
+        rows.append((k * dt, z[:n], d[:n], P[:n, :n]))
         if k == n_steps:
             break
-        z, Phi = _step(aug, law, u0, z, k * dt, dt)
-        if not np.isfinite(z).all():
+        z_next, Phi = _step(aug, law, u0, z, k * dt, dt)
+        if not np.isfinite(z_next).all():
             raise CampaignError(f"the nominal trajectory is not finite at t = {(k + 1) * dt}")
-        P, d = Phi @ P @ Phi.T, Phi @ d
-    t = dt * np.arange(n_steps + 1)
-    return LinCov(
-        model.state_names, t, nominal, nominal + offset, (cov + cov.transpose(0, 2, 1)) / 2
-    )
+        if event is not None:
+            g1 = event.value(z_next, law, u0, (k + 1) * dt, aug)
+            if event.crossed(g0, g1):
+                row, t_std = event.map(aug, law, u0, z, P, d, k * dt, dt)
+                rows.append(row)
+                return _result(model, rows, t_std)
+            g0 = g1
+        z, P, d = z_next, Phi @ P @ Phi.T, Phi @ d
+    if event is not None:
+        raise CampaignError(f"the nominal trajectory does not meet event {spec.event!r} before "
+                            f"t_final = {spec.t_final}: LinCov has no event to map to")  # fmt: skip
+    return _result(model, rows, None)
+
+
+def _result(
+    model: Model, rows: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]],
+    t_std: float | None,
+) -> LinCov:  # fmt: skip
+    t = np.array([r[0] for r in rows])
+    nominal = np.array([r[1] for r in rows])
+    cov = np.array([r[3] for r in rows])
+    cov = (cov + cov.transpose(0, 2, 1)) / 2
+    return LinCov(model.state_names, t, nominal, nominal + np.array([r[2] for r in rows]), cov,
+                  None if t_std is None else float(t[-1]), t_std)  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class _EventMap:
+    """A terminal event on the augmented state: its value, its exact gradient, the map."""
+
+    lowered: Any
+    value_block: Any
+    gradient_block: Any
+    direction: int
+    size: int
+
+    def _point(self, block: Any, z: np.ndarray, u: np.ndarray, t: float, aug: _Augmented
+               ) -> list[float]:  # fmt: skip
+        values = [t, *z[: aug.n + len(aug.params)], *u, *aug.p]
+        return self.lowered.point(block, "txup", values)
+
+    def value(
+        self, z: np.ndarray, law: LinearLaw | None, u0: np.ndarray, t: float, aug: _Augmented
+    ) -> float:
+        """``g`` at ``z``, its input the law's (or the constant one)."""
+        u, _ = _inputs(law, u0, z, aug, self.size)
+        return self._point(self.value_block, z, u, t, aug)[0]
+
+    def crossed(self, g0: float | None, g1: float) -> bool:
+        """Whether ``g`` went from ``g0`` to ``g1`` across zero in the event's direction."""
+        if g0 is None:
+            return False
+        falling, rising = g0 > 0.0 >= g1, g0 < 0.0 <= g1
+        return (
+            falling if self.direction < 0 else rising if self.direction > 0 else (falling or rising)
+        )
+
+    def map(
+        self, aug: _Augmented, law: LinearLaw | None, u0: np.ndarray, z: np.ndarray,
+        P: np.ndarray, d: np.ndarray, t: float, dt: float,
+    ) -> tuple[tuple[float, np.ndarray, np.ndarray, np.ndarray], float]:  # fmt: skip
+        """The row at the event inside the step from ``(t, z)``, and the event time's std.
+
+        The crossing is where ``g`` of an RK4 step of size ``tau`` from ``z`` vanishes; there
+        ``dz* = (I - f g_z / (g_z f)) dz(t*)``: the state where each sample meets the event,
+        to first order, and ``dt* = -g_z dz / (g_z f)``.
+        """
+        from scipy.optimize import brentq
+
+        def g_after(tau: float) -> float:
+            return self.value(_step(aug, law, u0, z, t, tau)[0], law, u0, t + tau, aug)
+
+        tau = float(brentq(g_after, 0.0, dt, xtol=1e-12 * dt, rtol=4 * np.finfo(float).eps))
+        z_star, Phi = (z, np.eye(len(z))) if tau == 0.0 else _step(aug, law, u0, z, t, tau)
+        P_star, d_star = Phi @ P @ Phi.T, Phi @ d
+        u, du = _inputs(law, u0, z_star, aug, self.size)
+        gradient = np.array(self._point(self.gradient_block, z_star, u, t + tau, aug))
+        k = aug.n + len(aug.params)
+        g_z = np.zeros(self.size)
+        g_z[:k] = gradient[:k]
+        g_z += gradient[k:] @ du
+        f = np.zeros(self.size)
+        f[:k] = aug.rhs(t + tau, z_star[:k], u)
+        rate = float(g_z @ f)
+        if rate == 0.0:
+            raise CampaignError(f"the nominal meets the event tangentially at t = {t + tau}: "
+                                "its time is not a smooth function of the dispersions")  # fmt: skip
+        M = np.eye(self.size) - np.outer(f, g_z) / rate
+        P_event, n = M @ P_star @ M.T, aug.n
+        t_std = float(np.sqrt(max(g_z @ P_star @ g_z, 0.0)) / abs(rate))
+        return (t + tau, z_star[:n], (M @ d_star)[:n], P_event[:n, :n]), t_std
+
+
+def _event_of(event: Any, aug: _Augmented, size: int) -> _EventMap:
+    """The event's value and exact gradient over ``[z_x, z_p, u]`` on the augmented model."""
+    from ..model.lowering import lower
+
+    model = aug.model
+    names = model.namespace
+    expr = sp.sympify(event.expr)
+    expr = expr.xreplace({s: names[s.name] for s in expr.free_symbols if s.name in names})
+    lowered = lower(model)
+    wrt = sp.Matrix([*model.x, *model.u])
+    value = lowered.expression("lincov event", sp.Matrix([expr]))
+    gradient = lowered.expression("lincov event gradient", sp.Matrix([expr]).jacobian(wrt))
+    return _EventMap(lowered, value, gradient, int(event.direction), size)
 
 
 def _start(

@@ -102,10 +102,37 @@ def test_the_quadrotor_hover_campaign_s_covariance_is_lincov_s(tmp_path):
         assert low < v @ S @ v / lam < high, (lam, v @ S @ v / lam, low, high)
 
 
-def test_an_event_is_not_mapped_yet():
+def test_the_edl_footprint_at_deployment_is_lincov_s_for_small_dispersions(tmp_path):
+    """The entry spec with its bank angle held (the spec's choice of three is far from
+    linear) and L/D and density narrowed: the samples' spread at the parachute deployment,
+    and of its time, against LinCov mapped to the event (chi-square, 99.9 % each)."""
     entry = symdyn.load_model("mars_entry")
-    with pytest.raises(CampaignError, match="terminal event"):
-        lincov(entry, load_spec("mars_entry_edl"))
+    d = load_spec("mars_entry_edl").to_dict()
+    d["inputs"] = {"sigma": 1.0471975511965976}
+    d["params"]["LD"] = {"dist": "normal", "mean": 0.24, "std": 0.005}
+    d["params"]["k_rho"] = {"dist": "normal", "mean": 1.0, "std": 0.02}
+    spec, N = load_spec(d), 10_000
+    run_campaign(entry, spec, N, tmp_path / "edl")
+    table = load_campaign(tmp_path / "edl").columns
+    result = lincov(entry, spec)
+    low, high = stats.chi2.ppf([0.0005, 0.9995], N - 1) / (N - 1)
+    for j, name in enumerate(entry.state_names):
+        if name == "h":  # at the event h = h_deploy, exactly: no spread in either
+            assert result.cov[-1, j, j] < 1e-20 and np.std(table[name]) < 1e-9
+            continue
+        ratio = np.var(table[name], ddof=1) / result.cov[-1, j, j]
+        assert low < ratio < high, (name, ratio, low, high)
+    ratio = np.var(table["t_end"], ddof=1) / result.t_std**2
+    assert low < ratio < high, ("t_end", ratio)
+    assert result.t_event == pytest.approx(np.median(table["t_end"]), abs=0.5)
+
+
+def test_a_nominal_that_never_meets_its_event_is_refused():
+    entry = symdyn.load_model("mars_entry")
+    d = load_spec("mars_entry_edl").to_dict()
+    d["simulation"]["t_final"] = 50.0  # deployment comes after about 190 s
+    with pytest.raises(CampaignError, match="does not meet event 'deploy' before t_final"):
+        lincov(entry, load_spec(d))
 
 
 def test_the_cli_prints_lincov_beside_a_campaign(tmp_path):
@@ -130,5 +157,6 @@ def test_the_cli_prints_lincov_beside_a_campaign(tmp_path):
         other.exit_code == 2 and "not run with model 'double_integrator' and this" in other.output
     )
     entry = CliRunner().invoke(main, ["montecarlo", "lincov", "mars_entry", "--spec",
-                                      "mars_entry_edl"])  # fmt: skip
-    assert entry.exit_code == 2 and "terminal event" in entry.output
+                                      "mars_entry_edl", "--format", "json"])  # fmt: skip
+    assert entry.exit_code == 0, entry.output
+    assert json.loads(entry.output)["event"]["t_std"] > 0
