@@ -225,10 +225,16 @@ def report_command(
               help="A campaign of MODEL and this spec: its end states' mean and std beside "
                    "LinCov's.")  # fmt: skip
 @format_option("text", "json")
+@plot_option(check=True, extra="Here: the campaign's footprint (--compare) with LinCov's "
+             "ellipses dashed.")  # fmt: skip
+@click.option("--footprint", default=None, metavar="X,Y",
+              help="The two states of the --plot footprint (default: the spec's).")  # fmt: skip
+@force_option(extra="Here: an existing --plot file.")
 @build_option()
 def lincov_command(
-    model_name: str, spec_path: Path, campaign: Path | None, fmt: str, options: dict[str, Any]
-) -> None:
+    model_name: str, spec_path: Path, campaign: Path | None, fmt: str, plot: Path | None,
+    footprint: str | None, force: bool, options: dict[str, Any],
+) -> None:  # fmt: skip
     """Linear covariance analysis of a spec: its end state's spread, in one run.
 
     The spec's dispersions (initial states, parameters, constant inputs) are propagated to
@@ -257,6 +263,32 @@ def lincov_command(
             end = np.column_stack([data.columns[s] for s in model.state_names])
     times = None if end is None or spec.event is None else data.columns["t_end"]
     echo_formatted(result.compared(end, times), fmt, allow_nan=True)
+    if plot is not None:
+        _lincov_plot(model, spec, result, end, plot, footprint, force)
+
+
+def _lincov_plot(
+    model: Any, spec: Any, result: Any, end: np.ndarray | None, plot: Path,
+    footprint: str | None, force: bool,
+) -> None:  # fmt: skip
+    """The footprint of the compared campaign with LinCov's ellipses, written to ``plot``."""
+    from ..montecarlo.plots import lincov_figure
+
+    figure_file(plot, force=force)
+    with usage_errors():
+        if end is None:
+            raise click.UsageError("--plot draws the campaign's footprint: give --compare DIR")
+        names = spec.footprint if footprint is None else tuple(
+            s.strip() for s in footprint.split(","))  # fmt: skip
+        if names is None or len(names) != 2 or not all(n in model.state_names for n in names):
+            raise click.BadParameter(f"give two states, e.g. {','.join(model.state_names[:2])}",
+                                     param_hint="'--footprint'")  # fmt: skip
+        j = [model.state_names.index(n) for n in names]
+        xy = end[:, j][np.isfinite(end[:, j]).all(axis=1)]
+        units = {s.name: s.unit for s in model.states}
+        labels = (f"{names[0]} [{units[names[0]]}]", f"{names[1]} [{units[names[1]]}]")
+        lincov_figure(xy, result.ellipses(tuple(names)), plot, labels=labels)
+    click.echo(f"wrote {plot}", err=True)
 
 
 @montecarlo.command("convert", epilog=_CONVERT_EXITS)

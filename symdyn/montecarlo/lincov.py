@@ -35,6 +35,7 @@ from ..model.variables import State
 from ..numeric.numpy import NumpyRHS, numpy_rhs
 from ..simulation.simulate import time_grid
 from .engines import LinearLaw
+from .footprint import Ellipse
 from .spec import Spec
 
 __all__ = ["LinCov", "LinCovReport", "lincov"]
@@ -72,6 +73,18 @@ class LinCov:
     def std(self) -> np.ndarray:
         """The standard deviation of each state at each time, shape (K + 1, n)."""
         return np.sqrt(np.maximum(np.diagonal(self.cov, axis1=1, axis2=2), 0.0))
+
+    def ellipses(
+        self, names: tuple[str, str], sigmas: tuple[float, ...] = (1, 2, 3)
+    ) -> tuple[Ellipse, ...]:
+        """The k-sigma ellipses of two states at the end (the footprint LinCov predicts)."""
+        j = [self.state_names.index(n) for n in names if n in self.state_names]
+        if len(j) != 2:
+            raise CampaignError(
+                f"a LinCov footprint is of two states ({', '.join(self.state_names)}), not {names}"
+            )
+        cov = self.cov[-1][np.ix_(j, j)]
+        return tuple(Ellipse.from_covariance(self.mean[-1, j], cov, k) for k in sigmas)
 
     def compared(
         self, end: np.ndarray | None = None, t_end: np.ndarray | None = None

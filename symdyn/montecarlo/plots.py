@@ -326,3 +326,35 @@ def report_figure(
         return save_figure(fig, target)
     except OSError as exc:
         raise CampaignError(f"cannot write {str(target)!r}: {exc.strerror or exc}") from exc
+
+
+def lincov_figure(
+    xy: ArrayLike,
+    predicted: Sequence[Ellipse],
+    path: str | os.PathLike[str],
+    *,
+    labels: tuple[str, str],
+    title: str = "Monte-Carlo footprint and linear covariance analysis",
+) -> Path:
+    """Write the samples' footprint with their k-sigma ellipses and, dashed, the ellipses
+    LinCov predicts (:meth:`symdyn.montecarlo.lincov.LinCov.ellipses`).
+
+    Raises
+    ------
+    CampaignError
+        An extension that is not an image format, or a file that cannot be written.
+    """
+    target = _check_target(path)
+    points = np.asarray(xy, dtype=float)
+    ax = plot_footprint(points, footprint_ellipses(points, names=("x", "y")), labels=labels,
+                        title=title)  # fmt: skip
+    for i, e in enumerate(predicted):
+        pts = e.points()
+        inside = float(e.contains(points).mean()) if len(points) else float("nan")
+        ax.plot(pts[:, 0], pts[:, 1], color=f"C{i + 1}", lw=1.5, ls="--",
+                label=f"LinCov {e.sigma:g}σ ({100 * inside:.1f} % of samples)")  # fmt: skip
+    ax.legend(loc="best", fontsize="small")
+    try:
+        return save_figure(ax.figure, target)  # type: ignore[arg-type]
+    except OSError as exc:
+        raise CampaignError(f"cannot write {str(target)!r}: {exc.strerror or exc}") from exc

@@ -151,6 +151,13 @@ def test_the_cli_prints_lincov_beside_a_campaign(tmp_path):
     expected = lincov(symdyn.load_model("double_integrator"), load_spec(DI))
     assert [r["std"] for r in data["states"]] == expected.std[-1].tolist()
     assert data["samples"] == 500 and all("mc_std" in r for r in data["states"])
+    figure = tmp_path / "footprint.png"
+    drawn = CliRunner().invoke(main, [*args, "--compare", str(tmp_path / "di"), "--plot",
+                                      str(figure), "--footprint", "x,v"])  # fmt: skip
+    assert drawn.exit_code == 0, drawn.output
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    alone = CliRunner().invoke(main, [*args, "--plot", str(tmp_path / "alone.png")])
+    assert alone.exit_code == 2 and "give --compare DIR" in alone.output
     spec_file.write_text(spec_file.read_text().replace("[[2.0, 1.5]]", "[[1.0, 1.0]]"))
     other = CliRunner().invoke(main, [*args, "--compare", str(tmp_path / "di")])
     assert (
