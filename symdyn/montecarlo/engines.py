@@ -188,13 +188,14 @@ class NumpyEngine(AbstractEngine):
         bad = ~np.isfinite(X).all(axis=0)
         singular = np.zeros(N, dtype=bool)
         clipped = np.zeros(N, dtype=bool)
+        scratch = np.zeros(N, dtype=bool)  # the guards' inputs: at grid states, not stages
         soa = self.rhs.soa
 
         def f(t: float, state: np.ndarray) -> np.ndarray:
             return soa(t, state, U if law is None else law.soa(state, U, clipped), P)
 
         with np.errstate(all="ignore"):
-            self._singular(X, U, P, bad, singular)
+            self._singular(X, U if law is None else law.soa(X, U, scratch), P, bad, singular)
             if path:
                 out[:, 0] = X
             for k in range(steps):
@@ -202,7 +203,7 @@ class NumpyEngine(AbstractEngine):
                 X, _ = self._rk4.step(f, t0 + k * dt, X, dt)
                 bad |= ~np.isfinite(X).all(axis=0)
                 X[:, bad] = np.nan
-                self._singular(X, U, P, bad, singular)
+                self._singular(X, U if law is None else law.soa(X, U, scratch), P, bad, singular)
                 if path:
                     out[:, k + 1] = X
         if not path:

@@ -34,14 +34,18 @@ symdyn.errors.UnstableStepError: dt = 50 exceeds the stability limit of the camp
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..errors import DivergenceError, EventError, SingularityError
 from ..model.model import Model
 from ..model.params import BoundParams
+from ..simulation.inputs import LinearFeedback
 from ..simulation.integrators import get_stepper
 from ..simulation.simulate import simulate
 from ..simulation.step_check import check_step, model_jacobians, singular_rows
+from .engines import LinearLaw
 from .spec import Spec
 
 __all__ = ["OVERRIDE", "check_campaign_step"]
@@ -85,10 +89,19 @@ def check_campaign_step(
     """
     params = model.bind(params)
     x0, u0 = spec.nominal(model, params)
-    t, X = _nominal_path(model, spec, params, x0, u0)
+    law = None
+    if spec.control is not None:  # the closed loop: its nominal and its Jacobian
+        law, u0 = spec.control.law(model, params)
+    t, X = _nominal_path(model, spec, params, x0, u0, law)
     U = np.broadcast_to(u0, (len(t), model.n_inputs))
+    if law is not None:
+        U = law.at(X, U)
     P = np.broadcast_to(params.array, (len(t), len(params.array)))
-    J, _ = model_jacobians(model, X, U, P, t)
+    J, B = model_jacobians(model, X, U, P, t)
+    if law is not None:  # f_x + f_u du/dx, du/dx = -K where the input is not clipped
+        raw = u0 - (X - law.x_ref) @ law.K.T
+        inside = (raw >= law.lower) & (raw <= law.upper)
+        J = J - np.einsum("knm,mj,km->knj", B, law.K, inside.astype(float))
     J[singular_rows(model, X, U, P, t)] = np.nan  # not judged: the samples report singular
 
     def where(row: int | None) -> str:
@@ -102,9 +115,11 @@ def check_campaign_step(
 
 
 def _nominal_path(
-    model: Model, spec: Spec, params: BoundParams, x0: np.ndarray, u0: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """The nominal sample's times (K,) and states (K, n), stepped as the campaign steps it."""
+    model: Model, spec: Spec, params: BoundParams, x0: np.ndarray, u0: np.ndarray,
+    law: LinearLaw | None = None,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The nominal sample's times (K,) and states (K, n), stepped as the campaign steps it
+    (under ``law``, saturated at its bounds, as the engines run it)."""
     times, states = [0.0], [x0]
 
     def record(t: float, x: np.ndarray) -> np.ndarray:
@@ -113,9 +128,10 @@ def _nominal_path(
         return x
 
     try:
-        traj = simulate(model, x0, u0, t_final=spec.t_final, dt=spec.dt, method="rk4",
-                        params=params, saturate=False, event=spec.event, post_step=record,
-                        allow_unstable=True)  # fmt: skip
+        inputs: Any = u0 if law is None else LinearFeedback(u0, law.K, law.x_ref)
+        traj = simulate(model, x0, inputs, t_final=spec.t_final, dt=spec.dt, method="rk4",
+                        params=params, saturate=law is not None, event=spec.event,
+                        post_step=record, allow_unstable=True)  # fmt: skip
     except (DivergenceError, SingularityError, EventError):
         # blown up, singular or started past the event: judge the points reached before
         X = np.array(states)

@@ -103,6 +103,19 @@ def test_a_given_gain_to_a_terminal_event_agrees_between_engines(tmp_path):
     assert "clipped" not in open_loop  # the column belongs to closed-loop campaigns
 
 
+def test_the_step_check_judges_the_closed_loop(tmp_path):
+    """A gain this high makes the hover's closed loop fast (eigenvalues near -2.8e4 1/s):
+    the campaign's dt of 10 ms is refused before any work, as RK4 would blow up; the same
+    spec without the controller passes the check."""
+    quad = symdyn.load_model("quadrotor")
+    fast = {**HOVER, "control": {"at": "hover", "lqr": {"Q": [1.0] * 12, "R": [1e-6] * 4}}}
+    with pytest.raises(symdyn.errors.UnstableStepError, match="lambda = -28284"):
+        run_campaign(quad, load_spec(fast), 10, tmp_path / "fast")
+    assert not (tmp_path / "fast").exists() or not list((tmp_path / "fast").glob("chunks/*"))
+    open_loop = {k: v for k, v in fast.items() if k != "control"}
+    run_campaign(quad, load_spec(open_loop), 10, tmp_path / "open")
+
+
 @pytest.mark.parametrize(
     ("control", "match"),
     [
