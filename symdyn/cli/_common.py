@@ -275,6 +275,14 @@ def dt_option(
                         callback=callback, help=flag_help("--dt", extra))  # fmt: skip
 
 
+def checked_dt(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
+    """A ``--dt`` callback: the time step checked (> 0, finite) as a usage error; None stays."""
+    from ..checks import time_step
+
+    return None if value is None else time_step(value, name="the time step",
+                                                error=click.BadParameter)  # fmt: skip
+
+
 def method_option(
     choices: Sequence[str],
     default: str | tuple[str, ...],

@@ -7,9 +7,9 @@ from typing import Any
 import click
 import sympy as sp
 
-from ..checks import time_step
 from ..linear.discretize import METHODS, discretize_linearization
 from ._common import (
+    checked_dt,
     dt_option,
     format_option,
     linearization,
@@ -23,15 +23,9 @@ from ._output import echo_formatted
 __all__ = ["discretize_command"]
 
 
-def _dt_option(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
-    if value is None:
-        return None
-    return time_step(value, name="the time step", error=click.BadParameter)
-
-
 @click.command("discretize")
 @click.argument("model_name", metavar="MODEL")
-@dt_option(callback=_dt_option, extra="With --symbolic it may be omitted: Ad(dt, p).")
+@dt_option(callback=checked_dt, extra="With --symbolic it may be omitted: Ad(dt, p).")
 @method_option(sorted(METHODS), "zoh")
 @point_options
 @click.option("--symbolic", is_flag=True, help="Exact Ad, Bd in the parameters (and dt).")

@@ -6,8 +6,8 @@ from typing import Any
 
 import click
 
-from ..checks import time_step
 from ._common import (
+    checked_dt,
     dt_option,
     format_option,
     load,
@@ -20,11 +20,6 @@ from ._output import echo_formatted
 __all__ = ["kalman_command"]
 
 
-def _dt(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
-    return None if value is None else time_step(value, name="the time step",
-                                                error=click.BadParameter)  # fmt: skip
-
-
 def _psd(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
     if value is not None and (not value > 0 or value == float("inf")):
         raise click.BadParameter(f"the power spectral density must be positive, got {value}")
@@ -33,7 +28,7 @@ def _psd(ctx: click.Context, param: click.Parameter, value: float | None) -> flo
 
 @click.command("kalman")
 @click.argument("model_name", metavar="MODEL")
-@dt_option(required=True, callback=_dt, extra="Here: the sampling interval of the readings.")
+@dt_option(required=True, callback=checked_dt, extra="Here: the sampling interval of the readings.")
 @point_options
 @click.option("--measure", "measurements", multiple=True, metavar="NAME",
               help="A measurement the filter reads (symdyn show MODEL lists them); all by "
