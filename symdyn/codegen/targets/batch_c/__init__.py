@@ -52,6 +52,7 @@ from symdyn.codegen.target import CodeTarget, GeneratedFile
 from symdyn.errors import TableauError
 from symdyn.model.model import Model
 from symdyn.model.params import BoundParams
+from symdyn.numeric.streams import c_constants
 from symdyn.simulation.integrators.explicit import RK4
 from symdyn.simulation.integrators.tableau import ButcherTableau
 
@@ -198,6 +199,7 @@ def build(
         "term_reads": term_reads,
         "unused_args": (["t"] if not rhs.uses_time else []) + unused,
         "stages": _stages(RK4),
+        "streams": c_constants(),
         "calls": calls,
         "defaults": {name: repr(float(v)) for name, v in values.items()},
         "vector_functions": [
