@@ -48,7 +48,8 @@ extern "C" {
  * x        n x N, in: x0, out: the final states (NaN for a flagged trajectory)
  * p        np x N, the parameters of every trajectory, in the order of _param_names
  * u_mode   SYMDYN_BATCH_INPUT_*; the arrays it does not use may be NULL
- * u_table  m x n_steps x N, or m x n_steps with SHARED
+ * u_table  m x n_steps x N, or m x n_steps with SHARED; with FEEDBACK (not SHARED) NULL, or
+ *          m x n_steps x N offsets: u0 + u_table[k] is the feedback's u0 over step k
  * u0       m x N (m), K m x n x N (m x n), x_ref n x N (n) with SHARED
  * u_lower, u_upper  m each (-INFINITY/INFINITY where unbounded), or NULL: no bounds
  * samples  NULL, or n x (n_steps / out_stride + 1) x N: x at steps 0, s, 2s, ... (s = out_stride)
@@ -66,6 +67,12 @@ int bicycle_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x, const do
  * side the step evaluates, the same code; returns 0, or SYMDYN_BATCH_EINVAL. */
 int bicycle_batch_f(int64_t N, double t, const double *x, const double *u, const double *p,
     double *dx);
+
+/* z[i n_steps + k]: the standard normal draw of sample samples[i] (>= 0) at step k of a noise
+ * source with Philox key (k0, k1), as symdyn.montecarlo.streams.normals draws it, bit for bit;
+ * returns 0, or SYMDYN_BATCH_EINVAL. */
+int bicycle_batch_normals(int64_t N, int64_t n_steps, uint64_t k0, uint64_t k1,
+    const int64_t *samples, double *z, int n_threads);
 
 /* Names in the order of the SoA rows, each list ending with NULL. */
 extern const char *const bicycle_batch_state_names[];

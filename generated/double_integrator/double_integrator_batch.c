@@ -15,8 +15,10 @@
 //
 // Inputs (u_mode): zero; a table u_table[k] held over step k, for all stages of the step
 // (a sampled-data zero-order hold); or linear feedback u0 - K (x - x_ref) on the state of
-// every stage (the continuous closed loop). Either is clipped to [u_lower, u_upper]; a
-// trajectory whose input was clipped at any stage is flagged (flags bit 4, CLIPPED).
+// every stage (the continuous closed loop), with, if u_table is given, u0 + u_table[k] for
+// u0 over step k (an offset held over the step: a disturbance or noise input). Either is
+// clipped to [u_lower, u_upper]; a trajectory whose input was clipped at any stage is
+// flagged (flags bit 4, CLIPPED).
 //
 // Non-finite states: after each step the new state of each trajectory is checked; if any
 // component is NaN or infinite the trajectory is flagged (bit 1, DIVERGED), its state becomes
@@ -130,6 +132,17 @@ static inline void feedback_block(const struct batch *a, double (*restrict x)[BL
     }
 }
 
+/* uw = u0 + u_table[k], the feedback's u0 over step k (u0 itself without a table). */
+static void offset_block(const struct batch *a, int64_t k, const int64_t *restrict lane,
+                         double (*restrict u0)[BLOCK], double (*restrict uw)[BLOCK])
+{
+    for (int j = 0; j < NU; ++j) {
+        const double *row = a->u_table ? a->u_table + (j * a->n_steps + k) * a->N : NULL;
+        for (int i = 0; i < BLOCK; ++i)
+            uw[j][i] = row ? u0[j][i] + row[lane[i]] : u0[j][i];
+    }
+}
+
 /* u = u_table[k], clipped (and `clipped` set where it was), for the trajectories of a block. */
 static void table_block(const struct batch *a, int64_t k, const int64_t *restrict lane,
                         double (*restrict u)[BLOCK], unsigned char *restrict clipped)
@@ -175,6 +188,7 @@ static void advance_block(const struct batch *a, int64_t b)
     double x[NX][BLOCK], xs[NX][BLOCK], k[NX][BLOCK], slope[NX][BLOCK];
     double u[NU > 0 ? NU : 1][BLOCK], p[NP > 0 ? NP : 1][BLOCK], q[NQ > 0 ? NQ : 1][BLOCK];
     double u0[NU > 0 ? NU : 1][BLOCK], K[NU > 0 ? NU * NX : 1][BLOCK], x_ref[NX][BLOCK];
+    double uw[NU > 0 ? NU : 1][BLOCK];
     double x_min[NX][BLOCK], x_max[NX][BLOCK];
     unsigned char live[BLOCK], singular[BLOCK], clipped[BLOCK];
     for (int i = 0; i < BLOCK; ++i) {
@@ -208,9 +222,11 @@ static void advance_block(const struct batch *a, int64_t b)
         const double t = (double)step * dt;
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_TABLE)
             table_block(a, step, lane, u, clipped);
+        if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
+            offset_block(a, step, lane, u0, uw);
         /* stage 1: the state x at t + 0.0 dt */
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
-            feedback_block(a, x, u0, K, x_ref, u, clipped);
+            feedback_block(a, x, uw, K, x_ref, u, clipped);
         rhs_block(t + 0.0 * dt, x, u, p, q, k);
         for (int j = 0; j < NX; ++j) {
             const double h = 0.5 * dt;
@@ -222,7 +238,7 @@ static void advance_block(const struct batch *a, int64_t b)
         }
         /* stage 2: the state xs at t + 0.5 dt */
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
-            feedback_block(a, xs, u0, K, x_ref, u, clipped);
+            feedback_block(a, xs, uw, K, x_ref, u, clipped);
         rhs_block(t + 0.5 * dt, xs, u, p, q, k);
         for (int j = 0; j < NX; ++j) {
             const double h = 0.5 * dt;
@@ -234,7 +250,7 @@ static void advance_block(const struct batch *a, int64_t b)
         }
         /* stage 3: the state xs at t + 0.5 dt */
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
-            feedback_block(a, xs, u0, K, x_ref, u, clipped);
+            feedback_block(a, xs, uw, K, x_ref, u, clipped);
         rhs_block(t + 0.5 * dt, xs, u, p, q, k);
         for (int j = 0; j < NX; ++j) {
             const double h = 1.0 * dt;
@@ -246,7 +262,7 @@ static void advance_block(const struct batch *a, int64_t b)
         }
         /* stage 4: the state xs at t + 1.0 dt */
         if (NU > 0 && a->mode == SYMDYN_BATCH_INPUT_FEEDBACK)
-            feedback_block(a, xs, u0, K, x_ref, u, clipped);
+            feedback_block(a, xs, uw, K, x_ref, u, clipped);
         rhs_block(t + 1.0 * dt, xs, u, p, q, k);
         for (int j = 0; j < NX; ++j) {
             SYMDYN_SIMD
@@ -343,6 +359,8 @@ static int run_batch(int64_t N, int64_t n_steps, double dt, double *x, const dou
     if (mode != SYMDYN_BATCH_INPUT_ZERO && mode != SYMDYN_BATCH_INPUT_TABLE &&
         mode != SYMDYN_BATCH_INPUT_FEEDBACK)
         return SYMDYN_BATCH_EINVAL;
+    if (mode == SYMDYN_BATCH_INPUT_FEEDBACK && u_table && (u_mode & SYMDYN_BATCH_INPUT_SHARED))
+        return SYMDYN_BATCH_EINVAL; /* offsets are per trajectory: so are u0, K and x_ref */
     if (NU > 0 && ((mode == SYMDYN_BATCH_INPUT_TABLE && !u_table) ||
                    (mode == SYMDYN_BATCH_INPUT_FEEDBACK && (!u0 || !K || !x_ref))))
         return SYMDYN_BATCH_EINVAL;
@@ -376,4 +394,120 @@ int double_integrator_batch_rk4(int64_t N, int64_t n_steps, double dt, double *x
 {
     return run_batch(N, n_steps, dt, x, p, u_mode, u_table, u0, K, x_ref, u_lower, u_upper,
                      out_stride, samples, x_min, x_max, flags, -1, NULL, NULL, n_threads);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Normal streams (symdyn.montecarlo.streams, bit for bit): z of (key, sample, step) is
+ * Philox4x64-10 of the counter (step, sample, attempt, 0) under the source's key, turned into
+ * a standard normal by Marsaglia's polar method. Only + - * /, sqrt and frexp, correctly
+ * rounded everywhere, and a logarithm written out in them; contraction into FMA is switched
+ * off for these functions, so that every compiler and CPU gives NumPy's numbers.
+ * ------------------------------------------------------------------------------------------ */
+#if defined(__clang__)
+#define SYMDYN_NO_CONTRACT _Pragma("clang fp contract(off)")
+#elif defined(__GNUC__)
+#define SYMDYN_NO_CONTRACT
+#pragma GCC push_options
+#pragma GCC optimize("fp-contract=off")
+#else
+#define SYMDYN_NO_CONTRACT
+#endif
+
+/* The high and low words of the 128-bit product a m. */
+static inline void philox_mulhilo(uint64_t a, uint64_t m, uint64_t *hi, uint64_t *lo)
+{
+    const uint64_t a_lo = a & 0xFFFFFFFFu, a_hi = a >> 32, m_lo = m & 0xFFFFFFFFu, m_hi = m >> 32;
+    const uint64_t ll = a_lo * m_lo, lh = a_lo * m_hi, hl = a_hi * m_lo, hh = a_hi * m_hi;
+    const uint64_t mid = (ll >> 32) + (lh & 0xFFFFFFFFu) + (hl & 0xFFFFFFFFu);
+    *hi = hh + (lh >> 32) + (hl >> 32) + (mid >> 32);
+    *lo = a * m;
+}
+
+/* Philox4x64-10 of the counter c under the key (k0, k1), in place. */
+static void philox4x64(uint64_t c[4], uint64_t k0, uint64_t k1)
+{
+    for (int r = 0; r < 10; ++r) {
+        if (r) {
+            k0 += 11400714819323198485u;
+            k1 += 13503953896175478587u;
+        }
+        uint64_t hi0, lo0, hi1, lo1;
+        philox_mulhilo(c[0], 15197193596820024467u, &hi0, &lo0);
+        philox_mulhilo(c[2], 14581110107779764567u, &hi1, &lo1);
+        const uint64_t x1 = c[1], x3 = c[3];
+        c[0] = hi1 ^ x1 ^ k0;
+        c[1] = lo1;
+        c[2] = hi0 ^ x3 ^ k1;
+        c[3] = lo0;
+    }
+}
+
+/* log(s) of a positive finite s: s = m 2^e, m in [sqrt(1/2), sqrt(2)), then
+ * e ln 2 + 2t + 2t t^2 P(t^2), t = (m - 1)/(m + 1) (streams.polar_log). */
+static double polar_log(double s)
+{
+    SYMDYN_NO_CONTRACT
+    int e;
+    double m = frexp(s, &e);
+    if (m < 0.7071067811865476) {
+        m = m * 2.0;
+        e -= 1;
+    }
+    const double t = (m - 1.0) / (m + 1.0);
+    const double t2 = t * t;
+    double poly = 0.04;
+    poly = poly * t2 + 0.043478260869565216;
+    poly = poly * t2 + 0.047619047619047616;
+    poly = poly * t2 + 0.05263157894736842;
+    poly = poly * t2 + 0.058823529411764705;
+    poly = poly * t2 + 0.06666666666666667;
+    poly = poly * t2 + 0.07692307692307693;
+    poly = poly * t2 + 0.09090909090909091;
+    poly = poly * t2 + 0.1111111111111111;
+    poly = poly * t2 + 0.14285714285714285;
+    poly = poly * t2 + 0.2;
+    poly = poly * t2 + 0.3333333333333333;
+    const double two_t = 2.0 * t;
+    return (double)e * 0.6931471805599453 + (two_t + two_t * (t2 * poly));
+}
+
+/* The standard normal draw of (step, sample) under the key (k0, k1); NaN after
+ * 64 attempts without a point inside the unit disc. */
+static double polar_normal(uint64_t k0, uint64_t k1, uint64_t step, uint64_t sample)
+{
+    SYMDYN_NO_CONTRACT
+    for (uint64_t attempt = 0; attempt < 64; ++attempt) {
+        uint64_t c[4] = {step, sample, attempt, 0};
+        philox4x64(c, k0, k1);
+        for (int pair = 0; pair < 2; ++pair) {
+            const double a = (double)(c[2 * pair] >> 11) * 0x1p-52 - 1.0;
+            const double b = (double)(c[2 * pair + 1] >> 11) * 0x1p-52 - 1.0;
+            const double s = a * a + b * b;
+            if (s > 0.0 && s < 1.0)
+                return a * sqrt((-2.0 * polar_log(s)) / s);
+        }
+    }
+    return (double)NAN;
+}
+#if !defined(__clang__) && defined(__GNUC__)
+#pragma GCC pop_options
+#endif
+
+int double_integrator_batch_normals(int64_t N, int64_t n_steps, uint64_t k0, uint64_t k1,
+    const int64_t *samples, double *z, int n_threads)
+{
+    if (N < 0 || n_steps < 0 || (N > 0 && n_steps > 0 && (!samples || !z)))
+        return SYMDYN_BATCH_EINVAL;
+    for (int64_t i = 0; i < N; ++i)
+        if (samples[i] < 0)
+            return SYMDYN_BATCH_EINVAL;
+#if defined(_OPENMP)
+#pragma omp parallel for schedule(static) num_threads(n_threads > 0 ? n_threads : 1)
+#else
+    (void)n_threads;
+#endif
+    for (int64_t i = 0; i < N; ++i)
+        for (int64_t k = 0; k < n_steps; ++k)
+            z[i * n_steps + k] = polar_normal(k0, k1, (uint64_t)k, (uint64_t)samples[i]);
+    return 0;
 }

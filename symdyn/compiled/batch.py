@@ -331,7 +331,8 @@ class BatchKernel:
         n_steps : int
             >= 1.
         u_table : array_like, shape (n_steps, m) or (N, n_steps, m), optional
-            Inputs held over each step, shared or per trajectory.
+            Inputs held over each step, shared or per trajectory; with ``feedback``, offsets
+            (N, n_steps, m) of its ``u0`` over each step (a disturbance, noise).
         feedback : LinearFeedback or tuple (u0, K, x0ref), optional
             ``u = u0 - K (x - x0ref)`` at every stage; shapes (m,), (m, n), (n,) shared, or
             (N, m), (N, m, n), (N, n) per trajectory. Without ``u_table`` and ``feedback``

@@ -101,12 +101,11 @@ def kernel_params(model: Model, defaults: np.ndarray, params: Any, N: int) -> np
 def kernel_inputs(
     model: Model, N: int, n_steps: int, u_table: Any, feedback: Any
 ) -> tuple[int, dict[str, np.ndarray | None]]:
-    """The kernel's input mode and arrays for ``u_table``, ``feedback`` or neither."""
+    """The kernel's input mode and arrays for ``u_table``, ``feedback`` (with ``u_table``: its
+    offsets of ``u0`` per step, ``(N, n_steps, m)``) or neither."""
     n, m = model.n_states, model.n_inputs
     arrays: dict[str, np.ndarray | None] = dict.fromkeys(("u_table", "u0", "K", "x_ref"))
-    if u_table is not None and feedback is not None:
-        raise InputSpecError("give u_table or feedback, not both")
-    if u_table is not None:
+    if u_table is not None and feedback is None:
         table = finite_array(u_table, "u_table", [(n_steps, m), (N, n_steps, m)])
         if table.ndim == 2:
             arrays["u_table"] = np.ascontiguousarray(table.T)
@@ -124,9 +123,12 @@ def kernel_inputs(
     u0 = finite_array(feedback[0], "feedback u0", [(m,), (N, m)])
     K = finite_array(feedback[1], "feedback K", [(m, n), (N, m, n)])
     x_ref = finite_array(feedback[2], "feedback x0ref", [(n,), (N, n)])
-    if u0.ndim == 1 and K.ndim == 2 and x_ref.ndim == 1:
+    if u0.ndim == 1 and K.ndim == 2 and x_ref.ndim == 1 and u_table is None:
         arrays.update(u0=u0, K=np.ascontiguousarray(K), x_ref=x_ref)
         return FEEDBACK | SHARED, arrays
+    if u_table is not None:  # offsets of u0, held over each step, per trajectory
+        table = finite_array(u_table, "u_table (offsets of feedback u0)", [(N, n_steps, m)])
+        arrays["u_table"] = np.ascontiguousarray(table.transpose(2, 1, 0))
     u0 = np.broadcast_to(u0, (N, m))
     K = np.broadcast_to(K, (N, m, n)).reshape(N, m * n)
     x_ref = np.broadcast_to(x_ref, (N, n))

@@ -84,11 +84,18 @@ class ChunkContext:
         cls, model: Model, spec: Spec, engine: AbstractEngine, params: BoundParams
     ) -> ChunkContext:
         """The context of a campaign at its nominal parameters ``params`` (bound): the nominal
-        point, the bounds check and, under ``[control]``, the feedback (designed here)."""
+        point, the bounds check and, under ``[control]``, the feedback (designed here). With
+        ``[noise]`` and no ``[control]``, the law is the zero gain: ``u0`` plus the noise,
+        clipped to the input bounds, the same code in both engines."""
         x0, u0 = spec.nominal(model, params)
         law = None
         if spec.control is not None:
-            law, u0 = spec.control.law(model, params)
+            disturbances = spec.noise.inputs if spec.noise is not None else ()
+            law, u0 = spec.control.law(model, params, disturbances)
+        elif spec.noise is not None:
+            lower, upper = model.input_bounds(params)
+            law = LinearLaw(np.zeros((model.n_inputs, model.n_states)), np.zeros(model.n_states),
+                            np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))  # fmt: skip
         return cls(model, spec, engine, x0, u0, params.array.copy(), bounds_check(model, spec),
                    law)  # fmt: skip
 
@@ -147,8 +154,13 @@ def compute_chunk(ctx: ChunkContext, task: ChunkTask) -> dict[str, np.ndarray]:
         rejected |= ctx.outside_bounds(u, p)
     _, n_steps = time_grid(spec.t_final, spec.dt)
     event = model.event(spec.event) if spec.event else None
+    offsets = None
+    if spec.noise is not None:
+        offsets = spec.noise.offsets(ctx.engine, spec.dispersion.seed,
+                                     np.arange(task.start, task.stop), n_steps, spec.dt, model)  # fmt: skip
     outcome = propagate(ctx.engine, x0, u, p, dt=spec.dt, n_steps=n_steps, event=event,
-                        rejected=rejected if rejected.any() else None, law=ctx.law)  # fmt: skip
+                        rejected=rejected if rejected.any() else None, law=ctx.law,
+                        offsets=offsets)  # fmt: skip
     columns: dict[str, np.ndarray] = {
         "index": np.arange(task.start, task.stop, dtype=np.int64),
         "status": outcome.status,

@@ -20,7 +20,7 @@ campaign gains a column ``clipped``: whether a sample's feedback met its bounds.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -109,9 +109,15 @@ class ControlSpec:
             return {"at": self.at, "K": _plain(self.K)}
         return {"at": self.at, "lqr": {"Q": _plain(self.Q), "R": _plain(self.R)}}
 
-    def law(self, model: Model, params: BoundParams | None = None) -> tuple[LinearLaw, np.ndarray]:
+    def law(
+        self, model: Model, params: BoundParams | None = None, disturbances: Sequence[str] = ()
+    ) -> tuple[LinearLaw, np.ndarray]:
         """The feedback at the nominal parameters ``params`` (the defaults when None), and its
         ``u0`` (m,): the inputs of the point ``at``.
+
+        ``disturbances`` are inputs the controller does not command (those ``[noise]``
+        drives): LQR leaves their columns of ``B`` out (``R`` weighs the others; a list of m
+        numbers has their entries dropped) and their rows of ``K`` are zero.
 
         Raises
         ------
@@ -119,9 +125,6 @@ class ControlSpec:
             An unknown point, weights or a gain of the wrong shape, or an LQR problem
             :func:`symdyn.lqr` refuses (its message).
         """
-        from ..interop.control.regulator import lqr
-        from ..linear.linearize import linearize
-
         bound = model.bind(params)
         points = tuple(op.name for op in model.operating_points)
         if self.at not in points:
@@ -137,16 +140,41 @@ class ControlSpec:
                 raise DispersionError(f"[control] K must be {m} rows of {n} finite numbers "
                                       f"(inputs by states), got shape {K.shape}")  # fmt: skip
         else:
-            Q = _weights(self.Q, model.state_names, "Q", every=False)
-            R = _weights(self.R, model.input_names, "R", every=True)
-            try:
-                K = np.asarray(lqr(linearize(model, self.at, params=bound), Q, R)[0])
-            except ModelError as exc:
-                raise DispersionError(f"[control] lqr: {exc}") from None
+            K = self._lqr(model, bound, disturbances)
         lower, upper = model.input_bounds(bound)
         law = LinearLaw(K, np.asarray(x_ref, dtype=float), np.asarray(lower, dtype=float),
                         np.asarray(upper, dtype=float))  # fmt: skip
         return law, np.asarray(u0, dtype=float)
+
+
+    def _lqr(self, model: Model, bound: BoundParams, disturbances: Sequence[str]) -> np.ndarray:
+        """The LQR gain (m, n), zero rows for the ``disturbances``."""
+        from ..interop.control.regulator import lqr
+        from ..linear.linearize import linearize
+
+        names = model.input_names
+        commanded = [j for j, name in enumerate(names) if name not in disturbances]
+        sub = tuple(names[j] for j in commanded)
+        Q = _weights(self.Q, model.state_names, "Q", every=False)
+        R_value = self.R
+        if len(commanded) < len(names) and isinstance(R_value, Sequence) and len(R_value) == len(
+            names
+        ) and not isinstance(R_value[0], Sequence):
+            R_value = [R_value[j] for j in commanded]
+        elif isinstance(R_value, Mapping):
+            R_value = {k: v for k, v in R_value.items() if k not in disturbances}
+        R = _weights(R_value, sub, "R", every=True)
+        lin = linearize(model, self.at, params=bound)
+        if len(commanded) < len(names):
+            lin = replace(lin, B=np.asarray(lin.B, dtype=float)[:, commanded], input_names=sub,
+                          u0=np.asarray(lin.u0, dtype=float)[commanded])
+        try:
+            gain = np.asarray(lqr(lin, Q, R)[0])
+        except ModelError as exc:
+            raise DispersionError(f"[control] lqr: {exc}") from None
+        K = np.zeros((len(names), model.n_states))
+        K[commanded] = gain
+        return K
 
 
 def _plain(value: Any) -> Any:

@@ -39,6 +39,7 @@ from ..model.lowering import lower
 from ..model.model import TIME, Model
 from ..model.params import BoundParams
 from ..numeric.numpy import ParametricRHS, parametric_rhs
+from ..numeric.streams import normals
 from ..simulation.integrators import get_stepper
 from ..suggest import with_hint
 
@@ -136,10 +137,10 @@ class AbstractEngine(ABC):
 
     def run_to_event(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, n_steps: int,
-        event: Event, law: LinearLaw | None = None,
+        event: Event, law: LinearLaw | None = None, offsets: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
         """``(t_end, x_end, status, clipped)`` of every trajectory run to ``event``
-        (``events_in_kernel``).
+        (``events_in_kernel``); ``offsets`` as for :meth:`advance`, ``(N, n_steps, m)``.
 
         The statuses are those of :data:`symdyn.montecarlo.propagate.STATUS`, ``rejected``
         excepted (the caller leaves such rows out).
@@ -149,14 +150,20 @@ class AbstractEngine(ABC):
     @abstractmethod
     def advance(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, t0: float, dt: float, steps: int,
-        path: bool, law: LinearLaw | None = None,
+        path: bool, law: LinearLaw | None = None, offsets: np.ndarray | None = None,
     ) -> Segment:  # fmt: skip
         """Advance ``x`` (N, n) from ``t0`` by ``steps`` steps of ``dt``.
 
         ``u`` (N, m) and ``p`` (N, np) are held over the whole segment (with ``law``, ``u`` is
         each sample's ``u0`` of the feedback); ``path`` asks for every state of the segment
-        instead of the last one only.
+        instead of the last one only. ``offsets`` (N, steps, m), only with ``law``: added to
+        ``u0`` over each step (noise, :mod:`symdyn.montecarlo.noise`).
         """
+
+    @abstractmethod
+    def normals(self, key: tuple[int, int], samples: np.ndarray, steps: int) -> np.ndarray:
+        """The standard normal draws of a noise source (:func:`symdyn.numeric.streams.normals`,
+        the same bits in every engine)."""
 
 
 class NumpyEngine(AbstractEngine):
@@ -175,12 +182,15 @@ class NumpyEngine(AbstractEngine):
         )
         self._tolerances = [s.tolerance for s in model.singularities]
 
+    def normals(self, key: tuple[int, int], samples: np.ndarray, steps: int) -> np.ndarray:
+        return normals(key, samples, steps)
+
     def advance(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, t0: float, dt: float, steps: int,
-        path: bool, law: LinearLaw | None = None,
+        path: bool, law: LinearLaw | None = None, offsets: np.ndarray | None = None,
     ) -> Segment:  # fmt: skip
         X = np.ascontiguousarray(x.T)
-        U = np.ascontiguousarray(u.T)
+        U0 = U = np.ascontiguousarray(u.T)
         P = np.ascontiguousarray(p.T)
         N = X.shape[1]
         # structure of arrays, handed out as an (S, N, n) view (columns stay contiguous)
@@ -192,18 +202,23 @@ class NumpyEngine(AbstractEngine):
         soa = self.rhs.soa
 
         def f(t: float, state: np.ndarray) -> np.ndarray:
-            return soa(t, state, U if law is None else law.soa(state, U, clipped), P)
+            return soa(t, state, U if law is None else law.soa(state, U0, clipped), P)
+
+        def step_u0(k: int) -> np.ndarray:  # the feedback's u0 over step k (kernel: offset_block)
+            return U if offsets is None else U + np.ascontiguousarray(offsets[:, k].T)
 
         with np.errstate(all="ignore"):
-            self._singular(X, U if law is None else law.soa(X, U, scratch), P, bad, singular)
+            U0 = step_u0(0) if steps else U
+            self._singular(X, U if law is None else law.soa(X, U0, scratch), P, bad, singular)
             if path:
                 out[:, 0] = X
             for k in range(steps):
+                U0 = step_u0(k)
                 # the grid time as simulate() forms it, k dt, not an accumulated sum
                 X, _ = self._rk4.step(f, t0 + k * dt, X, dt)
                 bad |= ~np.isfinite(X).all(axis=0)
                 X[:, bad] = np.nan
-                self._singular(X, U if law is None else law.soa(X, U, scratch), P, bad, singular)
+                self._singular(X, U if law is None else law.soa(X, U0, scratch), P, bad, singular)
                 if path:
                     out[:, k + 1] = X
         if not path:
@@ -264,22 +279,27 @@ class KernelEngine(AbstractEngine):
             return (u, law.K, law.x_ref), (law.lower, law.upper)
         return ((u, np.zeros((m, n)), np.zeros(n)) if m else None), False
 
+    def normals(self, key: tuple[int, int], samples: np.ndarray, steps: int) -> np.ndarray:
+        from ..compiled.batch_normals import kernel_normals
+
+        return kernel_normals(self.kernel, key, samples, steps, n_threads=self.n_threads)
+
     def run_to_event(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, n_steps: int,
-        event: Event, law: LinearLaw | None = None,
+        event: Event, law: LinearLaw | None = None, offsets: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
         """One call of the kernel to ``event``: ``(t_end, x_end, status, clipped)`` (see the
         base class)."""
         feedback, bounds = self._feedback(u, law)
         result = self.kernel.run_to_event(
             x, p, event=event.name, dt=dt, n_steps=n_steps, feedback=feedback, bounds=bounds,
-            n_threads=self.n_threads, allow_unstable=True,
+            n_threads=self.n_threads, allow_unstable=True, u_table=offsets,
         )  # fmt: skip
         return result.t_end, result.x_end, result.status, result.clipped
 
     def advance(
         self, x: np.ndarray, u: np.ndarray, p: np.ndarray, t0: float, dt: float, steps: int,
-        path: bool, law: LinearLaw | None = None,
+        path: bool, law: LinearLaw | None = None, offsets: np.ndarray | None = None,
     ) -> Segment:  # fmt: skip
         N, m = u.shape
         if law is None:  # constant inputs: a table (its rows are views of u, no copies)
@@ -287,7 +307,7 @@ class KernelEngine(AbstractEngine):
                                       if m else None, "bounds": False}  # fmt: skip
         else:
             feedback, bounds = self._feedback(u, law)
-            inputs = {"feedback": feedback, "bounds": bounds}
+            inputs = {"feedback": feedback, "bounds": bounds, "u_table": offsets}
         # allow_unstable: a campaign checks dt once, at its nominal (montecarlo.preflight),
         # not at the start of every segment of every chunk
         result = self.kernel.run(

@@ -105,6 +105,7 @@ def propagate(
     event: Event | None = None,
     rejected: np.ndarray | None = None,
     law: LinearLaw | None = None,
+    offsets: np.ndarray | None = None,
 ) -> Outcome:
     """Advance every sample from ``t = 0`` to its event, ``n_steps dt``, or its divergence.
 
@@ -124,35 +125,48 @@ def propagate(
         Samples not to integrate (their parameters are invalid).
     law : LinearLaw, optional
         A feedback every sample runs under, ``u`` its ``u0`` (:class:`LinearLaw`).
+    offsets : ndarray, shape (N, n_steps, m), optional
+        With ``law``: added to each sample's ``u0`` over each step (its noise,
+        :mod:`symdyn.montecarlo.noise`); the event's inputs are those of the step.
 
     Returns
     -------
     Outcome
     """
+    if offsets is not None and law is None:
+        raise CampaignError("offsets are offsets of a feedback law's u0: give law")
     if event is not None and engine.events_in_kernel and event in engine.model.events:
-        return _in_kernel(engine, x0, u, p, dt, n_steps, event, rejected, law)
+        return _in_kernel(engine, x0, u, p, dt, n_steps, event, rejected, law, offsets)
 
-    def inputs(rows: np.ndarray, X: np.ndarray) -> np.ndarray:
-        return u[rows] if law is None else law.at(X, u[rows])
+    def inputs(rows: np.ndarray, X: np.ndarray, step: np.ndarray | None = None) -> np.ndarray:
+        if law is None:
+            return u[rows]
+        if offsets is None or step is None:
+            return law.at(X, u[rows])
+        lead = X.shape[:-1]  # (rows,) or (points, rows): u0 of each point's step
+        cols, steps = np.broadcast_to(rows, lead), np.broadcast_to(step, lead)
+        return law.at(X, u[cols] + offsets[cols, steps])
 
-    def event_at(rows: np.ndarray, X: np.ndarray) -> np.ndarray:
+    def event_at(rows: np.ndarray, X: np.ndarray, step: np.ndarray | None = None) -> np.ndarray:
         """g at the rows' states ``X`` (rows, n) or (points, rows, n), each with its input."""
         if law is None or X.ndim == 2:
-            return np.asarray(g(X, inputs(rows, X), p[rows]))
-        return np.stack([np.asarray(g(Xs, inputs(rows, Xs), p[rows])) for Xs in X])
+            return np.asarray(g(X, inputs(rows, X, step), p[rows]))
+        U = inputs(rows, X, step)
+        return np.stack([np.asarray(g(Xs, Us, p[rows])) for Xs, Us in zip(X, U)])
 
     terminal = None
     if event is not None:
         g = event_function(engine.model, event)
         terminal = TerminalEvent(
-            g=lambda rows, t, X: event_at(rows, X),
-            rhs=lambda rows, t, X: _rhs_at(engine, t, X, inputs(rows, X), p[rows]),
-            direction=event.direction,
+            g=lambda rows, t, X, *step: event_at(rows, X, *step),
+            rhs=lambda rows, t, X, *step: _rhs_at(engine, t, X, inputs(rows, X, *step), p[rows]),
+            direction=event.direction, stepwise=offsets is not None,
         )
     singular = np.zeros(x0.shape[0], dtype=bool)
     clipped = np.zeros(x0.shape[0], dtype=bool)
     run = run_fixed_grid(
-        _engine_advance(engine, u, p, dt, singular, clipped, law), x0, dt=dt, n_steps=n_steps,
+        _engine_advance(engine, u, p, dt, singular, clipped, law, offsets), x0, dt=dt,
+        n_steps=n_steps,
         event=terminal, segment=SEGMENT, skip=rejected,
     )  # fmt: skip
     # the driver ends a frozen trajectory as diverged; the engine said which were singular
@@ -165,6 +179,7 @@ def propagate(
 def _in_kernel(
     engine: AbstractEngine, x0: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float,
     n_steps: int, event: Event, rejected: np.ndarray | None, law: LinearLaw | None,
+    offsets: np.ndarray | None,
 ) -> Outcome:  # fmt: skip
     """The batch to ``event`` in one call of the engine, rejected samples left out.
 
@@ -174,7 +189,8 @@ def _in_kernel(
     """
     N, n = x0.shape
     if N and (rejected is None or not np.any(rejected)):  # every row: no copies of the samples
-        t_end, x_end, status, clipped = engine.run_to_event(x0, u, p, dt, n_steps, event, law)
+        t_end, x_end, status, clipped = engine.run_to_event(x0, u, p, dt, n_steps, event, law,
+                                                            offsets)  # fmt: skip
         return Outcome(t_end=t_end, x_end=x_end, status=np.asarray(status, dtype=np.int8),
                        clipped=None if law is None else clipped)  # fmt: skip
     status = np.full(N, REJECTED, dtype=np.int8)
@@ -186,7 +202,8 @@ def _in_kernel(
     )
     if rows.size:
         t_end[rows], x_end[rows], status[rows], clipped[rows] = engine.run_to_event(
-            x0[rows], u[rows], p[rows], dt, n_steps, event, law
+            x0[rows], u[rows], p[rows], dt, n_steps, event, law,
+            None if offsets is None else offsets[rows],
         )
     return Outcome(t_end=t_end, x_end=x_end, status=status,
                    clipped=None if law is None else clipped)  # fmt: skip
@@ -194,7 +211,7 @@ def _in_kernel(
 
 def _engine_advance(
     engine: AbstractEngine, u: np.ndarray, p: np.ndarray, dt: float, singular: np.ndarray,
-    clipped: np.ndarray, law: LinearLaw | None,
+    clipped: np.ndarray, law: LinearLaw | None, offsets: np.ndarray | None,
 ) -> Advance:  # fmt: skip
     """The driver's ``advance``: the engine on a segment, with the rows' inputs and parameters.
 
@@ -206,7 +223,9 @@ def _engine_advance(
     def advance(
         rows: np.ndarray, x: np.ndarray, k: int, steps: int, path: bool
     ) -> tuple[np.ndarray, np.ndarray]:
-        seg = engine.advance(x, u[rows], p[rows], k * dt, dt, steps, path=path, law=law)
+        segment = None if offsets is None else offsets[rows, k : k + steps]
+        seg = engine.advance(x, u[rows], p[rows], k * dt, dt, steps, path=path, law=law,
+                             offsets=segment)  # fmt: skip
         singular[rows[seg.singular]] = True
         clipped[rows[seg.clipped]] = True
         return seg.states, seg.diverged | seg.singular

@@ -34,7 +34,8 @@ A complete spec file:
     footprint = ["s", "V"]          # the footprint's columns: end states, t_end, targets
 
 A ``[control]`` section (:mod:`symdyn.montecarlo.control`) flies every sample under a state
-feedback instead of constant inputs (and excludes ``[inputs]``).
+feedback instead of constant inputs (and excludes ``[inputs]``); a ``[noise]`` section
+(:mod:`symdyn.montecarlo.noise`) adds random processes in time to inputs.
 
 Every dispersed quantity is a *target* named ``section.name`` (``"params.beta"``). Sample
 ``i`` of target ``T`` is ``dist.ppf(u)`` of the uniform ``u`` that
@@ -62,6 +63,7 @@ import numpy as np
 from ..checks import time_step
 from ..errors import DispersionError
 from .control import ControlSpec
+from .noise import NoiseSpec
 from .dispersion import SECTIONS, Dispersion, check_keys, unknown_name
 from .distributions import (
     DISTRIBUTIONS,
@@ -97,7 +99,7 @@ __all__ = [
 
 _SIMULATION_KEYS = ("dt", "t_final", "event", "start")
 _REPORT_KEYS = ("footprint",)
-_TOP_KEYS = ("seed", "simulation", *SECTIONS, "control", "report")
+_TOP_KEYS = ("seed", "simulation", *SECTIONS, "control", "noise", "report")
 
 
 @dataclass(frozen=True)
@@ -122,6 +124,9 @@ class Spec:
     control : ControlSpec, optional
         A state feedback every sample runs under (``[control]``,
         :mod:`symdyn.montecarlo.control`) instead of constant inputs.
+    noise : NoiseSpec, optional
+        Random processes in time added to inputs (``[noise]``,
+        :mod:`symdyn.montecarlo.noise`).
 
     Raises
     ------
@@ -144,6 +149,7 @@ class Spec:
     start: str | None = None
     footprint: tuple[str, str] | None = None
     control: ControlSpec | None = None
+    noise: NoiseSpec | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.dispersion, Dispersion):
@@ -179,6 +185,8 @@ class Spec:
                 raise DispersionError("[inputs] and [control] both give the inputs: a campaign "
                                       "under feedback takes them from its law; leave [inputs] "
                                       "out")  # fmt: skip
+        if self.noise is not None and not isinstance(self.noise, NoiseSpec):
+            raise DispersionError(f"noise must be a NoiseSpec, not {self.noise!r}")
 
     def validate(self, model: Model, params: BoundParams | None = None) -> None:
         """Check the spec against a model (at ``params``, bound by the caller; the defaults).
@@ -207,8 +215,10 @@ class Spec:
                 if name not in columns:
                     raise unknown_name("report.footprint", model, "column", name, columns, "")
         points = tuple(op.name for op in model.operating_points)
-        if self.control is not None:
-            self.control.law(model, params)  # its point, its gain's shape, the LQR problem
+        if self.noise is not None:
+            self.noise.validate(model)
+        if self.control is not None:  # its point, its gain's shape, the LQR problem
+            self.control.law(model, params, self.noise.inputs if self.noise else ())
         if self.start is not None and self.start not in points:
             hint = " (leave start out and give every state in [x0] and input in [inputs])"
             raise unknown_name(
@@ -277,6 +287,8 @@ class Spec:
         out = {"seed": d.pop("seed"), "simulation": simulation, **d}
         if self.control is not None:
             out["control"] = self.control.to_dict()
+        if self.noise is not None:
+            out["noise"] = self.noise.to_dict()
         if self.footprint is not None:
             out["report"] = {"footprint": list(self.footprint)}
         return out
@@ -309,7 +321,8 @@ class Spec:
             raise DispersionError(f"[report] must be a table, got {report!r}")
         check_keys(report, _REPORT_KEYS, "[report]")
         footprint = report.get("footprint")
-        sections = {k: v for k, v in d.items() if k not in ("simulation", "report", "control")}
+        sections = {k: v for k, v in d.items()
+                    if k not in ("simulation", "report", "control", "noise")}  # fmt: skip
         return cls(
             Dispersion.from_dict(sections),
             dt=simulation["dt"],
@@ -318,6 +331,7 @@ class Spec:
             start=simulation.get("start"),
             footprint=None if footprint is None else tuple(footprint),
             control=None if d.get("control") is None else ControlSpec.from_dict(d["control"]),
+            noise=None if d.get("noise") is None else NoiseSpec.from_dict(d["noise"]),
         )
 
 

@@ -70,7 +70,8 @@ SKIPPED = 4
 Advance = Callable[[np.ndarray, np.ndarray, int, int, bool], tuple[np.ndarray, np.ndarray]]
 #: ``fn(rows, t, x)``: ``x`` (..., M, n) holds points of the trajectories ``rows`` (M,) at times
 #: ``t``, an array broadcastable to ``x.shape[:-1]``.
-AtRows = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+#: (With ``TerminalEvent.stepwise``, a fourth argument: the steps, see there.)
+AtRows = Callable[..., np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,11 @@ class TerminalEvent:
     direction : {-1, 0, 1}
         -1: ``g`` falls through zero; +1: rises; 0: either
         (see :func:`~symdyn.simulation.event_location.crossing_steps`).
+    stepwise : bool
+        Also pass ``g`` and ``rhs`` a fourth argument, the step whose inputs hold at each
+        point (broadcastable like ``t``): the step that reached a grid point (0 for the
+        start), the step located in (both of its ends included). For inputs held over each
+        step, which a time alone cannot tell at a step's end.
 
     Raises
     ------
@@ -101,6 +107,7 @@ class TerminalEvent:
     g: AtRows
     rhs: AtRows
     direction: int
+    stepwise: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "direction", _check_direction(self.direction))
@@ -339,7 +346,8 @@ def _start_past_events(
     """Record the trajectories that start past the event; the others and their ``g``."""
     with np.errstate(all="ignore"):
         t0 = cast(np.ndarray, np.float64(0.0))  # a NumPy scalar broadcasts as a 0-d array
-        g0 = np.asarray(event.g(rows, t0, x0[rows]), dtype=float)
+        at = (np.int64(0),) if event.stepwise else ()
+        g0 = np.asarray(event.g(rows, t0, x0[rows], *at), dtype=float)
     if g0.shape != rows.shape:
         raise EventError(f"the event function returned shape {g0.shape} for "
                          f"{rows.size} initial states")  # fmt: skip
@@ -358,7 +366,8 @@ def _stop_at_events(
     steps = states.shape[0] - 1
     times = np.arange(k + 1, k + steps + 1)[:, None] * dt
     with np.errstate(all="ignore"):
-        G_new = np.asarray(event.g(rows, times, states[1:]), dtype=float)
+        at = (np.arange(k, k + steps)[:, None],) if event.stepwise else ()
+        G_new = np.asarray(event.g(rows, times, states[1:], *at), dtype=float)
     if G_new.shape != (steps, rows.size):
         raise EventError(f"the event function returned shape {G_new.shape} for "
                          f"{steps} grid points of {rows.size} trajectories")  # fmt: skip
@@ -370,10 +379,11 @@ def _stop_at_events(
         kk, r = first[hit], rows[hit]
         xa, xb = states[kk, hit], states[kk + 1, hit]
         ta = (k + kk) * dt
-        fa = event.rhs(r, ta, xa)
-        fb = event.rhs(r, ta + dt, xb)
+        at = (k + kk,) if event.stepwise else ()
+        fa = event.rhs(r, ta, xa, *at)
+        fb = event.rhs(r, ta + dt, xb, *at)
         ts, xs = locate_crossings(
-            lambda X: event.g(r, ta, X), ta, dt, xa, fa, xb, fb, event.direction
+            lambda X: event.g(r, ta, X, *at), ta, dt, xa, fa, xb, fb, event.direction
         )
         status[r], t_end[r], x_end[r], end_step[r] = EVENT, ts, xs, k + kk + 1
         done[hit] = True
