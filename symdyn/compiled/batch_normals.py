@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 from functools import cache
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,7 @@ _ARGTYPES = [
 
 
 @cache
-def _function(library: str, name: str) -> ctypes._CFuncPtr:
+def _function(library: str, name: str) -> Any:
     fn = getattr(ctypes.CDLL(library), name)
     fn.argtypes = _ARGTYPES
     fn.restype = ctypes.c_int

@@ -31,6 +31,8 @@ from .engines import NumpyEngine as NumpyEngine
 from .engines import select_engine as select_engine
 from .lincov import LinCov as LinCov
 from .lincov import lincov as lincov
+from .noise import NoiseSource as NoiseSource
+from .noise import NoiseSpec as NoiseSpec
 from .plots import plot_footprint as plot_footprint
 from .plots import plot_histograms as plot_histograms
 from .plots import report_figure as report_figure
@@ -63,7 +65,7 @@ from .storage import load_campaign as load_campaign
 __all__ = [
     "STATUS", "CampaignData", "CampaignRun", "Choice", "Constant", "ControlSpec", "Dispersion",
     "Ellipse", "LinCov", "LinearLaw",
-    "KernelEngine", "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
+    "KernelEngine", "NoiseSource", "NoiseSpec", "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
     "TruncatedNormal", "Uniform", "campaign_figure", "campaign_summaries", "campaign_summary",
     "convert_campaign", "dask_executor", "ellipse_scale", "footprint_ellipses", "load_campaign",
     "lincov", "load_spec", "plot_footprint",

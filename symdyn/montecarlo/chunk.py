@@ -93,9 +93,9 @@ class ChunkContext:
             disturbances = spec.noise.inputs if spec.noise is not None else ()
             law, u0 = spec.control.law(model, params, disturbances)
         elif spec.noise is not None:
-            lower, upper = model.input_bounds(params)
-            law = LinearLaw(np.zeros((model.n_inputs, model.n_states)), np.zeros(model.n_states),
-                            np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))  # fmt: skip
+            lower, upper = (np.asarray(b, dtype=float) for b in model.input_bounds(params))
+            n, m = model.n_states, model.n_inputs
+            law = LinearLaw(np.zeros((m, n)), np.zeros(n), lower, upper)
         return cls(model, spec, engine, x0, u0, params.array.copy(), bounds_check(model, spec),
                    law)  # fmt: skip
 
@@ -156,8 +156,9 @@ def compute_chunk(ctx: ChunkContext, task: ChunkTask) -> dict[str, np.ndarray]:
     event = model.event(spec.event) if spec.event else None
     offsets = None
     if spec.noise is not None:
-        offsets = spec.noise.offsets(ctx.engine, spec.dispersion.seed,
-                                     np.arange(task.start, task.stop), n_steps, spec.dt, model)  # fmt: skip
+        indices = np.arange(task.start, task.stop)
+        offsets = spec.noise.offsets(ctx.engine, spec.dispersion.seed, indices, n_steps, spec.dt,
+                                     model)  # fmt: skip
     outcome = propagate(ctx.engine, x0, u, p, dt=spec.dt, n_steps=n_steps, event=event,
                         rejected=rejected if rejected.any() else None, law=ctx.law,
                         offsets=offsets)  # fmt: skip

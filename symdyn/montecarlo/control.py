@@ -15,6 +15,11 @@ engines (:class:`~symdyn.montecarlo.engines.LinearLaw`). ``lqr`` designs ``K`` o
 the diagonal (a list of n or m numbers, or a table of names; a state a table leaves out
 weighs 0, an input must be given) or the whole matrix (a list of rows). The table of the
 campaign gains a column ``clipped``: whether a sample's feedback met its bounds.
+
+With ``[noise]`` (:mod:`symdyn.montecarlo.noise`), an input a noise source drives is a
+disturbance the controller does not command (a wind, a density multiplier): LQR leaves it
+out and its row of ``K`` is zero. ``commands = ["T1", ...]`` names the commanded inputs
+instead, for noise on an actuator's own input (the noise then adds to the command).
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ from .engines import LinearLaw
 
 __all__ = ["ControlSpec"]
 
-_KEYS = ("at", "lqr", "K")
+_KEYS = ("at", "lqr", "K", "commands")
 
 
 def _weights(value: Any, names: tuple[str, ...], what: str, every: bool) -> np.ndarray:
@@ -73,12 +78,15 @@ class ControlSpec:
         The gain (m, n); or
     Q, R : weights, optional
         The LQR weights (see the module docstring).
+    commands : sequence of str, optional
+        The inputs the controller commands (LQR); by default those no noise source drives.
     """
 
     at: str
     K: Any = None
     Q: Any = None
     R: Any = None
+    commands: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.at, str) or not self.at:
@@ -88,6 +96,12 @@ class ControlSpec:
                                   "both)")  # fmt: skip
         if self.K is None and (self.Q is None or self.R is None):
             raise DispersionError("[control] lqr needs both Q and R")
+        if self.commands is not None:
+            names = self.commands
+            if isinstance(names, str) or not all(isinstance(c, str) and c for c in names):
+                raise DispersionError(f"[control] commands must be a list of input names, not "
+                                      f"{names!r}")  # fmt: skip
+            object.__setattr__(self, "commands", tuple(names))
 
     @classmethod
     def from_dict(cls, d: Any) -> ControlSpec:
@@ -101,13 +115,18 @@ class ControlSpec:
                 raise DispersionError(f"[control] lqr must be a table of Q and R, got {lqr!r}")
             check_keys(lqr, ("Q", "R"), "[control] lqr")
         return cls(d.get("at", ""), K=d.get("K"), Q=None if lqr is None else lqr.get("Q"),
-                   R=None if lqr is None else lqr.get("R"))  # fmt: skip
+                   R=None if lqr is None else lqr.get("R"), commands=d.get("commands"))  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """The section as the spec file writes it."""
+        out: dict[str, Any] = {"at": self.at}
         if self.K is not None:
-            return {"at": self.at, "K": _plain(self.K)}
-        return {"at": self.at, "lqr": {"Q": _plain(self.Q), "R": _plain(self.R)}}
+            out["K"] = _plain(self.K)
+        else:
+            out["lqr"] = {"Q": _plain(self.Q), "R": _plain(self.R)}
+        if self.commands is not None:
+            out["commands"] = list(self.commands)
+        return out
 
     def law(
         self, model: Model, params: BoundParams | None = None, disturbances: Sequence[str] = ()
@@ -146,28 +165,47 @@ class ControlSpec:
                         np.asarray(upper, dtype=float))  # fmt: skip
         return law, np.asarray(u0, dtype=float)
 
-
     def _lqr(self, model: Model, bound: BoundParams, disturbances: Sequence[str]) -> np.ndarray:
         """The LQR gain (m, n), zero rows for the ``disturbances``."""
         from ..interop.control.regulator import lqr
         from ..linear.linearize import linearize
 
         names = model.input_names
+        if self.commands is not None:
+            unknown = [c for c in self.commands if c not in names]
+            if unknown:
+                raise DispersionError(
+                    f"[control] commands: model {model.name!r} has no input {unknown[0]!r}; "
+                    f"its inputs are {', '.join(names)}"
+                )
+            disturbances = [name for name in names if name not in self.commands]
         commanded = [j for j, name in enumerate(names) if name not in disturbances]
+        if not commanded:
+            raise DispersionError(
+                "[control] lqr: noise drives every input, so none is left to command; name the "
+                "commanded inputs in commands = [...]"
+            )
         sub = tuple(names[j] for j in commanded)
         Q = _weights(self.Q, model.state_names, "Q", every=False)
         R_value = self.R
-        if len(commanded) < len(names) and isinstance(R_value, Sequence) and len(R_value) == len(
-            names
-        ) and not isinstance(R_value[0], Sequence):
+        if (
+            len(commanded) < len(names)
+            and isinstance(R_value, Sequence)
+            and len(R_value) == len(names)
+            and not isinstance(R_value[0], Sequence)
+        ):
             R_value = [R_value[j] for j in commanded]
         elif isinstance(R_value, Mapping):
             R_value = {k: v for k, v in R_value.items() if k not in disturbances}
         R = _weights(R_value, sub, "R", every=True)
         lin = linearize(model, self.at, params=bound)
         if len(commanded) < len(names):
-            lin = replace(lin, B=np.asarray(lin.B, dtype=float)[:, commanded], input_names=sub,
-                          u0=np.asarray(lin.u0, dtype=float)[commanded])
+            lin = replace(
+                lin,
+                B=np.asarray(lin.B, dtype=float)[:, commanded],
+                input_names=sub,
+                u0=np.asarray(lin.u0, dtype=float)[commanded],
+            )
         try:
             gain = np.asarray(lqr(lin, Q, R)[0])
         except ModelError as exc:

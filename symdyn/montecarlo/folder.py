@@ -45,9 +45,9 @@ def campaign_columns(model: Model, spec: Spec) -> list[dict[str, str]]:
     ]  # fmt: skip
     cols += [{"name": s, "unit": units[s] or "", "description": f"at the end: {desc[s]}"}
              for s in model.state_names]  # fmt: skip
-    if spec.control is not None:
+    if spec.control is not None or spec.noise is not None:
         cols.append({"name": "clipped", "unit": "",
-                     "description": "1 where the feedback met its input bounds"})  # fmt: skip
+                     "description": "1 where feedback or noise met an input's bounds"})  # fmt: skip
     for target in spec.dispersion.targets:
         name = target.partition(".")[2]
         cols.append({"name": target, "unit": units.get(name) or "",

@@ -211,6 +211,11 @@ def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCo
     """
     bound = model.bind(params)
     x0, u0 = spec.nominal(model, bound)
+    if spec.noise is not None:
+        raise CampaignError(
+            "lincov does not propagate [noise] yet (only the dispersion of initial states and "
+            "parameters): leave [noise] out of its spec"
+        )
     law = None
     if spec.control is not None:
         law, u0 = spec.control.law(model, bound)

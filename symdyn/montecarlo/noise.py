@@ -123,39 +123,42 @@ class NoiseSource:
             value = getattr(self, key)
             if key in required and value is None:
                 raise DispersionError(f"{where}: a {self.process} process needs {key}")
-            if value is not None and key not in (*required, *optional):
+            takes = (*required, *optional)
+            if value is not None and key not in takes:
                 raise DispersionError(f"{where}: a {self.process} process takes "
-                                      f"{', '.join((*required, *optional))}, not {key}")  # fmt: skip
+                                      f"{', '.join(takes)}, not {key}")  # fmt: skip
             if value is not None:
                 object.__setattr__(self, key, _positive(value, f"{where}: {key}", key == "sigma"))
 
     def variance(self, k: np.ndarray | int, dt: float) -> np.ndarray:
         """The variance of ``d_k`` (the theory the tests compare sample variances with)."""
         k = np.asarray(k, dtype=float)
+        psd, sigma = self.psd or 0.0, self.sigma or 0.0
         if self.process == "white":
-            return np.full_like(k, self.psd / dt)
+            return np.full_like(k, psd / dt)
         if self.process == "random-walk":
-            return (self.sigma or 0.0) ** 2 + self.psd * k * dt
-        return np.full_like(k, self.sigma**2)
+            return sigma**2 + psd * k * dt
+        return np.full_like(k, sigma**2)
 
     def path(self, z: np.ndarray, dt: float) -> np.ndarray:
         """The path ``d`` (steps, N) of the standard normals ``z`` (steps, N)."""
         out = np.empty_like(z)
         if not z.shape[0]:
             return out
+        psd, sigma, tau = self.psd or 0.0, self.sigma or 0.0, self.tau or 1.0  # as checked
         if self.process == "white":
-            np.multiply(z, math.sqrt(self.psd / dt), out=out)
+            np.multiply(z, math.sqrt(psd / dt), out=out)
         elif self.process == "bias":
-            out[:] = self.sigma * z[0]
+            out[:] = sigma * z[0]
         elif self.process == "gauss-markov":
-            phi = math.exp(-dt / self.tau)
-            c = self.sigma * math.sqrt(-math.expm1(-2.0 * dt / self.tau))  # sigma sqrt(1-phi^2)
-            out[0] = self.sigma * z[0]
+            phi = math.exp(-dt / tau)
+            c = sigma * math.sqrt(-math.expm1(-2.0 * dt / tau))  # sigma sqrt(1 - phi^2)
+            out[0] = sigma * z[0]
             for k in range(1, z.shape[0]):
                 out[k] = phi * out[k - 1] + c * z[k]
         else:  # random-walk
-            c = math.sqrt(self.psd * dt)
-            out[0] = (self.sigma or 0.0) * z[0]
+            c = math.sqrt(psd * dt)
+            out[0] = sigma * z[0]
             for k in range(1, z.shape[0]):
                 out[k] = out[k - 1] + c * z[k]
         return out

@@ -91,7 +91,7 @@ def check_campaign_step(
     x0, u0 = spec.nominal(model, params)
     law = None
     if spec.control is not None:  # the closed loop: its nominal and its Jacobian
-        law, u0 = spec.control.law(model, params)
+        law, u0 = spec.control.law(model, params, spec.noise.inputs if spec.noise else ())
     t, X = _nominal_path(model, spec, params, x0, u0, law)
     U = np.broadcast_to(u0, (len(t), model.n_inputs))
     if law is not None:

@@ -39,6 +39,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from ..errors import CampaignError
 from ..model.events import Event, event_function
 from ..model.model import TIME
 from ..simulation.driver import (
@@ -160,7 +161,8 @@ def propagate(
         terminal = TerminalEvent(
             g=lambda rows, t, X, *step: event_at(rows, X, *step),
             rhs=lambda rows, t, X, *step: _rhs_at(engine, t, X, inputs(rows, X, *step), p[rows]),
-            direction=event.direction, stepwise=offsets is not None,
+            direction=event.direction,
+            stepwise=offsets is not None,
         )
     singular = np.zeros(x0.shape[0], dtype=bool)
     clipped = np.zeros(x0.shape[0], dtype=bool)
@@ -202,7 +204,13 @@ def _in_kernel(
     )
     if rows.size:
         t_end[rows], x_end[rows], status[rows], clipped[rows] = engine.run_to_event(
-            x0[rows], u[rows], p[rows], dt, n_steps, event, law,
+            x0[rows],
+            u[rows],
+            p[rows],
+            dt,
+            n_steps,
+            event,
+            law,
             None if offsets is None else offsets[rows],
         )
     return Outcome(t_end=t_end, x_end=x_end, status=status,

@@ -63,7 +63,6 @@ import numpy as np
 from ..checks import time_step
 from ..errors import DispersionError
 from .control import ControlSpec
-from .noise import NoiseSpec
 from .dispersion import SECTIONS, Dispersion, check_keys, unknown_name
 from .distributions import (
     DISTRIBUTIONS,
@@ -77,6 +76,7 @@ from .distributions import (
     _real,
     distribution_from,
 )
+from .noise import NoiseSpec
 
 if TYPE_CHECKING:  # only the annotations need the model
     from ..model.model import Model

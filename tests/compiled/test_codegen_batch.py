@@ -34,7 +34,6 @@ from symdyn.compiled import CompilerNotFoundError, find_compiler
 from symdyn.compiled.batch import BatchError, BatchKernel
 from symdyn.errors import (
     DivergenceError,
-    InputSpecError,
     NonFiniteError,
     ParameterError,
     ShapeError,
@@ -444,8 +443,8 @@ def test_bad_arguments_are_refused(quad, hover, dispersion, fast_quad):
         run(x0, dt=DT, n_steps=10, u_table=np.full((10, 4), np.inf))
     with pytest.raises(ShapeError, match="feedback K"):
         run(x0, dt=DT, n_steps=10, feedback=(hover.u0, hover.K.T, hover.x0))
-    with pytest.raises(InputSpecError):
-        run(x0, dt=DT, n_steps=10, u_table=np.zeros((10, 4)), feedback=hover)
+    with pytest.raises(ShapeError, match=r"offsets of feedback u0\) must have shape"):
+        run(x0, dt=DT, n_steps=10, u_table=np.zeros((10, 4)), feedback=hover)  # (N, 10, 4)
     with pytest.raises(BatchError):
         run(x0, dt=DT, n_steps=10, n_threads=0)
 
