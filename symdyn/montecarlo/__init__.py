@@ -64,8 +64,8 @@ from .storage import load_campaign as load_campaign
 
 __all__ = [
     "STATUS", "CampaignData", "CampaignRun", "Choice", "Constant", "ControlSpec", "Dispersion",
-    "Ellipse", "LinCov", "LinearLaw",
-    "KernelEngine", "NoiseSource", "NoiseSpec", "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
+    "Ellipse", "LinCov", "LinearLaw", "KernelEngine", "NoiseSource", "NoiseSpec",
+    "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
     "TruncatedNormal", "Uniform", "campaign_figure", "campaign_summaries", "campaign_summary",
     "convert_campaign", "dask_executor", "ellipse_scale", "footprint_ellipses", "load_campaign",
     "lincov", "load_spec", "plot_footprint",

@@ -56,6 +56,18 @@ def _column_numbers(model: Model, spec: Spec) -> int:
     return 3 + n + d  # index, status, t_end, the end states, the dispersed values
 
 
+def _noise_numbers(model: Model, spec: Spec) -> int:
+    """Numbers a sample holds for ``[noise]``: its offsets (m a step, kept for the run), and
+    one source's normals and path (two a step), with the finite check's bytes (1/8 of m)."""
+    if spec.noise is None:
+        return 0
+    from ..simulation.simulate import time_grid
+
+    _, n_steps = time_grid(spec.t_final, spec.dt)
+    m = len(model.input_names)
+    return n_steps * (m + 2) + -(-n_steps * m // 8)
+
+
 def chunk_bytes(model: Model, spec: Spec, samples: int, *, in_kernel: bool = False) -> int:
     """The bytes of the arrays one chunk of ``samples`` samples holds at its peak.
 
@@ -69,6 +81,9 @@ def chunk_bytes(model: Model, spec: Spec, samples: int, *, in_kernel: bool = Fal
         (:attr:`~symdyn.montecarlo.engines.AbstractEngine.events_in_kernel`): no segment of
         states and no RK4 stages are held for the samples. Without an event it changes
         nothing. Default False, the segments' count (the larger one).
+
+    With ``[noise]`` a sample also holds its inputs' offsets over every step (8 m bytes a
+    step) for the whole run.
 
     Returns
     -------
@@ -89,6 +104,8 @@ def chunk_bytes(model: Model, spec: Spec, samples: int, *, in_kernel: bool = Fal
     """
     n, m, q, d = _sizes(model, spec)
     rows = 2 * (n + m + q)  # initial states, inputs, parameters, and the engine's copies
+    noise = _noise_numbers(model, spec)
+    rows += noise
     columns = 2 * _column_numbers(model, spec)  # the chunk's columns, and its file's bytes
     if spec.event and in_kernel:
         during_call = (
