@@ -23,6 +23,7 @@ from ..model.model import Model
 from ..model.params import BoundParams
 from ..model.registry import load_model
 from ..simulation.simulate import time_grid
+from .control import campaign_law
 from .engines import AbstractEngine, Backend, LinearLaw, select_engine
 from .propagate import propagate
 from .spec import Spec, load_spec
@@ -88,14 +89,7 @@ class ChunkContext:
         ``[noise]`` and no ``[control]``, the law is the zero gain: ``u0`` plus the noise,
         clipped to the input bounds, the same code in both engines."""
         x0, u0 = spec.nominal(model, params)
-        law = None
-        if spec.control is not None:
-            disturbances = spec.noise.inputs if spec.noise is not None else ()
-            law, u0 = spec.control.law(model, params, disturbances)
-        elif spec.noise is not None:
-            lower, upper = (np.asarray(b, dtype=float) for b in model.input_bounds(params))
-            n, m = model.n_states, model.n_inputs
-            law = LinearLaw(np.zeros((m, n)), np.zeros(n), lower, upper)
+        law, u0 = campaign_law(model, spec.control, spec.noise, params, u0)
         return cls(model, spec, engine, x0, u0, params.array.copy(), bounds_check(model, spec),
                    law)  # fmt: skip
 

@@ -35,8 +35,9 @@ from ..model.model import Model
 from ..model.params import BoundParams
 from .dispersion import check_keys
 from .engines import LinearLaw
+from .noise import NoiseSpec
 
-__all__ = ["ControlSpec"]
+__all__ = ["ControlSpec", "campaign_law"]
 
 _KEYS = ("at", "lqr", "K", "commands")
 
@@ -213,6 +214,23 @@ class ControlSpec:
         K = np.zeros((len(names), model.n_states))
         K[commanded] = gain
         return K
+
+
+def campaign_law(
+    model: Model, control: ControlSpec | None, noise: NoiseSpec | None, params: BoundParams,
+    u0: np.ndarray,
+) -> tuple[LinearLaw | None, np.ndarray]:  # fmt: skip
+    """The law every sample of a campaign runs under, and its ``u0``: ``[control]``'s
+    feedback (the inputs ``[noise]`` drives left out of its design); with ``[noise]`` and no
+    ``[control]``, the zero gain, so that ``u0`` plus the noise is clipped to the input
+    bounds by the same code in both engines; None (constant inputs ``u0``) otherwise."""
+    if control is not None:
+        return control.law(model, params, noise.inputs if noise is not None else ())
+    if noise is None:
+        return None, u0
+    lower, upper = (np.asarray(b, dtype=float) for b in model.input_bounds(params))
+    n, m = model.n_states, model.n_inputs
+    return LinearLaw(np.zeros((m, n)), np.zeros(n), lower, upper), u0
 
 
 def _plain(value: Any) -> Any:

@@ -17,7 +17,15 @@ the distributions' means, which the nominal (their medians) may differ from.
 With a terminal event the covariance is mapped to where each sample meets it: at the
 nominal's crossing ``t*`` (inside its step, by an RK4 step of the found length),
 ``dz* = (I - f g_z / (g_z f)) dz(t*)`` with the event function's exact gradient ``g_z`` and
-``f`` there: the first-order footprint. Noise processes in time are not modelled yet.
+``f`` there: the first-order footprint.
+
+With ``[noise]`` (:mod:`symdyn.montecarlo.noise`) each source's value ``d`` joins ``z``: held
+over the step (a constant of the RK4 step, entering through ``df/du``), then carried to the
+next by its own exact recursion, ``d_k+1 = phi d_k + q w_k``: white noise ``(0, psd / dt)``,
+Gauss-Markov ``(exp(-dt / tau), sigma^2 (1 - phi^2))``, random walk ``(1, psd dt)``, bias
+``(1, 0)`` (``q^2`` the variance added), starting from the source's variance at step 0. So
+``P_k+1 = T Phi P Phi' T' + Q``, the campaign's noise propagated to first order, exact for a
+linear model.
 """
 
 from __future__ import annotations
@@ -34,6 +42,7 @@ from ..model.params import BoundParams
 from ..model.variables import State
 from ..numeric.numpy import NumpyRHS, numpy_rhs
 from ..simulation.simulate import time_grid
+from .control import campaign_law
 from .engines import LinearLaw
 from .footprint import Ellipse
 from .spec import Spec
@@ -165,6 +174,12 @@ class _Augmented:
     params: tuple[int, ...]  # rows of the model's p that became states
     inputs: tuple[int, ...]  # the dispersed constant inputs
     p: np.ndarray  # the values of the parameters that stayed parameters
+    noise: tuple[int, ...] = ()  # the input each noise source drives
+
+    @property
+    def tail(self) -> int:
+        """Where the noise sources start in ``z``."""
+        return self.n + len(self.params) + len(self.inputs)
 
 
 def _augmented(model: Model, spec: Spec, bound: BoundParams) -> _Augmented:
@@ -178,9 +193,29 @@ def _augmented(model: Model, spec: Spec, bound: BoundParams) -> _Augmented:
     rhs = numpy_rhs(aug, values, check_singularities=False)
     columns = tuple(model.param_names.index(name) for name in dispersed)
     targets = [t.partition(".")[2] for t in spec.dispersion.targets if t.startswith("inputs.")]
+    sources = () if spec.noise is None else spec.noise.sources
     return _Augmented(aug, rhs, model.n_states, columns,
                       tuple(model.input_names.index(n) for n in targets),
-                      np.asarray(aug.bind(values).array, dtype=float))  # fmt: skip
+                      np.asarray(aug.bind(values).array, dtype=float),
+                      tuple(model.input_names.index(s.input) for s in sources))  # fmt: skip
+
+
+def _noise_transition(spec: Spec, aug: _Augmented, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(T, Q)``: the noise sources' step from ``d_k`` to ``d_k+1`` on ``z`` (identity
+    elsewhere) and the variance it adds (see the module docstring)."""
+    T, Q = np.eye(size), np.zeros((size, size))
+    dt = spec.dt
+    for s, source in enumerate(() if spec.noise is None else spec.noise.sources):
+        row = aug.tail + s
+        if source.process == "white":
+            T[row, row], Q[row, row] = 0.0, float(source.variance(0, dt))
+        elif source.process == "gauss-markov":
+            phi = np.exp(-dt / (source.tau or 1.0))
+            T[row, row], Q[row, row] = phi, (source.sigma or 0.0) ** 2 * -np.expm1(-2 * dt / (
+                source.tau or 1.0))  # fmt: skip
+        elif source.process == "random-walk":
+            Q[row, row] = (source.psd or 0.0) * dt
+    return T, Q
 
 
 def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCov:
@@ -211,16 +246,10 @@ def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCo
     """
     bound = model.bind(params)
     x0, u0 = spec.nominal(model, bound)
-    if spec.noise is not None:
-        raise CampaignError(
-            "lincov does not propagate [noise] yet (only the dispersion of initial states and "
-            "parameters): leave [noise] out of its spec"
-        )
-    law = None
-    if spec.control is not None:
-        law, u0 = spec.control.law(model, bound)
+    law, u0 = campaign_law(model, spec.control, spec.noise, bound, u0)
     aug = _augmented(model, spec, bound)
     z, mean0, var0 = _start(model, spec, bound, x0, u0, aug)
+    T, Q = _noise_transition(spec, aug, len(z))
     event = None if spec.event is None else _event_of(model.event(spec.event), aug, len(z))
     _, n_steps = time_grid(spec.t_final, spec.dt)
     dt, n = spec.dt, model.n_states
@@ -241,7 +270,8 @@ def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCo
                 rows.append(row)
                 return _result(model, rows, t_std)
             g0 = g1
-        z, P, d = z_next, Phi @ P @ Phi.T, Phi @ d
+        Phi = T @ Phi
+        z, P, d = z_next, Phi @ P @ Phi.T + Q, Phi @ d
     if event is not None:
         raise CampaignError(f"the nominal trajectory does not meet event {spec.event!r} before "
                             f"t_final = {spec.t_final}: LinCov has no event to map to")  # fmt: skip
@@ -347,8 +377,12 @@ def _start(
     aug: _Augmented,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """The nominal ``z0``, the mean of ``z0`` and its variances (diagonal)."""
-    z = np.concatenate([x0, bound.array[list(aug.params)], u0[list(aug.inputs)]])
+    noise = () if spec.noise is None else spec.noise.sources
+    z = np.concatenate([x0, bound.array[list(aug.params)], u0[list(aug.inputs)],
+                        np.zeros(len(noise))])  # fmt: skip
     mean, var = z.copy(), np.zeros_like(z)
+    for s, source in enumerate(noise):
+        var[aug.tail + s] = float(source.variance(0, spec.dt))
     where = {**{f"x0.{s}": i for i, s in enumerate(model.state_names)},
              **{f"params.{model.param_names[j]}": aug.n + k for k, j in enumerate(aug.params)},
              **{f"inputs.{model.input_names[j]}": aug.n + len(aug.params) + k
@@ -390,17 +424,22 @@ def _step(
 def _inputs(
     law: LinearLaw | None, u0: np.ndarray, z: np.ndarray, aug: _Augmented, size: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The inputs at ``z`` and their derivative ``du/dz`` (m, size)."""
+    """The inputs at ``z`` and their derivative ``du/dz`` (m, size): ``u0`` (its dispersed
+    entries from ``z``) plus the noise, through the law."""
     m, n = len(u0), aug.n
     du = np.zeros((m, size))
+    u = u0.copy()
+    base = n + len(aug.params)
+    for k, j in enumerate(aug.inputs):
+        u[j] = z[base + k]
+        du[j, base + k] = 1.0
+    for s, j in enumerate(aug.noise):
+        u[j] = u[j] + z[aug.tail + s]
+        du[j, aug.tail + s] = 1.0
     if law is None:
-        u = u0.copy()
-        base = n + len(aug.params)
-        for k, j in enumerate(aug.inputs):
-            u[j] = z[base + k]
-            du[j, base + k] = 1.0
         return u, du
-    raw = u0 - law.K @ (z[:n] - law.x_ref)
+    raw = u - law.K @ (z[:n] - law.x_ref)
     inside = (raw >= law.lower) & (raw <= law.upper)
-    du[:, :n] = -law.K * inside[:, None]
+    du[:, :n] = -law.K
+    du *= inside[:, None]
     return np.clip(raw, law.lower, law.upper), du

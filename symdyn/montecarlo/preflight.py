@@ -45,6 +45,7 @@ from ..simulation.inputs import LinearFeedback
 from ..simulation.integrators import get_stepper
 from ..simulation.simulate import simulate
 from ..simulation.step_check import check_step, model_jacobians, singular_rows
+from .control import campaign_law
 from .engines import LinearLaw
 from .spec import Spec
 
@@ -89,9 +90,8 @@ def check_campaign_step(
     """
     params = model.bind(params)
     x0, u0 = spec.nominal(model, params)
-    law = None
-    if spec.control is not None:  # the closed loop: its nominal and its Jacobian
-        law, u0 = spec.control.law(model, params, spec.noise.inputs if spec.noise else ())
+    # the closed loop (or the zero gain under noise): its nominal and its Jacobian
+    law, u0 = campaign_law(model, spec.control, spec.noise, params, u0)
     t, X = _nominal_path(model, spec, params, x0, u0, law)
     U = np.broadcast_to(u0, (len(t), model.n_inputs))
     if law is not None:
