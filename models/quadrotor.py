@@ -12,6 +12,7 @@ import sympy as sp
 
 from symdyn import (
     Constraint,
+    ForceInput,
     Gravity,
     LinearDrag,
     Measurement,
@@ -174,6 +175,7 @@ def build(
     tilt: Sequence[float] | Sequence[Sequence[float]] | None = None,
     attitude: Literal["exact", "small_angle"] = "exact",
     max_thrust: float | None = None,
+    wind: bool = False,
 ) -> Model:
     """The lecture's quadrotor.
 
@@ -188,6 +190,10 @@ def build(
         shortcut ``[phi, theta, psi]' = [p, q, r]``.
     max_thrust : float, optional
         Upper bound of each rotor thrust (N).
+    wind : bool
+        Add the inputs ``w_x``, ``w_y``, ``w_z``: a wind gust's force on the body in inertial
+        axes (N), each declaring a process noise of 0.01 N^2 s (a gust of 0.1 N/sqrt(Hz)), for
+        campaigns that drive them with ``[noise]`` and filters that expect them.
     """
     m, g, l, k, Ix, Iy, Iz, D = (p.symbol for p in PARAMS)
     rotors = [
@@ -204,17 +210,24 @@ def build(
         )
         for i, (arm, spin, tilt_i) in enumerate(zip(_arms(layout, l), _SPINS, _tilts(tilt)))
     ]
+    gusts = [
+        ForceInput(f"w_{axis}", direction, frame="inertial", psd=1e-2,
+                   description=f"wind gust force along {axis}_I")
+        for axis, direction in (("x", (1, 0, 0)), ("y", (0, 1, 0)), ("z", (0, 0, 1)))
+    ] if wind else []  # fmt: skip
     body = RigidBody(m, sp.diag(Ix, Iy, Iz))
-    eom = rigid_body_6dof(body, [*rotors, LinearDrag(D), Gravity(g)], kinematics=attitude)
+    loads = [*rotors, *gusts, LinearDrag(D), Gravity(g)]
+    eom = rigid_body_6dof(body, loads, kinematics=attitude)
     states = [s.symbol for s in eom.states]
-    hover = _hover(eom.f, states, [r.inputs[0].symbol for r in rotors])
+    calm = eom.f.xreplace({g.inputs[0].symbol: 0 for g in gusts})  # hover in still air
+    hover = _hover(calm, states, [r.inputs[0].symbol for r in rotors])
     operating_points = ()
     if hover is not None:
         operating_points = (
             OperatingPoint(
                 "hover",
                 x={s.name: 0 for s in eom.states},
-                u=hover,
+                u={**hover, **{g.name: 0 for g in gusts}},
                 description="level and at rest at the origin, thrusts balancing gravity",
             ),
         )
@@ -226,5 +239,11 @@ def build(
         operating_points=operating_points,
         constraints=(Constraint("drag coefficient D", D, "nonnegative"),),
         measurements=_sensors(eom.states),
-        options={"layout": layout, "tilt": tilt, "attitude": attitude, "max_thrust": max_thrust},
+        options={
+            "layout": layout,
+            "tilt": tilt,
+            "attitude": attitude,
+            "max_thrust": max_thrust,
+            **({"wind": True} if wind else {}),
+        },
     )

@@ -23,6 +23,7 @@ from ..model.model import Model
 from ..model.params import BoundParams
 from ..model.registry import load_model
 from ..simulation.simulate import time_grid
+from .closed_loop import closed_loop, estimation_errors
 from .control import campaign_law
 from .engines import AbstractEngine, Backend, LinearLaw, select_engine
 from .propagate import propagate
@@ -49,6 +50,10 @@ class ChunkTask:
         The chunk's number and its samples ``start .. stop-1``.
     n_threads : int
         Threads of the batch kernel in this task.
+    closed_loop : dict or None
+        The spec as given (its ``to_dict``) when the campaign runs on its closed-loop model
+        (:mod:`symdyn.montecarlo.closed_loop`): the worker builds that model from the
+        vehicle's, and runs ``spec``, the closed-loop spec, on it.
     """
 
     model_source: str | None
@@ -59,12 +64,14 @@ class ChunkTask:
     start: int
     stop: int
     n_threads: int = 1
+    closed_loop: dict[str, Any] | None = None
 
     @property
     def key(self) -> str:
         """What identifies the model, spec and backend of the task (the cache key)."""
         return json.dumps([self.model_source, self.model_options, self.spec, self.backend,
-                           self.n_threads], sort_keys=True, default=repr)  # fmt: skip
+                           self.n_threads, self.closed_loop], sort_keys=True,
+                          default=repr)  # fmt: skip
 
 
 @dataclass(eq=False)
@@ -105,6 +112,8 @@ def _context(task: ChunkTask, model: Model | None = None) -> ChunkContext:
             if task.model_source is None:
                 raise CampaignError("a model built in Python runs in this process only")
             model = load_model(task.model_source, **task.model_options)
+            if task.closed_loop is not None:
+                model = closed_loop(model, load_spec(task.closed_loop), model.bind())[0]
         spec = load_spec(task.spec)
         backend: Backend = "c" if task.backend == "batch-c" else "numpy"
         params = model.bind()  # the defaults, checked once per process
@@ -163,6 +172,7 @@ def compute_chunk(ctx: ChunkContext, task: ChunkTask) -> dict[str, np.ndarray]:
     }
     for j, name in enumerate(model.state_names):
         columns[name] = np.ascontiguousarray(outcome.x_end[:, j])
+    columns.update(estimation_errors(model, outcome.x_end))
     if outcome.clipped is not None:
         columns["clipped"] = outcome.clipped.astype(np.int8)
     columns.update(samples)

@@ -20,6 +20,13 @@ With ``[noise]`` (:mod:`symdyn.montecarlo.noise`), an input a noise source drive
 disturbance the controller does not command (a wind, a density multiplier): LQR leaves it
 out and its row of ``K`` is zero. ``commands = ["T1", ...]`` names the commanded inputs
 instead, for noise on an actuator's own input (the noise then adds to the command).
+
+``law = { sigma = "0.9 + 0.5*(gamma_hat + 0.2)" }`` is an expression law instead: each
+commanded input as an expression of the states, their estimates ``<state>_hat`` (under
+``[navigation]``), the parameters and ``t``, read by the project's safe expression reader;
+the inputs it leaves out stay at the start point's values (plus their noise). It runs as part
+of the campaign's equations (:mod:`symdyn.montecarlo.closed_loop`), saturated at the input
+bounds there. Under ``[navigation]`` the LQR acts on the estimate too.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+import sympy as sp
 
 from ..errors import DispersionError, ModelError
 from ..model.model import Model
@@ -39,7 +47,7 @@ from .noise import NoiseSpec
 
 __all__ = ["ControlSpec", "campaign_law"]
 
-_KEYS = ("at", "lqr", "K", "commands")
+_KEYS = ("at", "lqr", "K", "law", "commands")
 
 
 def _weights(value: Any, names: tuple[str, ...], what: str, every: bool) -> np.ndarray:
@@ -81,6 +89,8 @@ class ControlSpec:
         The LQR weights (see the module docstring).
     commands : sequence of str, optional
         The inputs the controller commands (LQR); by default those no noise source drives.
+    law_text : mapping of str to str, optional
+        An expression law: input name -> expression (``law`` in the file).
     """
 
     at: str
@@ -88,13 +98,17 @@ class ControlSpec:
     Q: Any = None
     R: Any = None
     commands: tuple[str, ...] | None = None
+    law_text: Mapping[str, str] | None = None
 
     def __post_init__(self) -> None:
+        if self.law_text is not None:
+            self._check_law()
+            return
         if not isinstance(self.at, str) or not self.at:
             raise DispersionError(f"[control] at must name an operating point, not {self.at!r}")
         if (self.K is None) == (self.Q is None and self.R is None):
-            raise DispersionError("[control] needs lqr = { Q = ..., R = ... } or a gain K (not "
-                                  "both)")  # fmt: skip
+            raise DispersionError("[control] needs lqr = { Q = ..., R = ... }, a gain K or a "
+                                  "law (one of them)")  # fmt: skip
         if self.K is None and (self.Q is None or self.R is None):
             raise DispersionError("[control] lqr needs both Q and R")
         if self.commands is not None:
@@ -103,6 +117,60 @@ class ControlSpec:
                 raise DispersionError(f"[control] commands must be a list of input names, not "
                                       f"{names!r}")  # fmt: skip
             object.__setattr__(self, "commands", tuple(names))
+
+    def _check_law(self) -> None:
+        law = self.law_text
+        if not isinstance(law, Mapping) or not law:
+            raise DispersionError(f"[control] law must be a table of input = \"expression\", "
+                                  f"not {law!r}")  # fmt: skip
+        if self.K is not None or self.Q is not None or self.R is not None:
+            raise DispersionError("[control] takes a law or lqr or K, not more than one")
+        for name, text in law.items():
+            if not isinstance(text, str) or not text.strip():
+                raise DispersionError(f"[control] law.{name} must be an expression (a string), "
+                                      f"not {text!r}")  # fmt: skip
+        object.__setattr__(self, "law_text", dict(law))
+
+    def command_laws(
+        self, model: Model, params: BoundParams, estimate: Sequence[sp.Symbol],
+        disturbances: Sequence[str] = (),
+    ) -> dict[int, sp.Expr]:  # fmt: skip
+        """The commanded inputs' laws as expressions, by input index: the expression law, or
+        ``u0 - K (xh - x_ref)`` of the estimate ``estimate`` (the states themselves without
+        navigation) with the gain of :meth:`law`.
+
+        Raises
+        ------
+        DispersionError
+            An unknown input, or an expression that is not one of the states, estimates,
+            parameters and ``t``.
+        """
+        names = model.input_names
+        if self.law_text is None:
+            law, u0 = self.law(model, params, disturbances)
+            rows = [j for j in range(len(names)) if law.K[j].any() or names[j] not in
+                    disturbances]  # fmt: skip
+            return {j: sp.Float(u0[j]) - sum(
+                (sp.Float(law.K[j, l]) * (estimate[l] - sp.Float(law.x_ref[l]))
+                 for l in range(model.n_states) if law.K[j, l]), sp.Integer(0))  # noqa: E741
+                for j in rows}  # fmt: skip
+        from ..model.expressions import parse_expression
+
+        allowed = {**{s.name: s.symbol for s in model.states}, **{p.name: p.symbol for p in
+                   model.params}, "t": model.namespace["t"]}  # fmt: skip
+        allowed |= {e.name: e for e in estimate if e.name not in allowed}
+        out = {}
+        for name, text in self.law_text.items():
+            if name not in names:
+                raise DispersionError(f"[control] law: model {model.name!r} has no input "
+                                      f"{name!r}; its inputs are {', '.join(names)}")  # fmt: skip
+            try:
+                out[names.index(name)] = parse_expression(text, allowed)
+            except Exception as exc:  # the reader's errors name the problem
+                raise DispersionError(f"[control] law.{name}: {exc} (a law may use the states, "
+                                      "their estimates <state>_hat under [navigation], the "
+                                      "parameters and t)") from None  # fmt: skip
+        return out
 
     @classmethod
     def from_dict(cls, d: Any) -> ControlSpec:
@@ -116,12 +184,15 @@ class ControlSpec:
                 raise DispersionError(f"[control] lqr must be a table of Q and R, got {lqr!r}")
             check_keys(lqr, ("Q", "R"), "[control] lqr")
         return cls(d.get("at", ""), K=d.get("K"), Q=None if lqr is None else lqr.get("Q"),
-                   R=None if lqr is None else lqr.get("R"), commands=d.get("commands"))  # fmt: skip
+                   R=None if lqr is None else lqr.get("R"), commands=d.get("commands"),
+                   law_text=d.get("law"))  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """The section as the spec file writes it."""
-        out: dict[str, Any] = {"at": self.at}
-        if self.K is not None:
+        out: dict[str, Any] = {"at": self.at} if self.at else {}
+        if self.law_text is not None:
+            out["law"] = dict(self.law_text)
+        elif self.K is not None:
             out["K"] = _plain(self.K)
         else:
             out["lqr"] = {"Q": _plain(self.Q), "R": _plain(self.R)}
@@ -146,6 +217,11 @@ class ControlSpec:
             :func:`symdyn.lqr` refuses (its message).
         """
         bound = model.bind(params)
+        if self.law_text is not None:
+            raise DispersionError(
+                "[control] law is an expression law: it runs in the campaign's equations "
+                "(symdyn.montecarlo.closed_loop), not as a gain"
+            )
         points = tuple(op.name for op in model.operating_points)
         if self.at not in points:
             raise DispersionError(

@@ -42,6 +42,7 @@ from ..model.params import BoundParams
 from ..model.variables import State
 from ..numeric.numpy import NumpyRHS, numpy_rhs
 from ..simulation.simulate import time_grid
+from .closed_loop import closed_loop, needs_closed_loop
 from .control import campaign_law
 from .engines import LinearLaw
 from .footprint import Ellipse
@@ -244,7 +245,12 @@ def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCo
     DispersionError
         A spec that does not fit the model.
     """
-    bound = model.bind(params)
+    if needs_closed_loop(spec):  # LinCov of the closed loop: the filter's error included
+        values = dict(model.bind(params).values)
+        model, spec = closed_loop(model, spec, model.bind(values))
+        bound = model.bind(values)
+    else:
+        bound = model.bind(params)
     x0, u0 = spec.nominal(model, bound)
     law, u0 = campaign_law(model, spec.control, spec.noise, bound, u0)
     aug = _augmented(model, spec, bound)

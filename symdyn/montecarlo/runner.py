@@ -52,6 +52,7 @@ from ..model.params import BoundParams
 from ..progress import progress_bar
 from ..simulation.simulate import time_grid
 from .chunk import ChunkContext, ChunkTask, run_chunk
+from .closed_loop import closed_loop, needs_closed_loop
 from .engines import AbstractEngine, Backend, select_engine
 from .folder import new_manifest, prepare_folder, resumed_settings
 from .lock import campaign_lock
@@ -235,6 +236,10 @@ def run_campaign(
         lock of a run that no longer runs.
     """
     started = time.perf_counter()
+    closed = None  # the spec as given, when it runs on a closed-loop model the workers rebuild
+    if needs_closed_loop(spec):
+        closed = spec.to_dict()
+        model, spec = closed_loop(model, spec, model.bind())
     params = model.bind()  # the defaults, checked once per call (the samples: by rows)
     n, chunk, workers, max_pending = _checked_arguments(
         model, spec, n, chunk, workers, max_pending, executor, params
@@ -257,7 +262,8 @@ def run_campaign(
             done = _finished(out, manifest) if resuming else set()
             finish = _run_chunks(model, spec, params, engine, out, n, chunk, manifest["key"],
                                  done, progress=progress, on_chunk=on_chunk, workers=workers,
-                                 executor=executor, max_pending=max_pending)  # fmt: skip
+                                 executor=executor, max_pending=max_pending,
+                                 closed=closed)  # fmt: skip
         except KeyboardInterrupt as exc:
             if isinstance(exc, CampaignInterrupted):
                 raise
@@ -322,7 +328,7 @@ def _run_chunks(
     model: Model, spec: Spec, params: BoundParams, engine: AbstractEngine, out: Path, n: int,
     chunk: int, key: str, done: set[int], *, progress: bool | None,
     on_chunk: Callable[[int], None] | None, workers: int, executor: Executor | None,
-    max_pending: int,
+    max_pending: int, closed: dict[str, Any] | None = None,
 ) -> ChunkWriter:  # fmt: skip
     """Compute and write the chunks not in ``done``; returns the writer (what it counted)."""
     n_chunks = -(-n // chunk)
@@ -332,7 +338,8 @@ def _run_chunks(
     def task(i: int) -> ChunkTask:
         return ChunkTask(model_source=source, model_options=options, spec=spec_dict,
                          backend=engine.name, index=i, start=i * chunk,
-                         stop=min(n, (i + 1) * chunk), n_threads=1)  # fmt: skip
+                         stop=min(n, (i + 1) * chunk), n_threads=1,
+                         closed_loop=closed)  # fmt: skip
 
     bar = progress_bar(total=n, initial=sum(min(chunk, n - i * chunk) for i in done),
                        unit="sample", enabled=progress,

@@ -35,7 +35,8 @@ A complete spec file:
 
 A ``[control]`` section (:mod:`symdyn.montecarlo.control`) flies every sample under a state
 feedback instead of constant inputs (and excludes ``[inputs]``); a ``[noise]`` section
-(:mod:`symdyn.montecarlo.noise`) adds random processes in time to inputs.
+(:mod:`symdyn.montecarlo.noise`) adds random processes in time to inputs; a ``[navigation]``
+section (:mod:`symdyn.montecarlo.navigation`) flies a filter in the loop.
 
 Every dispersed quantity is a *target* named ``section.name`` (``"params.beta"``). Sample
 ``i`` of target ``T`` is ``dist.ppf(u)`` of the uniform ``u`` that
@@ -59,6 +60,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import sympy as sp
 
 from ..checks import time_step
 from ..errors import DispersionError
@@ -76,6 +78,7 @@ from .distributions import (
     _real,
     distribution_from,
 )
+from .navigation import NavigationSpec
 from .noise import NoiseSpec
 
 if TYPE_CHECKING:  # only the annotations need the model
@@ -99,7 +102,7 @@ __all__ = [
 
 _SIMULATION_KEYS = ("dt", "t_final", "event", "start")
 _REPORT_KEYS = ("footprint",)
-_TOP_KEYS = ("seed", "simulation", *SECTIONS, "control", "noise", "report")
+_TOP_KEYS = ("seed", "simulation", *SECTIONS, "control", "noise", "navigation", "report")
 
 
 @dataclass(frozen=True)
@@ -127,6 +130,8 @@ class Spec:
     noise : NoiseSpec, optional
         Random processes in time added to inputs (``[noise]``,
         :mod:`symdyn.montecarlo.noise`).
+    navigation : NavigationSpec, optional
+        A filter in the loop (``[navigation]``, :mod:`symdyn.montecarlo.navigation`).
 
     Raises
     ------
@@ -150,6 +155,7 @@ class Spec:
     footprint: tuple[str, str] | None = None
     control: ControlSpec | None = None
     noise: NoiseSpec | None = None
+    navigation: NavigationSpec | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.dispersion, Dispersion):
@@ -187,6 +193,8 @@ class Spec:
                                       "out")  # fmt: skip
         if self.noise is not None and not isinstance(self.noise, NoiseSpec):
             raise DispersionError(f"noise must be a NoiseSpec, not {self.noise!r}")
+        if self.navigation is not None and not isinstance(self.navigation, NavigationSpec):
+            raise DispersionError(f"navigation must be a NavigationSpec, not {self.navigation!r}")
 
     def validate(self, model: Model, params: BoundParams | None = None) -> None:
         """Check the spec against a model (at ``params``, bound by the caller; the defaults).
@@ -217,8 +225,14 @@ class Spec:
         points = tuple(op.name for op in model.operating_points)
         if self.noise is not None:
             self.noise.validate(model)
-        if self.control is not None:  # its point, its gain's shape, the LQR problem
-            self.control.law(model, params, self.noise.inputs if self.noise else ())
+        if self.navigation is not None:
+            self.navigation.validate(model)
+        disturbances = self.noise.inputs if self.noise else ()
+        if self.control is not None and self.control.law_text is not None:
+            hats = [sp.Symbol(f"{s}_hat") for s in model.state_names] if self.navigation else []
+            self.control.command_laws(model, model.bind(params), hats, disturbances)
+        elif self.control is not None:  # its point, its gain's shape, the LQR problem
+            self.control.law(model, params, disturbances)
         if self.start is not None and self.start not in points:
             hint = " (leave start out and give every state in [x0] and input in [inputs])"
             raise unknown_name(
@@ -289,6 +303,8 @@ class Spec:
             out["control"] = self.control.to_dict()
         if self.noise is not None:
             out["noise"] = self.noise.to_dict()
+        if self.navigation is not None:
+            out["navigation"] = self.navigation.to_dict()
         if self.footprint is not None:
             out["report"] = {"footprint": list(self.footprint)}
         return out
@@ -321,8 +337,8 @@ class Spec:
             raise DispersionError(f"[report] must be a table, got {report!r}")
         check_keys(report, _REPORT_KEYS, "[report]")
         footprint = report.get("footprint")
-        sections = {k: v for k, v in d.items()
-                    if k not in ("simulation", "report", "control", "noise")}  # fmt: skip
+        apart = ("simulation", "report", "control", "noise", "navigation")
+        sections = {k: v for k, v in d.items() if k not in apart}
         return cls(
             Dispersion.from_dict(sections),
             dt=simulation["dt"],
@@ -332,6 +348,9 @@ class Spec:
             footprint=None if footprint is None else tuple(footprint),
             control=None if d.get("control") is None else ControlSpec.from_dict(d["control"]),
             noise=None if d.get("noise") is None else NoiseSpec.from_dict(d["noise"]),
+            navigation=None
+            if d.get("navigation") is None
+            else NavigationSpec.from_dict(d["navigation"]),
         )
 
 

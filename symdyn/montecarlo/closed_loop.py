@@ -1,0 +1,148 @@
+"""The closed-loop model of a campaign: its controller and its navigation filter as equations.
+
+A spec whose controller is an expression law (``[control] law``) or that flies a filter
+(``[navigation]``, :mod:`symdyn.montecarlo.navigation`) runs on a model of its own, built
+here from the vehicle's by substitution, so that both engines, the step check, the events,
+the singularity guards and LinCov run it unchanged:
+
+- its states are the vehicle's (the truth), then, under navigation, the estimate
+  ``<state>_hat`` and, for the EKF, the filter's covariance ``P_<i>_<j>`` (``i <= j``);
+- an input the controller commands becomes ``sat(command + offset)``: the closed model's input
+  of that name is the offset (zero, or the noise ``[noise]`` puts on the actuator), the
+  command is the law of the estimate (or of the truth without navigation), saturated at the
+  input's bounds (``Min``/``Max`` in the equations: no ``clipped`` column for such a law);
+- an input it does not command (a wind) stays an input; each reading ``r`` of
+  ``[navigation]`` adds the input ``v_<r>``, its noise, driven by a white ``[noise]`` source
+  ``<r>_noise`` of the reading's density;
+- its one operating point, named as the spec's start, holds the start values, the estimate
+  equal to them and the filter's initial covariance.
+
+:func:`closed_loop` returns that model and the spec to run on it (``[control]`` and
+``[navigation]`` compiled in, the readings' noise added to ``[noise]``). The campaign's
+table then holds every state of the closed loop at the end, the estimate included.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+import sympy as sp
+
+from ..errors import DispersionError, ModelError
+from ..model.model import Model
+from ..model.operating_point import OperatingPoint
+from ..model.params import BoundParams
+from ..model.variables import Input
+
+if TYPE_CHECKING:
+    from .spec import Spec
+
+__all__ = ["closed_loop", "estimation_errors", "needs_closed_loop"]
+
+
+def needs_closed_loop(spec: Spec) -> bool:
+    """Whether the spec runs on a closed-loop model: an expression law or a filter."""
+    law = spec.control is not None and spec.control.law_text is not None
+    return law or spec.navigation is not None
+
+
+def _saturate(expr: sp.Expr, inp: Input) -> sp.Expr:
+    if inp.upper is not None:
+        expr = sp.Min(expr, sp.sympify(inp.upper))
+    if inp.lower is not None:
+        expr = sp.Max(expr, sp.sympify(inp.lower))
+    return expr
+
+
+def _start(model: Model, spec: Spec) -> str:
+    if spec.start is not None:
+        return spec.start
+    if not model.operating_points:
+        raise DispersionError(f"a closed-loop campaign starts at an operating point; model "
+                              f"{model.name!r} has none")  # fmt: skip
+    return model.operating_points[0].name
+
+
+def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> tuple[Model, Spec]:
+    """The closed-loop model of ``spec`` on ``model`` and the spec to run on it.
+
+    ``params`` (bound; the defaults when None) are the nominal values the LQR, the steady
+    filter and the start point are computed at.
+
+    Raises
+    ------
+    DispersionError
+        A law or reading the model cannot give, a filter that cannot be designed.
+    """
+    from .spec import load_spec
+
+    bound = model.bind(params)
+    start = _start(model, spec)
+    spec.validate(model, bound)
+    x_ref, u_ref = model.operating_point_values(start, bound)
+    nav = spec.navigation
+    estimate = [sp.Symbol(f"{s.name}_hat") for s in model.states] if nav else list(model.x)
+    commands: dict[int, sp.Expr] = {}
+    if spec.control is not None:
+        disturbances = spec.noise.inputs if spec.noise is not None else ()
+        commands = spec.control.command_laws(model, bound, estimate, disturbances)
+    offsets = {model.u[j]: _saturate(c + model.u[j], model.inputs[j]) for j, c in commands.items()}
+    known = {model.u[j]: (_saturate(commands[j], model.inputs[j]) if j in commands
+                          else sp.Float(u_ref[j])) for j in range(model.n_inputs)}  # fmt: skip
+    f = model.f.xreplace(offsets)
+    states, inputs = (
+        list(model.states),
+        [
+            replace(i, lower=None, upper=None) if j in commands else i
+            for j, i in enumerate(model.inputs)
+        ],
+    )
+    x_point = dict(zip(model.state_names, (float(v) for v in x_ref)))
+    u_point = {
+        i.name: 0.0 if j in commands else float(u_ref[j]) for j, i in enumerate(model.inputs)
+    }
+    noise: dict[str, dict[str, object]] = {}
+    if nav is not None:
+        from .filter_equations import filter_equations
+
+        eqs = filter_equations(model, spec, bound, estimate, offsets, known, x_ref, u_ref)
+        f = sp.Matrix([*f, *eqs.rhs])
+        states += eqs.states
+        inputs += eqs.inputs
+        x_point |= eqs.start
+        u_point |= {i.name: 0.0 for i in eqs.inputs}
+        noise = eqs.noise
+    closed = Model(
+        f"{model.name}_closed_loop", tuple(states), tuple(inputs), model.params, f,
+        description=f"{model.name} under the campaign's controller"
+                    + (" and navigation filter" if nav else ""),
+        conventions=model.conventions,
+        operating_points=(OperatingPoint(start, x=x_point, u=u_point,
+                                         description="the campaign's start"),),
+        constraints=model.constraints,
+        singularities=tuple(replace(s, expr=sp.sympify(s.expr).xreplace(offsets))
+                            for s in model.singularities),
+        events=tuple(replace(e, expr=sp.sympify(e.expr).xreplace(offsets))
+                     for e in model.events),
+        options=model.options, source=model.source,
+    )  # fmt: skip
+    d = spec.to_dict()
+    d.pop("control", None)
+    d.pop("navigation", None)
+    d["simulation"]["start"] = start
+    if noise:
+        d["noise"] = {**d.get("noise", {}), **noise}
+    try:
+        return closed, load_spec(d)
+    except ModelError as exc:  # pragma: no cover - the closed model is checked above
+        raise DispersionError(f"the closed-loop spec does not fit: {exc}") from None
+
+
+def estimation_errors(model: Model, end: np.ndarray) -> dict[str, np.ndarray]:
+    """``<s>_err = <s>_hat - <s>`` of the end states ``end`` (N, n) of a closed-loop model,
+    for every state with an estimate (none without navigation)."""
+    names = model.state_names
+    return {f"{s}_err": end[:, names.index(f"{s}_hat")] - end[:, j]
+            for j, s in enumerate(names) if f"{s}_hat" in names}  # fmt: skip

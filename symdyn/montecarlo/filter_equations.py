@@ -1,0 +1,132 @@
+"""The navigation filter's equations in a closed-loop model (:mod:`symdyn.montecarlo.navigation`).
+
+:func:`filter_equations` writes the continuous-time EKF (or its steady-state gain) of a model
+as right-hand sides of new states, symbolically: the estimate's ``f(xh, u_known) + K (y -
+h(xh))`` and the covariance's Riccati equation, with the model's exact Jacobians at the
+estimate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import sympy as sp
+
+from ..errors import DispersionError, ModelError
+from ..model.model import Model
+from ..model.params import BoundParams
+from ..model.process_noise import process_noise
+from ..model.variables import Input, State
+
+if TYPE_CHECKING:
+    from .spec import Spec
+
+__all__ = ["FilterEquations", "filter_equations"]
+
+
+@dataclass(frozen=True)
+class FilterEquations:
+    """The filter's part of a closed-loop model: states, their right-hand sides, inputs."""
+
+    states: list[State]
+    rhs: list[sp.Expr]
+    inputs: list[Input]
+    start: dict[str, float]
+    noise: dict[str, dict[str, object]] = field(default_factory=dict)
+
+
+def _numeric(matrix: sp.Matrix, values: dict[sp.Symbol, float], what: str) -> np.ndarray:
+    out = matrix.xreplace(values)
+    if out.free_symbols:
+        raise DispersionError(f"[navigation] {what} depends on {sorted(map(str, out.free_symbols))}"
+                              " at the start point")  # fmt: skip
+    return np.array(out.tolist(), dtype=float)
+
+
+def _noise_density(model: Model, bound: BoundParams) -> tuple[list[sp.Symbol], np.ndarray]:
+    """The inputs declaring a process noise and their ``Qc`` (none: an empty list)."""
+    try:
+        pn = process_noise(model, params=bound)
+    except ModelError:
+        return [], np.zeros((0, 0))
+    return [model.symbol(name) for name in pn.inputs], np.asarray(pn.Qc, dtype=float)
+
+
+def filter_equations(
+    model: Model, spec: Spec, bound: BoundParams, estimate: list[sp.Symbol],
+    offsets: dict[sp.Symbol, sp.Expr], known: dict[sp.Symbol, sp.Expr], x_ref: np.ndarray,
+    u_ref: np.ndarray,
+) -> FilterEquations:  # fmt: skip
+    """The estimate's and (EKF) the covariance's equations of ``spec.navigation``.
+
+    ``offsets`` gives the true inputs (the law plus its offsets), ``known`` the inputs the
+    filter assumes; ``x_ref``, ``u_ref`` the start point.
+    """
+    nav = spec.navigation
+    assert nav is not None
+    by_name = {m.name: m for m in model.measurements}
+    readings = [by_name[name] for name in nav.measurements]
+    values = {p.symbol: bound.values[p.name] for p in model.params}
+    noise_in = [Input(f"v_{r.name}", r.unit, f"noise of reading {r.name}") for r in readings]
+    sigma = np.array([float(sp.sympify(r.sigma).xreplace(values)) for r in readings])
+    Rc = sigma**2 / nav.rate  # the readings' noise density
+    x = sp.Matrix(model.x)
+    to_estimate = {**dict(zip(model.x, estimate)), **known}
+    h = sp.Matrix([sp.sympify(r.expr) for r in readings])
+    y = sp.Matrix([h[i].xreplace(offsets) + noise_in[i].symbol for i in range(len(readings))])
+    h_hat = h.xreplace(to_estimate)
+    F = model.f.jacobian(x).xreplace(to_estimate)
+    H = h.jacobian(x).xreplace(to_estimate)
+    noisy, Qc = _noise_density(model, bound)
+    G = model.f.jacobian(sp.Matrix(noisy)).xreplace(to_estimate) if noisy else sp.zeros(len(x), 0)
+    GQG = G * sp.Matrix(Qc) * G.T if noisy else sp.zeros(len(x), len(x))
+    Rinv = sp.diag(*[sp.Float(1.0 / r) for r in Rc])
+    n = model.n_states
+    names = model.state_names
+    states = [State(f"{s.name}_hat", s.unit, f"estimate of {s.name}") for s in model.states]
+    start = {f"{s}_hat": float(v) for s, v in zip(names, x_ref)}
+    variances = {name: dist.moments[1] for name, dist in spec.dispersion.x0.items()}
+    if nav.filter == "steady":
+        point = {**dict(zip(estimate, x_ref)), **values,
+                 **{u: float(v) for u, v in zip(model.u, u_ref)}}  # fmt: skip
+        K = _steady_gain(_numeric(F.xreplace(point), point, "F"),
+                         _numeric(H.xreplace(point), point, "H"),
+                         _numeric(GQG.xreplace(point), point, "G Qc G'"), Rc)  # fmt: skip
+        gain = sp.Matrix(K)
+        rhs = list(model.f.xreplace(to_estimate) + gain * (y - h_hat))
+        return FilterEquations(states, rhs, noise_in, start, _noise_sources(readings, Rc))
+    P = sp.zeros(n, n)
+    for i in range(n):
+        for j in range(i, n):
+            P[i, j] = P[j, i] = sp.Symbol(f"P_{i}_{j}")
+            states.append(State(f"P_{i}_{j}", description=f"filter covariance of {names[i]}, "
+                                f"{names[j]}"))  # fmt: skip
+            start[f"P_{i}_{j}"] = float(variances.get(names[i], 0.0)) if i == j else 0.0
+    K = P * H.T * Rinv
+    Pdot = F * P + P * F.T + GQG - K * sp.diag(*[sp.Float(r) for r in Rc]) * K.T
+    rhs = list(model.f.xreplace(to_estimate) + K * (y - h_hat))
+    rhs += [Pdot[i, j] for i in range(n) for j in range(i, n)]
+    return FilterEquations(states, rhs, noise_in, start, _noise_sources(readings, Rc))
+
+
+def _noise_sources(readings: list, Rc: np.ndarray) -> dict[str, dict[str, object]]:
+    """The ``[noise]`` sources of the readings: white, of density ``Rc``."""
+    return {f"{r.name}_noise": {"input": f"v_{r.name}", "process": "white", "psd": float(q)}
+            for r, q in zip(readings, Rc)}  # fmt: skip
+
+
+def _steady_gain(F: np.ndarray, H: np.ndarray, Q: np.ndarray, Rc: np.ndarray) -> np.ndarray:
+    """``K = P H' Rc^-1`` of the stabilising solution of ``F P + P F' + Q - P H' Rc^-1 H P =
+    0`` (scipy's solve_continuous_are on the dual problem)."""
+    from scipy.linalg import solve_continuous_are
+
+    try:
+        P = solve_continuous_are(F.T, H.T, Q, np.diag(Rc))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DispersionError(f"[navigation] the steady filter has no stabilising gain at the "
+                              f"start point ({exc}): the readings must see every mode that "
+                              "is not stable (yaw without a heading reading is one); add a "
+                              "reading, or use filter = \"ekf\"") from None  # fmt: skip
+    return P @ H.T / Rc
