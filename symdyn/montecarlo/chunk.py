@@ -23,7 +23,7 @@ from ..model.model import Model
 from ..model.params import BoundParams
 from ..model.registry import load_model
 from ..simulation.simulate import time_grid
-from .closed_loop import closed_loop, estimation_errors
+from .closed_loop import closed_loop
 from .control import campaign_law
 from .engines import AbstractEngine, Backend, LinearLaw, select_engine
 from .propagate import propagate
@@ -172,7 +172,6 @@ def compute_chunk(ctx: ChunkContext, task: ChunkTask) -> dict[str, np.ndarray]:
     }
     for j, name in enumerate(model.state_names):
         columns[name] = np.ascontiguousarray(outcome.x_end[:, j])
-    columns.update(estimation_errors(model, outcome.x_end))
     if outcome.clipped is not None:
         columns["clipped"] = outcome.clipped.astype(np.int8)
     columns.update(samples)

@@ -5,8 +5,11 @@ A spec whose controller is an expression law (``[control] law``) or that flies a
 here from the vehicle's by substitution, so that both engines, the step check, the events,
 the singularity guards and LinCov run it unchanged:
 
-- its states are the vehicle's (the truth), then, under navigation, the estimate
-  ``<state>_hat`` and, for the EKF, the filter's covariance ``P_<i>_<j>`` (``i <= j``);
+- its states are the vehicle's (the truth), then, under navigation, the estimation errors
+  ``<state>_err`` (the estimate is ``<state>_hat = <state> + <state>_err``) and, for the EKF,
+  the filter's covariance ``P_<i>_<j>`` (``i <= j``). The errors start at zero, or at the
+  sample's draw where ``[x0]`` disperses them (the filter's initial covariance is then their
+  variance): the initial navigation error, independent of the vehicle's own dispersion;
 - an input the controller commands becomes ``sat(command + offset)``: the closed model's input
   of that name is the offset (zero, or the noise ``[noise]`` puts on the actuator), the
   command is the law of the estimate (or of the truth without navigation), saturated at the
@@ -14,12 +17,12 @@ the singularity guards and LinCov run it unchanged:
 - an input it does not command (a wind) stays an input; each reading ``r`` of
   ``[navigation]`` adds the input ``v_<r>``, its noise, driven by a white ``[noise]`` source
   ``<r>_noise`` of the reading's density;
-- its one operating point, named as the spec's start, holds the start values, the estimate
-  equal to them and the filter's initial covariance.
+- its one operating point, named as the spec's start, holds the start values, zero errors
+  and the filter's initial covariance.
 
 :func:`closed_loop` returns that model and the spec to run on it (``[control]`` and
 ``[navigation]`` compiled in, the readings' noise added to ``[noise]``). The campaign's
-table then holds every state of the closed loop at the end, the estimate included.
+table then holds every state of the closed loop at the end, the navigation errors included.
 """
 
 from __future__ import annotations
@@ -27,7 +30,6 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
-import numpy as np
 import sympy as sp
 
 from ..errors import DispersionError, ModelError
@@ -39,13 +41,18 @@ from ..model.variables import Input
 if TYPE_CHECKING:
     from .spec import Spec
 
-__all__ = ["closed_loop", "estimation_errors", "needs_closed_loop"]
+__all__ = ["closed_loop", "error_names", "needs_closed_loop"]
 
 
 def needs_closed_loop(spec: Spec) -> bool:
     """Whether the spec runs on a closed-loop model: an expression law or a filter."""
     law = spec.control is not None and spec.control.law_text is not None
     return law or spec.navigation is not None
+
+
+def error_names(model: Model) -> tuple[str, ...]:
+    """The names of a model's estimation-error states, ``<state>_err``."""
+    return tuple(f"{s}_err" for s in model.state_names)
 
 
 def _saturate(expr: sp.Expr, inp: Input) -> sp.Expr:
@@ -83,7 +90,8 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
     spec.validate(model, bound)
     x_ref, u_ref = model.operating_point_values(start, bound)
     nav = spec.navigation
-    estimate = [sp.Symbol(f"{s.name}_hat") for s in model.states] if nav else list(model.x)
+    errors = [sp.Symbol(name) for name in error_names(model)] if nav else []
+    estimate = [x + e for x, e in zip(model.x, errors)] if nav else list(model.x)
     commands: dict[int, sp.Expr] = {}
     if spec.control is not None:
         disturbances = spec.noise.inputs if spec.noise is not None else ()
@@ -107,7 +115,7 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
     if nav is not None:
         from .filter_equations import filter_equations
 
-        eqs = filter_equations(model, spec, bound, estimate, offsets, known, x_ref, u_ref)
+        eqs = filter_equations(model, spec, bound, errors, offsets, known, x_ref, u_ref)
         f = sp.Matrix([*f, *eqs.rhs])
         states += eqs.states
         inputs += eqs.inputs
@@ -138,11 +146,3 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
         return closed, load_spec(d)
     except ModelError as exc:  # pragma: no cover - the closed model is checked above
         raise DispersionError(f"the closed-loop spec does not fit: {exc}") from None
-
-
-def estimation_errors(model: Model, end: np.ndarray) -> dict[str, np.ndarray]:
-    """``<s>_err = <s>_hat - <s>`` of the end states ``end`` (N, n) of a closed-loop model,
-    for every state with an estimate (none without navigation)."""
-    names = model.state_names
-    return {f"{s}_err": end[:, names.index(f"{s}_hat")] - end[:, j]
-            for j, s in enumerate(names) if f"{s}_hat" in names}  # fmt: skip

@@ -132,12 +132,13 @@ class ControlSpec:
         object.__setattr__(self, "law_text", dict(law))
 
     def command_laws(
-        self, model: Model, params: BoundParams, estimate: Sequence[sp.Symbol],
+        self, model: Model, params: BoundParams, estimate: Sequence[sp.Expr],
         disturbances: Sequence[str] = (),
     ) -> dict[int, sp.Expr]:  # fmt: skip
         """The commanded inputs' laws as expressions, by input index: the expression law, or
-        ``u0 - K (xh - x_ref)`` of the estimate ``estimate`` (the states themselves without
-        navigation) with the gain of :meth:`law`.
+        ``u0 - K (xh - x_ref)`` of the estimate ``estimate`` (expressions; the states
+        themselves without navigation) with the gain of :meth:`law`. An expression law reads
+        ``<state>_hat`` as its entry of ``estimate`` where that differs from the state.
 
         Raises
         ------
@@ -158,7 +159,7 @@ class ControlSpec:
 
         allowed = {**{s.name: s.symbol for s in model.states}, **{p.name: p.symbol for p in
                    model.params}, "t": model.namespace["t"]}  # fmt: skip
-        allowed |= {e.name: e for e in estimate if e.name not in allowed}
+        allowed |= {f"{s.name}_hat": e for s, e in zip(model.states, estimate) if e != s.symbol}
         out = {}
         for name, text in self.law_text.items():
             if name not in names:

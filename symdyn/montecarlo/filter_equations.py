@@ -55,21 +55,25 @@ def _noise_density(model: Model, bound: BoundParams) -> tuple[list[sp.Symbol], n
 
 
 def filter_equations(
-    model: Model, spec: Spec, bound: BoundParams, estimate: list[sp.Symbol],
+    model: Model, spec: Spec, bound: BoundParams, errors: list[sp.Symbol],
     offsets: dict[sp.Symbol, sp.Expr], known: dict[sp.Symbol, sp.Expr], x_ref: np.ndarray,
     u_ref: np.ndarray,
 ) -> FilterEquations:  # fmt: skip
-    """The estimate's and (EKF) the covariance's equations of ``spec.navigation``.
+    """The estimation errors' and (EKF) the covariance's equations of ``spec.navigation``.
 
-    ``offsets`` gives the true inputs (the law plus its offsets), ``known`` the inputs the
-    filter assumes; ``x_ref``, ``u_ref`` the start point.
+    ``errors`` are the error states (the estimate is the state plus its error), ``offsets``
+    give the true inputs (the law plus its offsets), ``known`` the inputs the filter
+    assumes; ``x_ref``, ``u_ref`` the start point. The error's rate is the estimate's,
+    ``f(xh, u_known) + K (y - h(xh))``, less the truth's, ``f(x, u)``.
     """
+    estimate = [x + e for x, e in zip(model.x, errors)]
     nav = spec.navigation
     assert nav is not None
     by_name = {m.name: m for m in model.measurements}
     readings = [by_name[name] for name in nav.measurements]
     values = {p.symbol: bound.values[p.name] for p in model.params}
     noise_in = [Input(f"v_{r.name}", r.unit, f"noise of reading {r.name}") for r in readings]
+    truth = model.f.xreplace(offsets)
     sigma = np.array([float(sp.sympify(r.sigma).xreplace(values)) for r in readings])
     Rc = sigma**2 / nav.rate  # the readings' noise density
     x = sp.Matrix(model.x)
@@ -85,17 +89,18 @@ def filter_equations(
     Rinv = sp.diag(*[sp.Float(1.0 / r) for r in Rc])
     n = model.n_states
     names = model.state_names
-    states = [State(f"{s.name}_hat", s.unit, f"estimate of {s.name}") for s in model.states]
-    start = {f"{s}_hat": float(v) for s, v in zip(names, x_ref)}
+    states = [State(e.name, s.unit, f"estimation error of {s.name} (estimate - truth)")
+              for e, s in zip(errors, model.states)]  # fmt: skip
+    start = {e.name: 0.0 for e in errors}
     variances = {name: dist.moments[1] for name, dist in spec.dispersion.x0.items()}
     if nav.filter == "steady":
-        point = {**dict(zip(estimate, x_ref)), **values,
+        point = {**dict(zip(model.x, x_ref)), **dict.fromkeys(errors, 0.0), **values,
                  **{u: float(v) for u, v in zip(model.u, u_ref)}}  # fmt: skip
         K = _steady_gain(_numeric(F.xreplace(point), point, "F"),
                          _numeric(H.xreplace(point), point, "H"),
                          _numeric(GQG.xreplace(point), point, "G Qc G'"), Rc)  # fmt: skip
         gain = sp.Matrix(K)
-        rhs = list(model.f.xreplace(to_estimate) + gain * (y - h_hat))
+        rhs = list(model.f.xreplace(to_estimate) + gain * (y - h_hat) - truth)
         return FilterEquations(states, rhs, noise_in, start, _noise_sources(readings, Rc))
     P = sp.zeros(n, n)
     for i in range(n):
@@ -103,10 +108,10 @@ def filter_equations(
             P[i, j] = P[j, i] = sp.Symbol(f"P_{i}_{j}")
             states.append(State(f"P_{i}_{j}", description=f"filter covariance of {names[i]}, "
                                 f"{names[j]}"))  # fmt: skip
-            start[f"P_{i}_{j}"] = float(variances.get(names[i], 0.0)) if i == j else 0.0
+            start[f"P_{i}_{j}"] = float(variances.get(errors[i].name, 0.0)) if i == j else 0.0
     K = P * H.T * Rinv
     Pdot = F * P + P * F.T + GQG - K * sp.diag(*[sp.Float(r) for r in Rc]) * K.T
-    rhs = list(model.f.xreplace(to_estimate) + K * (y - h_hat))
+    rhs = list(model.f.xreplace(to_estimate) + K * (y - h_hat) - truth)
     rhs += [Pdot[i, j] for i in range(n) for j in range(i, n)]
     return FilterEquations(states, rhs, noise_in, start, _noise_sources(readings, Rc))
 

@@ -45,9 +45,6 @@ def campaign_columns(model: Model, spec: Spec) -> list[dict[str, str]]:
     ]  # fmt: skip
     cols += [{"name": s, "unit": units[s] or "", "description": f"at the end: {desc[s]}"}
              for s in model.state_names]  # fmt: skip
-    cols += [{"name": f"{s}_err", "unit": units[s] or "",
-              "description": f"at the end: estimation error of {s} (estimate - truth)"}
-             for s in model.state_names if f"{s}_hat" in model.state_names]  # fmt: skip
     if spec.control is not None or spec.noise is not None:
         cols.append({"name": "clipped", "unit": "",
                      "description": "1 where feedback or noise met an input's bounds"})  # fmt: skip

@@ -55,7 +55,7 @@ from __future__ import annotations
 import os
 import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -204,7 +204,12 @@ class Spec:
         have, or (for a model without operating points) ``x0`` and ``inputs`` that do not
         give every state and input.
         """
-        self.dispersion.validate(model, params)
+        dispersion = self.dispersion
+        if self.navigation is not None:  # [x0] may disperse the initial navigation errors
+            errors = {f"{s}_err" for s in model.state_names}
+            dispersion = replace(dispersion, x0={k: v for k, v in dispersion.x0.items()
+                                                 if k not in errors})  # fmt: skip
+        dispersion.validate(model, params)
         if self.event is not None:
             events = {e.name: e for e in getattr(model, "events", ())}
             if self.event not in events:
@@ -229,8 +234,8 @@ class Spec:
             self.navigation.validate(model)
         disturbances = self.noise.inputs if self.noise else ()
         if self.control is not None and self.control.law_text is not None:
-            hats = [sp.Symbol(f"{s}_hat") for s in model.state_names] if self.navigation else []
-            self.control.command_laws(model, model.bind(params), hats, disturbances)
+            estimate = [x + sp.Symbol(f"{x}_err") if self.navigation else x for x in model.x]
+            self.control.command_laws(model, model.bind(params), estimate, disturbances)
         elif self.control is not None:  # its point, its gain's shape, the LQR problem
             self.control.law(model, params, disturbances)
         if self.start is not None and self.start not in points:

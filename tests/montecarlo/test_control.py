@@ -123,7 +123,7 @@ def test_the_step_check_judges_the_closed_loop(tmp_path):
         ({"at": "hover", "K": [[0.0] * 12] * 3}, "K must be 4 rows of 12"),
         ({"at": "hover"}, "needs lqr"),
         ({"at": "hover", "K": [[0.0] * 12] * 4, "lqr": {"Q": [1.0] * 12, "R": [1.0] * 4}},
-         "not both"),
+         "one of them"),
         ({"at": "hover", "lqr": {"Q": [1.0] * 12}}, "needs both Q and R"),
         ({"at": "hover", "lqr": {"Q": {"w": 1.0}, "R": [1.0] * 4}}, "names 'w'"),
         ({"at": "hover", "lqr": {"Q": [1.0] * 12, "R": {"T1": 1.0}}}, "missing: T2, T3, T4"),
