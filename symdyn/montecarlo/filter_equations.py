@@ -75,7 +75,8 @@ def filter_equations(
     noise_in = [Input(f"v_{r.name}", r.unit, f"noise of reading {r.name}") for r in readings]
     truth = model.f.xreplace(offsets)
     sigma = np.array([float(sp.sympify(r.sigma).xreplace(values)) for r in readings])
-    Rc = sigma**2 / nav.rate  # the readings' noise density
+    rates = np.array(nav.rates())
+    Rc = sigma**2 / rates  # the readings' noise density
     x = sp.Matrix(model.x)
     to_estimate = {**dict(zip(model.x, estimate)), **known}
     h = sp.Matrix([sp.sympify(r.expr) for r in readings])
@@ -93,15 +94,22 @@ def filter_equations(
               for e, s in zip(errors, model.states)]  # fmt: skip
     start = {e.name: 0.0 for e in errors}
     variances = {name: dist.moments[1] for name, dist in spec.dispersion.x0.items()}
+    point = {**dict(zip(model.x, x_ref)), **dict.fromkeys(errors, 0.0), **values,
+             **{u: float(v) for u, v in zip(model.u, u_ref)}}  # fmt: skip
+    F0, H0 = _numeric(F.xreplace(point), point, "F"), _numeric(H.xreplace(point), point, "H")
+    Q0 = _numeric(GQG.xreplace(point), point, "G Qc G'")
+    P0 = np.diag([float(variances.get(e.name, 0.0)) for e in errors])
     if nav.filter == "steady":
-        point = {**dict(zip(model.x, x_ref)), **dict.fromkeys(errors, 0.0), **values,
-                 **{u: float(v) for u, v in zip(model.u, u_ref)}}  # fmt: skip
-        K = _steady_gain(_numeric(F.xreplace(point), point, "F"),
-                         _numeric(H.xreplace(point), point, "H"),
-                         _numeric(GQG.xreplace(point), point, "G Qc G'"), Rc)  # fmt: skip
+        K = _steady_gain(F0, H0, Q0, Rc)
+        _check_bandwidth(F0 - K @ H0, rates, "its steady gain")
         gain = sp.Matrix(K)
         rhs = list(model.f.xreplace(to_estimate) + gain * (y - h_hat) - truth)
         return FilterEquations(states, rhs, noise_in, start, _noise_sources(readings, Rc))
+    _check_bandwidth(F0 - P0 @ H0.T / Rc @ H0, rates, "its initial covariance")
+    try:
+        _check_bandwidth(F0 - _steady_gain(F0, H0, Q0, Rc) @ H0, rates, "its steady state")
+    except _NoSteadyGain:
+        pass  # the EKF need not settle (a state no reading sees): its start is checked
     P = sp.zeros(n, n)
     for i in range(n):
         for j in range(i, n):
@@ -122,6 +130,22 @@ def _noise_sources(readings: list, Rc: np.ndarray) -> dict[str, dict[str, object
             for r, q in zip(readings, Rc)}  # fmt: skip
 
 
+class _NoSteadyGain(DispersionError):
+    """The filter's algebraic Riccati equation has no stabilising solution."""
+
+
+def _check_bandwidth(error_dynamics: np.ndarray, rates: np.ndarray, where: str) -> None:
+    """Refuse a filter whose error dynamics have a mode faster than its fastest reading."""
+    fastest = float(np.max(np.abs(np.linalg.eigvals(error_dynamics)), initial=0.0))
+    if fastest > rates.max():
+        raise DispersionError(
+            f"[navigation] the filter's fastest mode at {where}, |lambda| = {fastest:.4g} 1/s, "
+            f"is faster than its readings come (at most {rates.max():g} Hz): a continuous "
+            "filter does not stand for one that updates at that rate; give the accurate "
+            "readings a higher rate, or start the filter less uncertain"
+        )
+
+
 def _steady_gain(F: np.ndarray, H: np.ndarray, Q: np.ndarray, Rc: np.ndarray) -> np.ndarray:
     """``K = P H' Rc^-1`` of the stabilising solution of ``F P + P F' + Q - P H' Rc^-1 H P =
     0`` (scipy's solve_continuous_are on the dual problem)."""
@@ -130,7 +154,7 @@ def _steady_gain(F: np.ndarray, H: np.ndarray, Q: np.ndarray, Rc: np.ndarray) ->
     try:
         P = solve_continuous_are(F.T, H.T, Q, np.diag(Rc))
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DispersionError(f"[navigation] the steady filter has no stabilising gain at the "
+        raise _NoSteadyGain(f"[navigation] the steady filter has no stabilising gain at the "
                               f"start point ({exc}): the readings must see every mode that "
                               "is not stable (yaw without a heading reading is one); add a "
                               "reading, or use filter = \"ekf\"") from None  # fmt: skip

@@ -4,7 +4,8 @@
 
     [navigation]
     measurements = ["x_fix", "y_fix", "z_fix", "p_gyro", "q_gyro", "r_gyro"]
-    rate = 50.0          # Hz: the sensors' sampling rate
+    rate = 50.0          # Hz: the sensors' sampling rate, or a table by reading:
+    # rate = { x_fix = 10.0, y_fix = 10.0, z_fix = 10.0, p_gyro = 500.0, ... }
     filter = "ekf"       # or "steady": the constant gain of the filter at the start point
 
 The filter is the continuous-time extended Kalman filter (Kalman-Bucy) of the model, run
@@ -28,6 +29,13 @@ noise on them), the start point's values of the others (a wind it cannot see).
 ``filter = "steady"`` replaces ``K`` by its value at the start point (the stabilising solution
 of the filter's algebraic Riccati equation, :func:`scipy.linalg.solve_continuous_are`) and
 drops ``P``: the steady-state filter, for a vehicle held near a point (hover).
+
+A continuous filter stands for a discrete one only while it is slower than its readings
+come. The filter is refused where its fastest mode at the start (for the EKF, at its
+initial covariance and at its steady state, where that exists) has ``|lambda|`` above the
+fastest reading's rate, i.e. a time constant shorter than one sample: give such a reading
+a higher rate, or start the filter less uncertain (a filter very uncertain of a state that
+is read accurately converges in one update, which a continuous filter cannot represent).
 """
 
 from __future__ import annotations
@@ -55,13 +63,13 @@ class NavigationSpec:
     ----------
     measurements : sequence of str
         Names of the model's measurements (:attr:`symdyn.Model.measurements`).
-    rate : float
-        Their sampling rate, Hz (> 0).
+    rate : float or mapping of str to float
+        Their sampling rate, Hz (> 0): one for all, or one per reading.
     filter : {"ekf", "steady"}
     """
 
     measurements: tuple[str, ...]
-    rate: float
+    rate: float | Mapping[str, float]
     filter: str = "ekf"
 
     def __post_init__(self) -> None:
@@ -72,11 +80,19 @@ class NavigationSpec:
         if len(set(names)) != len(names) or not all(isinstance(n, str) and n for n in names):
             raise DispersionError(f"[navigation] measurements must be names, each once: {names!r}")
         object.__setattr__(self, "measurements", tuple(names))
-        rate = self.rate
-        ok = isinstance(rate, int | float) and not isinstance(rate, bool)
-        if not ok or not (math.isfinite(rate) and rate > 0):
-            raise DispersionError(f"[navigation] rate must be a number > 0 (Hz), not {rate!r}")
-        object.__setattr__(self, "rate", float(rate))
+        rates = self.rate if isinstance(self.rate, Mapping) else dict.fromkeys(names, self.rate)
+        if set(rates) != set(names):
+            raise DispersionError(f"[navigation] rate must give every reading a rate (and only "
+                                  f"those): {', '.join(names)}")  # fmt: skip
+        for name, rate in rates.items():
+            ok = isinstance(rate, int | float) and not isinstance(rate, bool)
+            if not ok or not (math.isfinite(rate) and rate > 0):
+                raise DispersionError(f"[navigation] rate of {name} must be a number > 0 (Hz), "
+                                      f"not {rate!r}")  # fmt: skip
+        if isinstance(self.rate, Mapping):
+            object.__setattr__(self, "rate", {k: float(rates[k]) for k in names})
+        else:
+            object.__setattr__(self, "rate", float(self.rate))
         if self.filter not in FILTERS:
             raise DispersionError(f"[navigation] filter must be one of {', '.join(FILTERS)}, "
                                   f"not {self.filter!r}")  # fmt: skip
@@ -94,8 +110,14 @@ class NavigationSpec:
 
     def to_dict(self) -> dict[str, Any]:
         """The section as the spec file writes it."""
-        return {"measurements": list(self.measurements), "rate": self.rate,
-                "filter": self.filter}  # fmt: skip
+        rate = dict(self.rate) if isinstance(self.rate, Mapping) else self.rate
+        return {"measurements": list(self.measurements), "rate": rate, "filter": self.filter}
+
+    def rates(self) -> tuple[float, ...]:
+        """Each reading's rate, Hz, in order."""
+        if isinstance(self.rate, Mapping):
+            return tuple(self.rate[name] for name in self.measurements)
+        return (float(self.rate),) * len(self.measurements)
 
     def validate(self, model: Model) -> None:
         """Refuse readings the model does not declare."""

@@ -85,6 +85,12 @@ def check_campaign_step(
     UnstableStepError
         Naming ``dt``, the fastest offending mode, where on the nominal trajectory (the time)
         and the largest stable ``dt`` there.
+    DivergenceError
+        The nominal sample itself becomes non-finite with RK4 at ``dt`` but not, or more
+        than a step later, at ``dt / 4``: a step-size failure the points before it did not
+        show (a filter's Riccati equation overshooting in its first steps), which every
+        sample would meet. A nominal that blows up at the same time whatever the step
+        (``x' = x^2``) is physics, not refused.
     DispersionError
         The spec does not fit the model (:meth:`Spec.nominal`).
     """
@@ -92,7 +98,7 @@ def check_campaign_step(
     x0, u0 = spec.nominal(model, params)
     # the closed loop (or the zero gain under noise): its nominal and its Jacobian
     law, u0 = campaign_law(model, spec.control, spec.noise, params, u0)
-    t, X = _nominal_path(model, spec, params, x0, u0, law)
+    t, X, blown = _nominal_path(model, spec, params, x0, u0, law)
     U = np.broadcast_to(u0, (len(t), model.n_inputs))
     if law is not None:
         U = law.at(X, U)
@@ -109,17 +115,26 @@ def check_campaign_step(
             return "at the start point of the nominal sample"
         return f"at t = {t[row]:.6g} s of the nominal trajectory (RK4 at this dt)"
 
-    return check_step(get_stepper("rk4"), J, spec.dt, method="the campaign's RK4",
-                      allow_unstable=allow_unstable, where=where, override=OVERRIDE,
-                      alternative=None)  # fmt: skip
+    reason = check_step(get_stepper("rk4"), J, spec.dt, method="the campaign's RK4",
+                        allow_unstable=allow_unstable, where=where, override=OVERRIDE,
+                        alternative=None)  # fmt: skip
+    if reason is None and blown is not None:
+        fine, _, _ = _nominal_path(model, spec, params, x0, u0, law, dt=spec.dt / 4)
+        if fine[-1] > t[-1] + spec.dt:  # finer steps go further: the step is to blame
+            reason = (f"the campaign's nominal sample (no dispersion, no noise) diverges at "
+                      f"dt = {spec.dt:g} but not at dt / 4: {blown}")  # fmt: skip
+            if not allow_unstable:
+                raise DivergenceError(f"{reason}; {OVERRIDE}")
+    return reason
 
 
 def _nominal_path(
     model: Model, spec: Spec, params: BoundParams, x0: np.ndarray, u0: np.ndarray,
-    law: LinearLaw | None = None,
-) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    law: LinearLaw | None = None, dt: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, str | None]:  # fmt: skip
     """The nominal sample's times (K,) and states (K, n), stepped as the campaign steps it
-    (under ``law``, saturated at its bounds, as the engines run it)."""
+    (under ``law``, saturated at its bounds, as the engines run it), and the message of its
+    divergence (None if it stayed finite)."""
     times, states = [0.0], [x0]
 
     def record(t: float, x: np.ndarray) -> np.ndarray:
@@ -129,12 +144,13 @@ def _nominal_path(
 
     try:
         inputs: Any = u0 if law is None else LinearFeedback(u0, law.K, law.x_ref)
-        traj = simulate(model, x0, inputs, t_final=spec.t_final, dt=spec.dt, method="rk4",
+        traj = simulate(model, x0, inputs, t_final=spec.t_final, dt=dt or spec.dt, method="rk4",
                         params=params, saturate=law is not None, event=spec.event,
                         post_step=record, allow_unstable=True)  # fmt: skip
-    except (DivergenceError, SingularityError, EventError):
+    except (DivergenceError, SingularityError, EventError) as exc:
         # blown up, singular or started past the event: judge the points reached before
         X = np.array(states)
         finite = np.isfinite(X).all(axis=1)
-        return np.array(times)[finite], X[finite]
-    return traj.t, traj.x
+        blown = str(exc) if isinstance(exc, DivergenceError) else None
+        return np.array(times)[finite], X[finite], blown
+    return traj.t, traj.x, None

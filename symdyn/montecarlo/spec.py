@@ -224,6 +224,8 @@ class Spec:
                 )
         if self.footprint is not None:
             columns = ("t_end", *model.state_names, *self.dispersion.targets)
+            if self.navigation is not None:  # the closed loop's estimation errors
+                columns += tuple(f"{s}_err" for s in model.state_names)
             for name in self.footprint:
                 if name not in columns:
                     raise unknown_name("report.footprint", model, "column", name, columns, "")

@@ -130,7 +130,8 @@ def test_workers_rebuild_the_closed_loop_bit_for_bit(tmp_path):
 
 @pytest.mark.parametrize("change, match", [
     ({"navigation": {"measurements": ["gps"], "rate": 10.0}}, "no measurement 'gps'"),
-    ({"navigation": {"measurements": ["x_fix"], "rate": 0.0}}, "rate must be a number > 0"),
+    ({"navigation": {"measurements": ["x_fix"], "rate": 0.0}}, "x_fix must be a number > 0"),
+    ({"navigation": {"measurements": ["x_fix"], "rate": {"y_fix": 5.0}}}, "every reading a rate"),
     ({"navigation": {"measurements": ["x_fix"], "rate": 5.0, "filter": "ukf"}}, "filter must"),
     ({"navigation": {"measurements": []}}, "needs rate"),
     ({"control": {"law": {"u": "-2*x - w"}}}, "law.u"),
@@ -142,3 +143,16 @@ def test_workers_rebuild_the_closed_loop_bit_for_bit(tmp_path):
 def test_bad_navigation_and_laws_are_refused(change, match):
     with pytest.raises(DispersionError, match=match):
         load_spec({**NAV, **change}).validate(symdyn.load_model("double_integrator"))
+
+
+def test_a_filter_faster_than_its_readings_is_refused():
+    """x_fix (sigma 0.01 m) read at 1 Hz: the steady filter's bandwidth, (psd / Rc)^(1/4)
+    sqrt(2) = 6.3 1/s, is above the rate; at 50 Hz, and per reading, it is accepted."""
+    di = symdyn.load_model("double_integrator")
+    for filt in ("steady", "ekf"):
+        slow = {**NAV, "navigation": {"measurements": ["x_fix"], "rate": 1.0, "filter": filt}}
+        with pytest.raises(DispersionError, match="faster than its readings come"):
+            closed_loop(di, load_spec(slow))
+    per_reading = {**NAV, "navigation": {"measurements": ["x_fix"], "rate": {"x_fix": 50.0}}}
+    model, spec = closed_loop(di, load_spec(per_reading))
+    assert spec.noise.sources[-1].psd == pytest.approx(SIGMA**2 / 50.0, rel=1e-15)

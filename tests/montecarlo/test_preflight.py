@@ -16,7 +16,7 @@ import sympy as sp
 
 import symdyn
 from symdyn import Model, OperatingPoint, State
-from symdyn.errors import TimeStepError, UnstableStepError
+from symdyn.errors import DivergenceError, TimeStepError, UnstableStepError
 from symdyn.montecarlo.preflight import check_campaign_step
 from symdyn.montecarlo.spec import load_spec
 from symdyn.simulation.integrators import get_stepper
@@ -110,3 +110,17 @@ def test_the_cli_refuses_with_exit_2_and_no_traceback(tmp_path):
     assert result.exit_code == 2, result.output
     assert "exceeds the stability limit" in result.output and "Traceback" not in result.output
     assert not (out / "_manifest.json").exists()
+
+
+def test_a_nominal_that_blows_up_only_at_this_step_is_refused():
+    """x' = 1 - 1e4 x^2 from 0 (a scalar Riccati equation, as a filter's covariance obeys):
+    its mode, -2e4 x = -200 at x* = 0.01, is 0 at the start and overshoots within three RK4
+    steps of 0.05 s (|lambda| dt = 10), which at dt / 4 it does not: a step-size failure."""
+    x = sp.Symbol("x")
+    model = Model("riccati", [State("x")], [], [], [1 - 1e4 * x**2],
+                  operating_points=[OperatingPoint("start", x={"x": 0.0}, u={})])  # fmt: skip
+    spec = load_spec({"seed": 1, "simulation": {"dt": 0.05, "t_final": 1.0}})
+    with pytest.raises(DivergenceError, match="diverges at dt = 0.05 but not at dt / 4"):
+        check_campaign_step(model, spec)
+    fine = load_spec({"seed": 1, "simulation": {"dt": 0.005, "t_final": 1.0}})
+    assert check_campaign_step(model, fine) is None
