@@ -156,3 +156,13 @@ def test_a_filter_faster_than_its_readings_is_refused():
     per_reading = {**NAV, "navigation": {"measurements": ["x_fix"], "rate": {"x_fix": 50.0}}}
     model, spec = closed_loop(di, load_spec(per_reading))
     assert spec.noise.sources[-1].psd == pytest.approx(SIGMA**2 / 50.0, rel=1e-15)
+
+
+def test_the_built_in_navigation_spec_is_ready_to_run():
+    """models/quadrotor_hover_nav.toml on the quadrotor with wind: its closed loop builds and
+    its filter is slower than its readings (the step check along its nominal, some minutes
+    of NumPy Jacobians of 102 states, is left to the campaign itself)."""
+    quad = symdyn.load_model("quadrotor", wind=True)
+    model, spec = closed_loop(quad, load_spec("quadrotor_hover_nav"))
+    assert model.n_states == 12 + 12 + 78 and len(spec.noise.sources) == 3 + 6
+    assert set(spec.dispersion.x0) == {"x", "y", "z", "x_err", "y_err", "z_err"}
