@@ -149,8 +149,9 @@ class ControlSpec:
         names = model.input_names
         if self.law_text is None:
             law, u0 = self.law(model, params, disturbances)
-            rows = [j for j in range(len(names)) if law.K[j].any() or names[j] not in
-                    disturbances]  # fmt: skip
+            chosen = self.commands if self.commands is not None else [
+                name for name in names if name not in disturbances]  # fmt: skip
+            rows = [j for j in range(len(names)) if names[j] in chosen or law.K[j].any()]
             return {j: sp.Float(u0[j]) - sum(
                 (sp.Float(law.K[j, l]) * (estimate[l] - sp.Float(law.x_ref[l]))
                  for l in range(model.n_states) if law.K[j, l]), sp.Integer(0))  # noqa: E741

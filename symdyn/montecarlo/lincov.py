@@ -211,9 +211,9 @@ def _noise_transition(spec: Spec, aug: _Augmented, size: int) -> tuple[np.ndarra
         if source.process == "white":
             T[row, row], Q[row, row] = 0.0, float(source.variance(0, dt))
         elif source.process == "gauss-markov":
-            phi = np.exp(-dt / (source.tau or 1.0))
-            T[row, row], Q[row, row] = phi, (source.sigma or 0.0) ** 2 * -np.expm1(-2 * dt / (
-                source.tau or 1.0))  # fmt: skip
+            tau = source.tau or 1.0  # checked > 0 by NoiseSource
+            phi = np.exp(-dt / tau)
+            T[row, row], Q[row, row] = phi, (source.sigma or 0.0) ** 2 * -np.expm1(-2 * dt / tau)
         elif source.process == "random-walk":
             Q[row, row] = (source.psd or 0.0) * dt
     return T, Q
