@@ -243,11 +243,14 @@ def lincov_command(
     (through the event time's sensitivity), with the event time's standard deviation.
     """
     from ..montecarlo import load_campaign, load_spec
+    from ..montecarlo.closed_loop import closed_loop, needs_closed_loop
     from ..montecarlo.lincov import lincov
 
     model = load(model_name, options)
     with usage_errors():
         spec = load_spec(spec_path)
+        if needs_closed_loop(spec):  # as the campaign ran it: its closed-loop model
+            model, spec = closed_loop(model, spec, model.bind())
         result = lincov(model, spec)
         end = None
         if campaign is not None:

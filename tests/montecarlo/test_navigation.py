@@ -166,3 +166,43 @@ def test_the_built_in_navigation_spec_is_ready_to_run():
     model, spec = closed_loop(quad, load_spec("quadrotor_hover_nav"))
     assert model.n_states == 12 + 12 + 78 and len(spec.noise.sources) == 3 + 6
     assert set(spec.dispersion.x0) == {"x", "y", "z", "x_err", "y_err", "z_err"}
+
+
+def test_the_cli_compares_lincov_with_a_closed_loop_campaign(tmp_path):
+    """``symdyn montecarlo lincov --compare`` on a campaign run under [navigation]: the
+    campaign's manifest holds its closed-loop model and spec, which the command rebuilds."""
+    import json
+
+    from click.testing import CliRunner
+
+    from symdyn.cli import main
+
+    spec_file = tmp_path / "nav.toml"
+    spec_file.write_text(
+        """seed = 11
+[simulation]
+dt = 0.01
+t_final = 5.0
+start = "rest"
+[x0]
+x = { dist = "normal", mean = 0.0, std = 0.2 }
+x_err = { dist = "normal", mean = 0.0, std = 0.002 }
+[control]
+at = "rest"
+K = [[2.0, 1.5]]
+[noise]
+acc = { input = "u", process = "white", psd = 0.5 }
+[navigation]
+measurements = ["x_fix"]
+rate = 50.0
+""",
+        encoding="utf-8",
+    )
+    run_campaign(symdyn.load_model("double_integrator"), load_spec(spec_file), 200,
+                 tmp_path / "nav", progress=False)  # fmt: skip
+    result = CliRunner().invoke(main, ["montecarlo", "lincov", "double_integrator", "--spec",
+                                       str(spec_file), "--compare", str(tmp_path / "nav"),
+                                       "--format", "json"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    rows = {r["state"]: r for r in json.loads(result.output)["states"]}
+    assert {"x", "x_err", "P_0_0"} <= set(rows) and rows["x_err"]["mc_std"] > 0
