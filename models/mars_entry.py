@@ -162,16 +162,37 @@ def derive_rhs() -> sp.Matrix:
     return f.xreplace(states)
 
 
-def build() -> Model:
-    """The planar Mars entry model (states h, V, gamma, s; input sigma)."""
-    LD, h_deploy = PARAMS[1].symbol, PARAMS[7].symbol
+#: The density multiplier along the trajectory (``build(density_input=True)``).
+DENSITY_INPUT = Input(
+    "k_atm", "1", "density multiplier along the trajectory (1: the model atmosphere)",
+    r"k_\mathrm{atm}", lower=0.0,
+)  # fmt: skip
+
+
+def build(density_input: bool = False) -> Model:
+    """The planar Mars entry model (states h, V, gamma, s; input sigma).
+
+    Parameters
+    ----------
+    density_input : bool
+        Add the input ``k_atm``, a multiplier of the density (``rho = k_rho k_atm rho0
+        exp(-h/H)``, 1 at the entry point, >= 0) for campaigns that drive it with a process
+        in time (``[noise]``: a density perturbation along the trajectory), where the
+        parameter ``k_rho`` is one constant per sample.
+    """
+    LD, h_deploy, k_rho = PARAMS[1].symbol, PARAMS[7].symbol, PARAMS[4].symbol
     h, V, _, _ = (s.symbol for s in STATES)
+    f = derive_rhs()
+    inputs, bank = INPUTS, {"sigma": ENTRY_BANK}
+    if density_input:  # k_rho enters only through rho
+        f = f.xreplace({k_rho: k_rho * DENSITY_INPUT.symbol})
+        inputs, bank = (*INPUTS, DENSITY_INPUT), {**bank, "k_atm": 1}
     return Model(
         name="mars_entry",
         states=STATES,
-        inputs=INPUTS,
+        inputs=inputs,
         params=PARAMS,
-        f=derive_rhs(),
+        f=f,
         conventions=CONVENTIONS,
         operating_points=(
             OperatingPoint(
@@ -182,7 +203,7 @@ def build() -> Model:
                     "gamma": ENTRY_FLIGHT_PATH_ANGLE,
                     "s": 0,
                 },  # fmt: skip
-                u={"sigma": ENTRY_BANK},
+                u=bank,
                 description=(
                     "entry interface, 125 km at 5.8 km/s, gamma = -15.5 deg, banked 60 deg; "
                     "not an equilibrium (the start of a trajectory)"
@@ -204,4 +225,5 @@ def build() -> Model:
             Measurement("h_alt", h, 50.0, "m", "altitude, e.g. a radar altimeter (sigma 50 m)"),
             Measurement("V_nav", V, 1.0, "m/s", "speed from the navigation (sigma 1 m/s)"),
         ),
+        options={"density_input": True} if density_input else {},
     )

@@ -196,3 +196,27 @@ def test_noise_round_trips_through_the_spec_file_structure():
     assert load_spec(spec.to_dict()) == spec
     assert spec.noise is not None and spec.noise.inputs == ("u",)
     assert NoiseSource("a", "u", "bias", sigma=0.0).variance(3, 0.1) == 0.0
+
+
+@needs_cc
+def test_a_density_perturbation_in_time_moves_the_deployment():
+    """mars_entry(density_input=True): k_atm multiplies the density (held at 1.1 it is the
+    parameter k_rho = 1.1, exactly: the same equations), and a Gauss-Markov perturbation of
+    it (10 %, 30 s) spreads the deployment, the same in the kernel and in segments."""
+    import sympy as sp
+
+    base = symdyn.load_model("mars_entry")
+    entry = symdyn.load_model("mars_entry", density_input=True)
+    k_rho = base.symbol("k_rho")
+    held = entry.f.xreplace({entry.symbol("k_atm"): sp.Rational(11, 10)})
+    assert sp.simplify(held - base.f.xreplace({k_rho: k_rho * sp.Rational(11, 10)})) == sp.zeros(
+        4, 1
+    )
+    spec = load_spec({"seed": 8, "simulation": {"dt": 0.5, "t_final": 600.0, "event": "deploy"},
+                      "noise": {"density": {"input": "k_atm", "process": "gauss-markov",
+                                            "sigma": 0.1, "tau": 30.0}}})  # fmt: skip
+    kernel = _ends(entry, spec, select_engine(entry, "c"), 64)
+    numpy = _ends(entry, spec, select_engine(entry, "numpy"), 64)
+    assert np.all(kernel["status"] == 0) and np.array_equal(kernel["status"], numpy["status"])
+    assert np.max(np.abs(kernel["t_end"] - numpy["t_end"])) < 1e-9
+    assert np.ptp(kernel["s"]) > 1e3  # metres of downrange spread from the density alone
