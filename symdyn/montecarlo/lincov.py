@@ -208,14 +208,8 @@ def _noise_transition(spec: Spec, aug: _Augmented, size: int) -> tuple[np.ndarra
     dt = spec.dt
     for s, source in enumerate(() if spec.noise is None else spec.noise.sources):
         row = aug.tail + s
-        if source.process == "white":
-            T[row, row], Q[row, row] = 0.0, float(source.variance(0, dt))
-        elif source.process == "gauss-markov":
-            tau = source.tau or 1.0  # checked > 0 by NoiseSource
-            phi = np.exp(-dt / tau)
-            T[row, row], Q[row, row] = phi, (source.sigma or 0.0) ** 2 * -np.expm1(-2 * dt / tau)
-        elif source.process == "random-walk":
-            Q[row, row] = (source.psd or 0.0) * dt
+        phi, c = source.recursion(dt)  # the step the campaign's paths take
+        T[row, row], Q[row, row] = phi, c * c
     return T, Q
 
 

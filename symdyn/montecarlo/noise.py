@@ -140,27 +140,34 @@ class NoiseSource:
             return sigma**2 + psd * k * dt
         return np.full_like(k, sigma**2)
 
+    def recursion(self, dt: float) -> tuple[float, float]:
+        """``(phi, c)`` of the step ``d_k+1 = phi d_k + c z_k+1`` (see the module docstring):
+        white ``(0, sqrt(psd / dt))``, Gauss-Markov ``(exp(-dt / tau), sigma sqrt(1 -
+        phi^2))``, random walk ``(1, sqrt(psd dt))``, bias ``(1, 0)``. LinCov propagates the
+        same step."""
+        psd, sigma, tau = self.psd or 0.0, self.sigma or 0.0, self.tau or 1.0  # as checked
+        if self.process == "white":
+            return 0.0, math.sqrt(psd / dt)
+        if self.process == "gauss-markov":
+            return math.exp(-dt / tau), sigma * math.sqrt(-math.expm1(-2.0 * dt / tau))
+        if self.process == "random-walk":
+            return 1.0, math.sqrt(psd * dt)
+        return 1.0, 0.0
+
     def path(self, z: np.ndarray, dt: float) -> np.ndarray:
         """The path ``d`` (steps, N) of the standard normals ``z`` (steps, N)."""
         out = np.empty_like(z)
         if not z.shape[0]:
             return out
-        psd, sigma, tau = self.psd or 0.0, self.sigma or 0.0, self.tau or 1.0  # as checked
-        if self.process == "white":
-            np.multiply(z, math.sqrt(psd / dt), out=out)
+        phi, c = self.recursion(dt)
+        if self.process == "white":  # no memory: every step at once
+            np.multiply(z, c, out=out)
         elif self.process == "bias":
-            out[:] = sigma * z[0]
-        elif self.process == "gauss-markov":
-            phi = math.exp(-dt / tau)
-            c = sigma * math.sqrt(-math.expm1(-2.0 * dt / tau))  # sigma sqrt(1 - phi^2)
-            out[0] = sigma * z[0]
+            out[:] = (self.sigma or 0.0) * z[0]
+        else:  # gauss-markov, random-walk: from sigma z_0 (the stationary or initial spread)
+            out[0] = (self.sigma or 0.0) * z[0]
             for k in range(1, z.shape[0]):
                 out[k] = phi * out[k - 1] + c * z[k]
-        else:  # random-walk
-            c = math.sqrt(psd * dt)
-            out[0] = sigma * z[0]
-            for k in range(1, z.shape[0]):
-                out[k] = out[k - 1] + c * z[k]
         return out
 
     def to_dict(self) -> dict[str, Any]:
