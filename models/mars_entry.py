@@ -114,8 +114,15 @@ def _tidy(expr: sp.Expr, magnitudes: tuple[sp.Symbol, ...]) -> sp.Expr:
     return sp.Add(*(sp.factor(sp.trigsimp(c)) * key for key, c in terms.items()))
 
 
-def derive_rhs() -> sp.Matrix:
+def derive_rhs(wind: bool = False) -> sp.Matrix:
     """``[h', V', gamma', s']`` in the state, input and parameter symbols, derived.
+
+    Parameters
+    ----------
+    wind : bool
+        Fly through air that moves downrange at the input ``w_d`` (:data:`WIND_INPUT`): drag
+        and lift then act along and across the air-relative velocity ``v - w_d e_d``, of
+        speed ``V_a = sqrt(V^2 - 2 V w_d cos(gamma) + w_d^2)``, and scale with ``V_a^2``.
 
     Returns
     -------
@@ -137,9 +144,13 @@ def derive_rhs() -> sp.Matrix:
     omega = sp.Matrix([0, 0, theta.diff(t)])
     r = sp.Matrix([R + h, 0, 0])
     v_hat = sp.Matrix([sp.sin(gamma), sp.cos(gamma), 0])
-    lift_hat = sp.Matrix([sp.cos(gamma), -sp.sin(gamma), 0])  # v_hat turned +90 deg to e_r
+    # the air-relative velocity, of speed V_a (a symbol until the end), sets the aerodynamics
+    wind_speed = WIND_INPUT.symbol if wind else sp.Integer(0)
+    air_speed = sp.Dummy("V_a", positive=True) if wind else V
+    air = (V * v_hat - wind_speed * sp.Matrix([0, 1, 0])) / air_speed
+    lift_hat = sp.Matrix([air[1], -air[0], 0])  # air turned +90 deg towards e_r
     e_r = sp.Matrix([1, 0, 0])
-    acceleration = -gravity * e_r - drag * v_hat + lift * sp.cos(sigma) * lift_hat
+    acceleration = -gravity * e_r - drag * air + lift * sp.cos(sigma) * lift_hat
     kinematics = transport_theorem(r, omega, t) - V * v_hat
     dynamics = transport_theorem(V * v_hat, omega, t) - acceleration
     # the e_n components are identically zero: the motion stays in the plane
@@ -150,16 +161,30 @@ def derive_rhs() -> sp.Matrix:
     M, b = sp.linear_eq_to_matrix(equations, rates)
     hdot, Vdot, gammadot, thetadot = (_tidy(e, (drag, lift, gravity)) for e in M.LUsolve(b))
     rho = k_rho * rho0 * sp.exp(-h / H)
-    drag_per_mass = rho * V**2 / (2 * beta)
+    drag_per_mass = rho * air_speed**2 / (2 * beta)
     forces = {
         drag: drag_per_mass,
         lift: LD * drag_per_mass,
         gravity: mu / (R + h) ** 2,
     }
     f = sp.Matrix([hdot, Vdot, gammadot, R * thetadot]).xreplace(forces)
+    if wind:
+        f = f.xreplace({air_speed: air_speed_of(V, gamma, wind_speed)})
     # the downrange angle theta itself enters nowhere: only its rate, now s'/R
     states = dict(zip(functions, (s.symbol for s in STATES[:3])))
     return f.xreplace(states)
+
+
+def air_speed_of(V: sp.Expr, gamma: sp.Expr, wind: sp.Expr) -> sp.Expr:
+    """The speed relative to air moving downrange at ``wind``: ``|V v_hat - wind e_d|``."""
+    return sp.sqrt(V**2 - 2 * V * wind * sp.cos(gamma) + wind**2)
+
+
+#: The downrange wind (``build(wind_input=True)``): the air's speed along e_d.
+WIND_INPUT = Input(
+    "w_d", "m/s", "downrange wind, the air's speed along e_d (> 0: a tailwind)", r"w_d",
+    psd=100.0,  # 10 m/s/sqrt(Hz): the process noise a filter assumes for the wind
+)  # fmt: skip
 
 
 #: The density multiplier along the trajectory (``build(density_input=True)``).
@@ -169,7 +194,7 @@ DENSITY_INPUT = Input(
 )  # fmt: skip
 
 
-def build(density_input: bool = False) -> Model:
+def build(density_input: bool = False, wind_input: bool = False) -> Model:
     """The planar Mars entry model (states h, V, gamma, s; input sigma).
 
     Parameters
@@ -179,14 +204,26 @@ def build(density_input: bool = False) -> Model:
         exp(-h/H)``, 1 at the entry point, >= 0) for campaigns that drive it with a process
         in time (``[noise]``: a density perturbation along the trajectory), where the
         parameter ``k_rho`` is one constant per sample.
+    wind_input : bool
+        Add the input ``w_d``, a downrange wind (0 at the entry point): the aerodynamic forces
+        follow the air-relative velocity (:func:`derive_rhs` with ``wind=True``). V and gamma
+        stay the speed and flight-path angle relative to the planet.
     """
     LD, h_deploy, k_rho = PARAMS[1].symbol, PARAMS[7].symbol, PARAMS[4].symbol
-    h, V, _, _ = (s.symbol for s in STATES)
-    f = derive_rhs()
+    h, V, gamma, _ = (s.symbol for s in STATES)
+    f = derive_rhs(wind=wind_input)
     inputs, bank = INPUTS, {"sigma": ENTRY_BANK}
+    singular = [Singularity(V, "speed V = 0: the flight-path angle rate gamma' has 1/V")]
     if density_input:  # k_rho enters only through rho
         f = f.xreplace({k_rho: k_rho * DENSITY_INPUT.symbol})
-        inputs, bank = (*INPUTS, DENSITY_INPUT), {**bank, "k_atm": 1}
+        inputs, bank = (*inputs, DENSITY_INPUT), {**bank, "k_atm": 1}
+    if wind_input:
+        inputs, bank = (*inputs, WIND_INPUT), {**bank, "w_d": 0}
+        singular.append(Singularity(
+            air_speed_of(V, gamma, WIND_INPUT.symbol),
+            "air-relative speed V_a = 0: the aerodynamic directions are undefined",
+        ))  # fmt: skip
+    options = {"density_input": density_input, "wind_input": wind_input}
     return Model(
         name="mars_entry",
         states=STATES,
@@ -211,7 +248,7 @@ def build(density_input: bool = False) -> Model:
             ),
         ),
         constraints=(Constraint("lift-to-drag ratio LD", LD, kind="nonnegative"),),
-        singularities=(Singularity(V, "speed V = 0: the flight-path angle rate gamma' has 1/V"),),
+        singularities=tuple(singular),
         events=(
             Event(
                 "deploy",
@@ -225,5 +262,5 @@ def build(density_input: bool = False) -> Model:
             Measurement("h_alt", h, 50.0, "m", "altitude, e.g. a radar altimeter (sigma 50 m)"),
             Measurement("V_nav", V, 1.0, "m/s", "speed from the navigation (sigma 1 m/s)"),
         ),
-        options={"density_input": True} if density_input else {},
+        options={k: True for k, on in options.items() if on},
     )

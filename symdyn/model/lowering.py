@@ -168,6 +168,9 @@ class Lowered:
     _f: sp.ImmutableMatrix = field(repr=False)
     _guards: tuple[sp.Expr, ...] = field(repr=False)
     _blocks: dict[Any, Block] = field(default_factory=dict, repr=False)
+    _derivatives: dict[tuple[sp.Symbol, ...], list[sp.Expr]] = field(
+        default_factory=dict, repr=False
+    )
 
     @property
     def args(self) -> tuple[sp.Symbol, ...]:
@@ -236,8 +239,12 @@ class Lowered:
         return [self._model_symbols[s] for s in self.u]
 
     def _jacobian(self, wrt: list[sp.Symbol]) -> list[sp.Expr]:
-        f = sp.Matrix(self._f)
-        return list(f.jacobian(wrt)) if wrt else []
+        # kept: the blocks jacobian_x and jacobians both need df/dx (sympy's diff of a
+        # closed loop's filter equations takes seconds)
+        key = tuple(wrt)
+        if key not in self._derivatives:
+            self._derivatives[key] = list(sp.Matrix(self._f).jacobian(wrt)) if wrt else []
+        return self._derivatives[key]
 
     # ------------------------------------------------------------------ evaluation
     def function(

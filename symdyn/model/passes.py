@@ -27,7 +27,7 @@ from __future__ import annotations
 import builtins
 import keyword
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -37,8 +37,8 @@ if TYPE_CHECKING:  # the model imports the lowering, which imports this module
     from .model import Model
 
 __all__ = [
-    "RESERVED_NAMES", "TIME", "ParameterTerms", "collect_coefficients", "free_prefix", "prepare",
-    "safe_names",
+    "RESERVED_NAMES", "TIME", "FreeSymbols", "ParameterTerms", "bottom_up", "collect_coefficients",
+    "free_prefix", "prepare", "safe_names",
 ]  # fmt: skip
 
 #: The time symbol of every model (the same symbol as ``symdyn.model.model.TIME``).
@@ -96,11 +96,37 @@ def prepare(exprs: Iterable[sp.Expr], rename: Mapping[sp.Symbol, sp.Symbol]) -> 
     [0.707106781186548*x + sin(x)/cos(x)]
     """
     memo: dict[sp.Basic, sp.Basic] = {}
+    renamed: dict[sp.Basic, sp.Basic] = {}
+    trig: dict[sp.Basic, sp.Basic] = {}
     out = []
     for e in exprs:
-        e = _fold(sp.sympify(e).xreplace(dict(rename)), memo)
-        out.append(e.replace(lambda a: type(a) in _TRIG, lambda a: _TRIG[type(a)](a.args[0])))
+        e = bottom_up(sp.sympify(e), lambda a: rename.get(a, a), renamed)
+        e = _fold(e, memo)
+        out.append(bottom_up(e, lambda a: _TRIG[type(a)](a.args[0]) if type(a) in _TRIG
+                             else a, trig))  # fmt: skip
     return out
+
+
+def bottom_up(
+    expr: sp.Basic, post: Callable[[sp.Basic], sp.Basic], memo: dict[sp.Basic, sp.Basic]
+) -> sp.Basic:
+    """``expr`` rebuilt from its leaves with ``post`` applied to each rebuilt node, as
+    ``xreplace`` and ``replace`` do, but once per distinct subexpression (``memo``): those
+    walk a shared subexpression again wherever it occurs.
+
+    Examples
+    --------
+    >>> x, y = sp.symbols("x y")
+    >>> bottom_up(sp.sin(x) + x, lambda a: y if a == x else a, {})
+    y + sin(y)
+    """
+    done = memo.get(expr)
+    if done is None:
+        args = tuple(bottom_up(a, post, memo) for a in expr.args)
+        node = expr.func(*args) if any(a is not b for a, b in zip(args, expr.args)) else expr
+        done = post(node)
+        memo[expr] = done
+    return done
 
 
 def collect_coefficients(expr: sp.Expr, params: frozenset[sp.Symbol]) -> sp.Expr:
@@ -112,9 +138,11 @@ def collect_coefficients(expr: sp.Expr, params: frozenset[sp.Symbol]) -> sp.Expr
     no multiplication is added, and pass 5 lifts each coefficient as one parameter term.
     """
     memo: dict[sp.Basic, sp.Expr] = {}
+    free = FreeSymbols()
 
     def is_coefficient(e: sp.Basic) -> bool:
-        return e.is_number or (bool(e.free_symbols) and e.free_symbols <= params)
+        symbols = free(e)
+        return not symbols or symbols <= params  # a number has none
 
     def split(term: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
         factors = sp.Mul.make_args(term)
@@ -154,6 +182,25 @@ def collect_coefficients(expr: sp.Expr, params: frozenset[sp.Symbol]) -> sp.Expr
     return walk(expr)
 
 
+class FreeSymbols:
+    """``e.free_symbols`` (the symbols, for the expressions the passes meet), remembered per
+    subexpression: sympy computes them afresh on each call, and a shared subexpression (a
+    filter's covariance entry in every row) is asked about many times."""
+
+    def __init__(self) -> None:
+        self.known: dict[sp.Basic, frozenset[sp.Basic]] = {}
+
+    def __call__(self, e: sp.Basic) -> frozenset[sp.Basic]:
+        found = self.known.get(e)
+        if found is None:
+            if e.is_Symbol:
+                found = frozenset((e,))
+            else:
+                found = frozenset().union(*(self(a) for a in e.args))
+            self.known[e] = found
+        return found
+
+
 class ParameterTerms:
     """Pass 5: lifts subexpressions of the parameters alone out of expressions, numbering them."""
 
@@ -161,9 +208,14 @@ class ParameterTerms:
         self.params = frozenset(params)
         self.prefix = prefix
         self.table: dict[sp.Expr, sp.Symbol] = {}
+        # a shared subexpression (a filter's covariance entry) is met many times: its answer
+        # and its symbols are kept
+        self.memo: dict[sp.Basic, sp.Expr] = {}
+        self._free = FreeSymbols()
 
     def _only_params(self, e: sp.Basic) -> bool:
-        return bool(e.free_symbols) and e.free_symbols <= self.params
+        free = self._free(e)
+        return bool(free) and free <= self.params
 
     def _lift(self, e: sp.Expr) -> sp.Expr:
         if e.is_Atom:
@@ -186,12 +238,17 @@ class ParameterTerms:
     def __call__(self, e: sp.Expr) -> sp.Expr:
         if e.is_Atom:
             return e
+        if e not in self.memo:
+            self.memo[e] = self._terms(e)
+        return self.memo[e]
+
+    def _terms(self, e: sp.Expr) -> sp.Expr:
         if self._only_params(e):
             return self._lift(e)
         if isinstance(e, (sp.Add, sp.Mul)):
             # a product m*g*x lifts m*g; a sum of parameters inside a larger sum lifts too
-            fixed = [a for a in e.args if not a.free_symbols or self._only_params(a)]
-            rest = [self(a) for a in e.args if a.free_symbols and not self._only_params(a)]
+            fixed = [a for a in e.args if not self._free(a) or self._only_params(a)]
+            rest = [self(a) for a in e.args if self._free(a) and not self._only_params(a)]
             if self._worth_lifting(e.func, fixed):
                 fixed = [self._lift(e.func(*fixed))]
             return e.func(*fixed, *rest)

@@ -39,6 +39,8 @@ from .plots import report_figure as report_figure
 from .propagate import STATUS as STATUS
 from .propagate import Outcome as Outcome
 from .propagate import propagate as propagate
+from .reference import fit_reference as fit_reference
+from .reference import scaled_variable_text as scaled_variable_text
 from .report import campaign_figure as campaign_figure
 from .report import campaign_summaries as campaign_summaries
 from .report import campaign_summary as campaign_summary
@@ -67,8 +69,9 @@ __all__ = [
     "Ellipse", "LinCov", "LinearLaw", "KernelEngine", "NoiseSource", "NoiseSpec",
     "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
     "TruncatedNormal", "Uniform", "campaign_figure", "campaign_summaries", "campaign_summary",
-    "convert_campaign", "dask_executor", "ellipse_scale", "footprint_ellipses", "load_campaign",
+    "convert_campaign", "dask_executor", "ellipse_scale", "fit_reference", "footprint_ellipses",
+    "load_campaign",
     "lincov", "load_spec", "plot_footprint",
     "plot_histograms", "propagate", "report_figure", "run_campaign", "select_engine",
-    "sigma_probability", "summarize",
+    "scaled_variable_text", "sigma_probability", "summarize",
 ]  # fmt: skip

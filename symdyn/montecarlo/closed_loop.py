@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 import sympy as sp
 
 from ..errors import DispersionError, ModelError
+from ..model.clipping import Max, Min, quick_clipping
 from ..model.model import Model
 from ..model.operating_point import OperatingPoint
 from ..model.params import BoundParams
@@ -56,10 +57,11 @@ def error_names(model: Model) -> tuple[str, ...]:
 
 
 def _saturate(expr: sp.Expr, inp: Input) -> sp.Expr:
+    """``expr`` clipped at the input's bounds, by Min/Max that stay cheap to rebuild."""
     if inp.upper is not None:
-        expr = sp.Min(expr, sp.sympify(inp.upper))
+        expr = Min(expr, sp.sympify(inp.upper))
     if inp.lower is not None:
-        expr = sp.Max(expr, sp.sympify(inp.lower))
+        expr = Max(expr, sp.sympify(inp.lower))
     return expr
 
 
@@ -95,7 +97,8 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
     commands: dict[int, sp.Expr] = {}
     if spec.control is not None:
         disturbances = spec.noise.inputs if spec.noise is not None else ()
-        commands = spec.control.command_laws(model, bound, estimate, disturbances)
+        laws = spec.control.command_laws(model, bound, estimate, disturbances)
+        commands = {j: quick_clipping(law) for j, law in laws.items()}
     offsets = {model.u[j]: _saturate(c + model.u[j], model.inputs[j]) for j, c in commands.items()}
     known = {model.u[j]: (_saturate(commands[j], model.inputs[j]) if j in commands
                           else sp.Float(u_ref[j])) for j in range(model.n_inputs)}  # fmt: skip

@@ -27,6 +27,10 @@ commanded input as an expression of the states, their estimates ``<state>_hat`` 
 the inputs it leaves out stay at the start point's values (plus their noise). It runs as part
 of the campaign's equations (:mod:`symdyn.montecarlo.closed_loop`), saturated at the input
 bounds there. Under ``[navigation]`` the LQR acts on the estimate too.
+
+``define = { s_ref = "...", ... }`` names sub-expressions a law reads (a reference profile,
+a drag estimate), in order: each may use the law's names and the definitions before it.
+Without ``[navigation]``, ``<state>_hat`` is the state itself, so one law serves both.
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ from .noise import NoiseSpec
 
 __all__ = ["ControlSpec", "campaign_law"]
 
-_KEYS = ("at", "lqr", "K", "law", "commands")
+_KEYS = ("at", "lqr", "K", "law", "define", "commands")
 
 
 def _weights(value: Any, names: tuple[str, ...], what: str, every: bool) -> np.ndarray:
@@ -91,6 +95,8 @@ class ControlSpec:
         The inputs the controller commands (LQR); by default those no noise source drives.
     law_text : mapping of str to str, optional
         An expression law: input name -> expression (``law`` in the file).
+    define : mapping of str to str, optional
+        Named sub-expressions of the law, in order (``define`` in the file).
     """
 
     at: str
@@ -99,8 +105,12 @@ class ControlSpec:
     R: Any = None
     commands: tuple[str, ...] | None = None
     law_text: Mapping[str, str] | None = None
+    define: Mapping[str, str] | None = None
 
     def __post_init__(self) -> None:
+        if self.define is not None and self.law_text is None:
+            raise DispersionError("[control] define names sub-expressions of a law: give "
+                                  "law = { input = \"expression\" } too")  # fmt: skip
         if self.law_text is not None:
             self._check_law()
             return
@@ -130,6 +140,16 @@ class ControlSpec:
                 raise DispersionError(f"[control] law.{name} must be an expression (a string), "
                                       f"not {text!r}")  # fmt: skip
         object.__setattr__(self, "law_text", dict(law))
+        if self.define is None:
+            return
+        if not isinstance(self.define, Mapping) or not self.define:
+            raise DispersionError(f"[control] define must be a table of name = \"expression\", "
+                                  f"not {self.define!r}")  # fmt: skip
+        for name, text in self.define.items():
+            if not name.isidentifier() or not isinstance(text, str) or not text.strip():
+                raise DispersionError(f"[control] define.{name} must be a name = \"expression\" "
+                                      f"(a string), not {text!r}")  # fmt: skip
+        object.__setattr__(self, "define", dict(self.define))
 
     def command_laws(
         self, model: Model, params: BoundParams, estimate: Sequence[sp.Expr],
@@ -160,7 +180,8 @@ class ControlSpec:
 
         allowed = {**{s.name: s.symbol for s in model.states}, **{p.name: p.symbol for p in
                    model.params}, "t": model.namespace["t"]}  # fmt: skip
-        allowed |= {f"{s.name}_hat": e for s, e in zip(model.states, estimate) if e != s.symbol}
+        allowed |= {f"{s.name}_hat": e for s, e in zip(model.states, estimate)}
+        allowed |= self._definitions(allowed, names)
         out = {}
         for name, text in self.law_text.items():
             if name not in names:
@@ -170,8 +191,25 @@ class ControlSpec:
                 out[names.index(name)] = parse_expression(text, allowed)
             except Exception as exc:  # the reader's errors name the problem
                 raise DispersionError(f"[control] law.{name}: {exc} (a law may use the states, "
-                                      "their estimates <state>_hat under [navigation], the "
-                                      "parameters and t)") from None  # fmt: skip
+                                      "their estimates <state>_hat, the parameters, t and "
+                                      "the names of define)") from None  # fmt: skip
+        return out
+
+    def _definitions(self, allowed: Mapping[str, sp.Basic], inputs: Sequence[str]) -> dict[
+            str, sp.Basic]:  # fmt: skip
+        """``define``'s expressions by name, each read with the names before it."""
+        from ..model.expressions import parse_expression
+
+        out: dict[str, sp.Basic] = {}
+        for name, text in (self.define or {}).items():
+            if name in allowed or name in inputs:
+                raise DispersionError(f"[control] define.{name}: the name is taken (a state, "
+                                      "an estimate, a parameter, an input or t); choose "
+                                      "another")  # fmt: skip
+            try:
+                out[name] = parse_expression(text, {**allowed, **out})
+            except Exception as exc:  # the reader's errors name the problem
+                raise DispersionError(f"[control] define.{name}: {exc}") from None
         return out
 
     @classmethod
@@ -187,13 +225,15 @@ class ControlSpec:
             check_keys(lqr, ("Q", "R"), "[control] lqr")
         return cls(d.get("at", ""), K=d.get("K"), Q=None if lqr is None else lqr.get("Q"),
                    R=None if lqr is None else lqr.get("R"), commands=d.get("commands"),
-                   law_text=d.get("law"))  # fmt: skip
+                   law_text=d.get("law"), define=d.get("define"))  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """The section as the spec file writes it."""
         out: dict[str, Any] = {"at": self.at} if self.at else {}
         if self.law_text is not None:
             out["law"] = dict(self.law_text)
+            if self.define is not None:
+                out["define"] = dict(self.define)
         elif self.K is not None:
             out["K"] = _plain(self.K)
         else:

@@ -101,6 +101,19 @@ def test_an_expression_law_is_the_gain_it_writes_out():
         assert np.max(np.abs(numpy[name] - by_law[name])) < 1e-12
 
 
+def test_definitions_are_the_law_written_out_and_hat_is_the_truth_without_navigation():
+    """``define`` names sub-expressions in order (each may use those before it); without
+    [navigation] ``<state>_hat`` is the state, so the closed loops are the same equations."""
+    di = symdyn.load_model("double_integrator")
+    base = {k: v for k, v in NAV.items() if k not in ("navigation",)}
+    base["x0"] = {k: v for k, v in NAV["x0"].items() if not k.endswith("_err")}
+    plain = load_spec({**base, "control": {"law": {"u": "-2*x - 1.5*v"}}})
+    named = load_spec({**base, "control": {"law": {"u": "pd"}, "define": {
+        "k": "2", "pd": "-k*x_hat - 1.5*v_hat"}}})  # fmt: skip
+    assert load_spec(named.to_dict()) == named
+    assert closed_loop(di, named)[0].f == closed_loop(di, plain)[0].f
+
+
 def test_the_closed_loop_campaign_is_lincov_s(tmp_path):
     di = symdyn.load_model("double_integrator")
     spec = load_spec(NAV)
@@ -139,6 +152,11 @@ def test_workers_rebuild_the_closed_loop_bit_for_bit(tmp_path):
     ({"control": {"law": {"thrust": "-x"}}}, "no input 'thrust'"),
     ({"control": {"law": {"u": "-x"}, "K": [[1.0, 1.0]]}}, "not more than one"),
     ({"control": {"law": {"u": 3}}}, "must be an expression"),
+    ({"control": {"at": "rest", "K": [[1.0, 1.0]], "define": {"k": "2"}}}, "give law"),
+    ({"control": {"law": {"u": "-k*x"}, "define": {"x": "2"}}}, "define.x: the name is taken"),
+    ({"control": {"law": {"u": "-a*x"}, "define": {"a": "b", "b": "2"}}}, "define.a"),
+    ({"control": {"law": {"u": "-a*x"}, "define": {"a": 2.0}}}, "define.a must be"),
+    ({"control": {"law": {"u": "-a*x"}, "define": {"u": "2"}}}, "define.u: the name is taken"),
 ])  # fmt: skip
 def test_bad_navigation_and_laws_are_refused(change, match):
     with pytest.raises(DispersionError, match=match):

@@ -262,3 +262,71 @@ def test_batch_kernel_agrees_with_numpy_rk4(model):
         _, X, _ = integrate_fixed(rk4, lambda t, x, f=f: f(t, x, u0), 0.0, X0[i], DT, steps)
         scale = np.abs(X).max(axis=0)
         assert (np.abs(result.final[i] - X[-1]) <= 1e-12 * scale).all(), i
+
+
+# --- the downrange wind (build option wind_input) ---------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def windy():
+    return load_model("mars_entry", wind_input=True)
+
+
+def test_calm_air_gives_the_model_without_wind(model, windy):
+    """With w_d = 0 the air-relative speed sqrt(V^2) is V (V > 0): the same equations."""
+    V, speed = model.symbol("V"), sp.Symbol("V", positive=True)
+    calm = windy.f.xreplace({windy.symbol("w_d"): 0, V: speed})
+    assert [sp.simplify(e) for e in calm - model.f.xreplace({V: speed})] == [0, 0, 0, 0]
+    assert windy.input_names == ("sigma", "w_d")
+    assert windy.options == {"wind_input": True}
+    assert windy.operating_point_values("entry")[1][1] == 0.0
+
+
+def test_wind_equations_against_the_forces_written_as_vectors(windy):
+    """Reference: the aerodynamic acceleration assembled as vectors in (e_r, e_d) from the
+    air-relative velocity v - w e_d (drag against it, lift it turned +90 deg towards e_r,
+    both of size rho V_a^2 / (2 beta) times 1 and L/D cos(sigma)), projected on the velocity
+    and its normal, with gravity and the frame's turn rate. Random states, winds and banks;
+    the tolerance is 1e-13 of each rate's largest term: the two sides add the same few terms
+    in other orders (rounding at 1e-16 each), far below a wrong sign or factor (O(1))."""
+    rng = np.random.default_rng(17)
+    p = windy.param_values()
+    for _ in range(50):
+        h, V = rng.uniform(10e3, 120e3), rng.uniform(300.0, 6000.0)
+        gamma, s = rng.uniform(-0.5, 0.2), rng.uniform(0.0, 6e5)
+        sigma, wind = rng.uniform(-math.pi, math.pi), rng.uniform(-80.0, 80.0)
+        rho = p["k_rho"] * p["rho0"] * math.exp(-h / p["H"])
+        air = np.array([V * math.sin(gamma), V * math.cos(gamma) - wind])
+        speed = np.linalg.norm(air)
+        q = rho * speed**2 / (2 * p["beta"])
+        aero = (
+            -q * air / speed + p["LD"] * q * math.cos(sigma) * np.array([air[1], -air[0]]) / speed
+        )
+        g = p["mu"] / (p["R"] + h) ** 2
+        along = np.array([math.sin(gamma), math.cos(gamma)])
+        normal = np.array([math.cos(gamma), -math.sin(gamma)])
+        expected = [
+            V * math.sin(gamma),
+            aero @ along - g * math.sin(gamma),
+            (aero @ normal - g * math.cos(gamma)) / V + V * math.cos(gamma) / (p["R"] + h),
+            p["R"] * V * math.cos(gamma) / (p["R"] + h),
+        ]
+        got = windy.evaluate([h, V, gamma, s], [sigma, wind])
+        scale = np.array([V, q + g, (q + g) / V + V / p["R"], V])
+        np.testing.assert_array_less(np.abs(got - expected), 1e-13 * scale)
+
+
+def test_a_zero_airspeed_is_a_declared_singularity(windy):
+    with pytest.raises(SingularityError, match="air-relative speed"):
+        windy.evaluate([50e3, 40.0, 0.0, 0.0], [0.0, 40.0])
+
+
+def test_a_tailwind_carries_the_capsule_further(windy):
+    """A steady 30 m/s tailwind against a 30 m/s headwind: lower airspeed, less drag, a
+    longer flight; the deployment is further downrange (RK4, 0.1 s, to the deploy event)."""
+    reach = {}
+    for wind in (-30.0, 30.0):
+        traj = symdyn.simulate(windy, at="entry", u={"sigma": math.pi / 3, "w_d": wind},
+                               t_final=T_MAX, dt=DT, event="deploy")  # fmt: skip
+        reach[wind] = traj.x[-1, 3]
+    assert reach[30.0] > reach[-30.0] + 1e3  # metres: the wind acts for minutes
