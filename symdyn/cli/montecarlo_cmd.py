@@ -1,4 +1,4 @@
-"""``symdyn montecarlo run|report|lincov|convert``: dispersion campaigns from the command line.
+"""``symdyn montecarlo run|report|compare|lincov|convert``: campaigns from the command line.
 
 Exit codes (also in each command's help): 0 done; 2 a usage error (bad options, a folder that
 is not a campaign, another live writer holding the folder's lock, a chunk size too large for
@@ -51,6 +51,10 @@ Exit codes: 0 done; 2 usage (not a campaign, unknown columns, an unfinished camp
 or a figure that could not be drawn. The status table is printed first, whatever else fails."""
 
 
+_COMPARE_EXITS = """\b
+Exit codes: 0 done; 2 usage (fewer than two campaigns, a folder that is not a campaign,
+unknown columns, labels that do not match); 1 a damaged file (named)."""
+
 _CONVERT_EXITS = """\b
 Exit codes: 0 converted (or nothing to convert: already Parquet); 2 usage (not a campaign,
 an unfinished NPZ campaign, another live writer holding its lock); 1 a damaged chunk (named;
@@ -59,7 +63,7 @@ nothing is removed) or a folder that cannot be written."""
 
 @click.group("montecarlo")
 def montecarlo() -> None:
-    """Monte-Carlo campaigns: run, report, LinCov, convert old folders."""
+    """Monte-Carlo campaigns: run, report, compare, LinCov, convert."""
 
 
 @montecarlo.command("run", epilog=_RUN_EXITS)
@@ -197,13 +201,7 @@ def report_command(
             data = load_campaign(out, allow_partial=partial)
         except CampaignDataError as exc:  # a damaged file: not a usage error
             raise CommandError(str(exc)) from None
-        pair = None
-        if footprint is not None:
-            names = [s.strip() for s in footprint.split(",")]
-            if len(names) != 2 or not all(names):
-                raise click.BadParameter("give two column names, e.g. s,V",
-                                         param_hint="'--footprint'")  # fmt: skip
-            pair = (names[0], names[1])
+        pair = _pair(footprint)
         try:
             report = campaign_report(data, footprint=pair, by=by)
         except SymdynError:
@@ -292,6 +290,59 @@ def _lincov_plot(
         labels = (f"{names[0]} [{units[names[0]]}]", f"{names[1]} [{units[names[1]]}]")
         lincov_figure(xy, result.ellipses(tuple(names)), plot, labels=labels)
     click.echo(f"wrote {plot}", err=True)
+
+
+@montecarlo.command("compare", epilog=_COMPARE_EXITS)
+@click.argument("folders", metavar="DIR...", nargs=-1, required=True,
+                type=click.Path(file_okay=False, path_type=Path))  # fmt: skip
+@click.option("--label", "labels", multiple=True, metavar="TEXT",
+              help="A name per campaign, in order (default: the folders' names).")  # fmt: skip
+@click.option("--footprint", default=None, metavar="X,Y",
+              help="The two columns (default: the first spec's [report] footprint).")  # fmt: skip
+@format_option("text", "json")
+@plot_option(check=True, extra="Here: the campaigns' samples and 2-sigma ellipses.")
+@force_option(extra="Here: an existing --plot file.")
+def compare_command(
+    folders: tuple[Path, ...], labels: tuple[str, ...], footprint: str | None, fmt: str,
+    plot: Path | None, force: bool,
+) -> None:  # fmt: skip
+    """Footprints of campaigns side by side: std ratios to the first.
+
+    Each campaign's counted samples (status 'event', or 'no_event' without an event): the
+    mean and std of the two footprint columns, and each std's ratio to the first campaign's
+    with its 99 % interval (F distribution, normal samples): open loop against guided.
+    """
+    from ..montecarlo import load_campaign
+    from ..montecarlo.comparison import compare_footprints
+
+    figure_file(plot, force=force)  # an existing figure needs --force, before any work
+    with usage_errors():
+        if labels and len(labels) != len(folders):
+            raise click.BadParameter(f"{len(labels)} labels for {len(folders)} campaigns: give "
+                                     "one per DIR, or none", param_hint="'--label'")  # fmt: skip
+        campaigns = []
+        for folder in folders:
+            try:
+                campaigns.append(load_campaign(folder))
+            except CampaignDataError as exc:  # a damaged file: not a usage error
+                raise CommandError(str(exc)) from None
+        comparison = compare_footprints(campaigns, labels or [f.name for f in folders],
+                                        _pair(footprint))  # fmt: skip
+        if plot is not None:
+            comparison.figure(plot)
+    echo_formatted(comparison, fmt, allow_nan=True)
+    if plot is not None:
+        click.echo(f"wrote {plot}", err=True)
+
+
+def _pair(footprint: str | None) -> tuple[str, str] | None:
+    """``--footprint X,Y`` as two names (None without it)."""
+    if footprint is None:
+        return None
+    names = [s.strip() for s in footprint.split(",")]
+    if len(names) != 2 or not all(names):
+        raise click.BadParameter("give two column names, e.g. s,V", param_hint="'--footprint'")
+    return names[0], names[1]
 
 
 @montecarlo.command("convert", epilog=_CONVERT_EXITS)

@@ -23,6 +23,8 @@ give its statistics and its footprint.
 
 from __future__ import annotations
 
+from .comparison import FootprintComparison as FootprintComparison
+from .comparison import compare_footprints as compare_footprints
 from .control import ControlSpec as ControlSpec
 from .convert import convert_campaign as convert_campaign
 from .engines import KernelEngine as KernelEngine
@@ -66,8 +68,8 @@ from .storage import load_campaign as load_campaign
 
 __all__ = [
     "STATUS", "CampaignData", "CampaignRun", "Choice", "Constant", "ControlSpec", "Dispersion",
-    "Ellipse", "LinCov", "LinearLaw", "KernelEngine", "NoiseSource", "NoiseSpec",
-    "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
+    "Ellipse", "FootprintComparison", "LinCov", "LinearLaw", "KernelEngine", "NoiseSource",
+    "NoiseSpec", "Normal", "NumpyEngine", "Outcome", "Spec", "Summary",
     "TruncatedNormal", "Uniform", "campaign_figure", "campaign_summaries", "campaign_summary",
     "convert_campaign", "dask_executor", "ellipse_scale", "fit_reference", "footprint_ellipses",
     "load_campaign",
