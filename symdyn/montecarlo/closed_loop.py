@@ -13,7 +13,9 @@ the singularity guards and LinCov run it unchanged:
 - an input the controller commands becomes ``sat(command + offset)``: the closed model's input
   of that name is the offset (zero, or the noise ``[noise]`` puts on the actuator), the
   command is the law of the estimate (or of the truth without navigation), saturated at the
-  input's bounds (``Min``/``Max`` in the equations: no ``clipped`` column for such a law);
+  input's bounds (``Min``/``Max`` in the equations), and the state ``<input>_saturated``
+  integrates the time the command spent beyond them (seconds, to a step: the table's
+  saturation count per sample, in place of the ``clipped`` flag of a linear law);
 - an input it does not command (a wind) stays an input; each reading ``r`` of
   ``[navigation]`` adds the input ``v_<r>``, its noise, driven by a white ``[noise]`` source
   ``<r>_noise`` of the reading's density;
@@ -37,7 +39,7 @@ from ..model.clipping import Max, Min, quick_clipping
 from ..model.model import Model
 from ..model.operating_point import OperatingPoint
 from ..model.params import BoundParams
-from ..model.variables import Input
+from ..model.variables import Input, State
 
 if TYPE_CHECKING:
     from .spec import Spec
@@ -63,6 +65,14 @@ def _saturate(expr: sp.Expr, inp: Input) -> sp.Expr:
     if inp.lower is not None:
         expr = Max(expr, sp.sympify(inp.lower))
     return expr
+
+
+def _saturation_states(model: Model, commands: dict[int, sp.Expr]) -> list[tuple[int, State]]:
+    """A state ``<input>_saturated`` per bounded command: the seconds it spent clipped."""
+    return [(j, State(f"{model.input_names[j]}_saturated", "s",
+                      f"time the command of {model.input_names[j]} spent beyond its bounds"))
+            for j in sorted(commands)
+            if model.inputs[j].lower is not None or model.inputs[j].upper is not None]  # fmt: skip
 
 
 def _start(model: Model, spec: Spec) -> str:
@@ -125,6 +135,14 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
         x_point |= eqs.start
         u_point |= {i.name: 0.0 for i in eqs.inputs}
         noise = eqs.noise
+    for j, state in _saturation_states(model, commands):  # after the filter's states
+        raw = commands[j] + model.u[j]
+        lower, upper = model.inputs[j].lower, model.inputs[j].upper
+        beyond = [raw > sp.sympify(upper)] if upper is not None else []
+        beyond += [raw < sp.sympify(lower)] if lower is not None else []
+        f = sp.Matrix([*f, sp.Piecewise((1, sp.Or(*beyond)), (0, True))])
+        states.append(state)
+        x_point[state.name] = 0.0
     closed = Model(
         f"{model.name}_closed_loop", tuple(states), tuple(inputs), model.params, f,
         description=f"{model.name} under the campaign's controller"

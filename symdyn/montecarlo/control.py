@@ -26,7 +26,8 @@ commanded input as an expression of the states, their estimates ``<state>_hat`` 
 ``[navigation]``), the parameters and ``t``, read by the project's safe expression reader;
 the inputs it leaves out stay at the start point's values (plus their noise). It runs as part
 of the campaign's equations (:mod:`symdyn.montecarlo.closed_loop`), saturated at the input
-bounds there. Under ``[navigation]`` the LQR acts on the estimate too.
+bounds there; the table's ``<input>_saturated`` holds the seconds the command spent beyond
+them. Under ``[navigation]`` the LQR acts on the estimate too.
 
 ``define = { s_ref = "...", ... }`` names sub-expressions a law reads (a reference profile,
 a drag estimate), in order: each may use the law's names and the definitions before it.

@@ -114,6 +114,37 @@ def test_definitions_are_the_law_written_out_and_hat_is_the_truth_without_naviga
     assert closed_loop(di, named)[0].f == closed_loop(di, plain)[0].f
 
 
+def _bounded_integrator():
+    """x' = u with u in [-0.55, 0.55], and a clock c' = 1 (a model of the test's own: the
+    built-in double integrator's input is unbounded, and the kernel's laws do not read t)."""
+    from symdyn import Input, Model, OperatingPoint, State
+
+    u = sp.Symbol("u")
+    return Model("bounded", (State("x", "m"), State("c", "s")),
+                 (Input("u", "m/s", lower=-0.55, upper=0.55),), (), sp.Matrix([u, 1]),
+                 operating_points=(OperatingPoint("rest", x={"x": 0.0, "c": 0.0},
+                                                  u={"u": 0.0}),))  # fmt: skip
+
+
+@needs_cc
+def test_the_table_counts_the_seconds_each_command_spent_saturated():
+    """u = c (the clock) against the bound 0.55 over 2 s: saturated from t = 0.55 on, 1.45 s,
+    which the state u_saturated integrates to a step (RK4 on an indicator: within dt =
+    0.1 s); u = c - 9 meets the lower bound for the whole run (2 s to rounding). Both
+    engines, to 1e-12."""
+    model = _bounded_integrator()
+    for law, expected in (("c", 1.45), ("c - 9", 2.0)):
+        spec = load_spec({"seed": 1, "simulation": {"dt": 0.1, "t_final": 2.0, "start": "rest"},
+                          "control": {"law": {"u": law}}})  # fmt: skip
+        closed, closed_spec = closed_loop(model, spec)
+        assert closed.state_names == ("x", "c", "u_saturated")
+        kernel = _ends(closed, closed_spec, "c", 4)
+        numpy = _ends(closed, closed_spec, "numpy", 4)
+        assert np.all(np.abs(kernel["u_saturated"] - expected) <= 0.1)
+        assert np.max(np.abs(kernel["u_saturated"] - numpy["u_saturated"])) < 1e-12
+    assert abs(kernel["u_saturated"][0] - 2.0) < 1e-12  # saturated at every stage: exact
+
+
 def test_the_closed_loop_campaign_is_lincov_s(tmp_path):
     di = symdyn.load_model("double_integrator")
     spec = load_spec(NAV)
@@ -179,10 +210,12 @@ def test_a_filter_faster_than_its_readings_is_refused():
 def test_the_built_in_navigation_spec_is_ready_to_run():
     """models/quadrotor_hover_nav.toml on the quadrotor with wind: its closed loop builds and
     its filter is slower than its readings (the step check along its nominal, some minutes
-    of NumPy Jacobians of 102 states, is left to the campaign itself)."""
+    of NumPy Jacobians of 106 states, is left to the campaign itself)."""
     quad = symdyn.load_model("quadrotor", wind=True)
     model, spec = closed_loop(quad, load_spec("quadrotor_hover_nav"))
-    assert model.n_states == 12 + 12 + 78 and len(spec.noise.sources) == 3 + 6
+    saturated = [f"T{k}_saturated" for k in range(1, 5)]  # the bounded rotor commands
+    assert model.n_states == 12 + 12 + 78 + 4 and list(model.state_names[-4:]) == saturated
+    assert len(spec.noise.sources) == 3 + 6
     assert set(spec.dispersion.x0) == {"x", "y", "z", "x_err", "y_err", "z_err"}
 
 
