@@ -72,7 +72,7 @@ COMMANDS: dict[str, LazyCommand] = {
     ),
     "montecarlo": LazyCommand(
         ".montecarlo_cmd", "montecarlo",
-        "Monte-Carlo campaigns: run, report, LinCov, convert old folders.",
+        "Monte-Carlo campaigns: run, report, compare, LinCov, convert.",
     ),
 }  # fmt: skip
 

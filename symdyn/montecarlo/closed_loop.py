@@ -40,6 +40,7 @@ from ..model.model import Model
 from ..model.operating_point import OperatingPoint
 from ..model.params import BoundParams
 from ..model.variables import Input, State
+from .noise import NoiseSource
 
 if TYPE_CHECKING:
     from .spec import Spec
@@ -48,9 +49,11 @@ __all__ = ["closed_loop", "error_names", "needs_closed_loop"]
 
 
 def needs_closed_loop(spec: Spec) -> bool:
-    """Whether the spec runs on a closed-loop model: an expression law or a filter."""
+    """Whether the spec runs on a closed-loop model: an expression law, a filter or a
+    process correlated over a distance."""
     law = spec.control is not None and spec.control.law_text is not None
-    return law or spec.navigation is not None
+    paths = spec.noise is not None and any(s.in_distance for s in spec.noise.sources)
+    return law or paths or spec.navigation is not None
 
 
 def error_names(model: Model) -> tuple[str, ...]:
@@ -67,12 +70,60 @@ def _saturate(expr: sp.Expr, inp: Input) -> sp.Expr:
     return expr
 
 
-def _saturation_states(model: Model, commands: dict[int, sp.Expr]) -> list[tuple[int, State]]:
-    """A state ``<input>_saturated`` per bounded command: the seconds it spent clipped."""
-    return [(j, State(f"{model.input_names[j]}_saturated", "s",
-                      f"time the command of {model.input_names[j]} spent beyond its bounds"))
-            for j in sorted(commands)
-            if model.inputs[j].lower is not None or model.inputs[j].upper is not None]  # fmt: skip
+def _saturation_equations(
+    model: Model, commands: dict[int, sp.Expr]
+) -> tuple[list[sp.Expr], list[State]]:
+    """A state ``<input>_saturated`` per bounded command, the seconds it spent clipped: its
+    rate is 1 while the command (plus its noise) is beyond a bound, else 0."""
+    rows, states = [], []
+    for j in sorted(commands):
+        inp = model.inputs[j]
+        if inp.lower is None and inp.upper is None:
+            continue
+        raw = commands[j] + model.u[j]
+        beyond = [raw > sp.sympify(inp.upper)] if inp.upper is not None else []
+        beyond += [raw < sp.sympify(inp.lower)] if inp.lower is not None else []
+        rows.append(sp.Piecewise((1, sp.Or(*beyond)), (0, True)))
+        states.append(State(f"{inp.name}_saturated", "s",
+                            f"time the command of {inp.name} spent beyond its bounds"))  # fmt: skip
+    return rows, states
+
+
+def _paths(
+    model: Model, spec: Spec, commands: dict[int, sp.Expr]
+) -> list[tuple[NoiseSource, sp.Symbol, sp.Symbol]]:
+    """The ``[noise]`` processes correlated over a distance, each with its state
+    ``<name>_gm`` and its white input ``<name>_w``."""
+    out = []
+    for source in spec.noise.sources if spec.noise is not None else ():
+        if not source.in_distance:
+            continue
+        if model.input_names.index(source.input) in commands:
+            raise DispersionError(f"[noise] {source.name}: a process along a path drives "
+                                  f"a disturbance, not a command ({source.input})")  # fmt: skip
+        out.append((source, sp.Symbol(f"{source.name}_gm"), sp.Symbol(f"{source.name}_w")))
+    return out
+
+
+def _path_equations(
+    model: Model, f: sp.Matrix, paths: list[tuple[NoiseSource, sp.Symbol, sp.Symbol]]
+) -> tuple[list[sp.Expr], list[State], list[Input], dict[str, dict[str, object]]]:
+    """Each path process's equation ``g' = -(r/L) g + sigma sqrt(2 r/L) w`` (``r`` the rate
+    of its state along ``f``, the truth's), its state, its white input and that input's
+    unit-density source (see :mod:`symdyn.montecarlo.noise`)."""
+    rows, states, inputs, noise = [], [], [], {}
+    for source, g, w in paths:
+        # |along'| as sqrt(along'^2): the states are not declared real, and sympy's
+        # derivative of Abs of a complex symbol is not a number
+        rate = sp.sqrt(f[model.state_names.index(str(source.along))] ** 2)
+        per_length = rate / sp.Float(source.length)
+        rows.append(-per_length * g + sp.Float(source.sigma) * sp.sqrt(2 * per_length) * w)
+        unit = model.inputs[model.input_names.index(source.input)].unit
+        states.append(State(g.name, unit, f"the process {source.name} on {source.input}, "
+                            f"correlated over {source.length:g} along {source.along}"))  # fmt: skip
+        inputs.append(Input(w.name, "1", f"the unit white noise driving {source.name}"))
+        noise[w.name] = {"input": w.name, "process": "white", "psd": 1.0}
+    return rows, states, inputs, noise
 
 
 def _start(model: Model, spec: Spec) -> str:
@@ -110,6 +161,10 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
         laws = spec.control.command_laws(model, bound, estimate, disturbances)
         commands = {j: quick_clipping(law) for j, law in laws.items()}
     offsets = {model.u[j]: _saturate(c + model.u[j], model.inputs[j]) for j, c in commands.items()}
+    paths = _paths(model, spec, commands)
+    for source, g, _ in paths:  # the disturbance is its state's value
+        u = model.u[model.input_names.index(source.input)]
+        offsets[u] = offsets.get(u, u) + g
     known = {model.u[j]: (_saturate(commands[j], model.inputs[j]) if j in commands
                           else sp.Float(u_ref[j])) for j in range(model.n_inputs)}  # fmt: skip
     f = model.f.xreplace(offsets)
@@ -135,14 +190,14 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
         x_point |= eqs.start
         u_point |= {i.name: 0.0 for i in eqs.inputs}
         noise = eqs.noise
-    for j, state in _saturation_states(model, commands):  # after the filter's states
-        raw = commands[j] + model.u[j]
-        lower, upper = model.inputs[j].lower, model.inputs[j].upper
-        beyond = [raw > sp.sympify(upper)] if upper is not None else []
-        beyond += [raw < sp.sympify(lower)] if lower is not None else []
-        f = sp.Matrix([*f, sp.Piecewise((1, sp.Or(*beyond)), (0, True))])
-        states.append(state)
-        x_point[state.name] = 0.0
+    rows, more_states, more_inputs, path_noise = _path_equations(model, f, paths)
+    rows_sat, sat_states = _saturation_equations(model, commands)
+    f = sp.Matrix([*f, *rows, *rows_sat])  # after the filter's states
+    states += more_states + sat_states
+    inputs += more_inputs
+    x_point |= {state.name: 0.0 for state in more_states + sat_states}
+    u_point |= {i.name: 0.0 for i in more_inputs}
+    noise |= path_noise
     closed = Model(
         f"{model.name}_closed_loop", tuple(states), tuple(inputs), model.params, f,
         description=f"{model.name} under the campaign's controller"
@@ -162,7 +217,11 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
     d.pop("navigation", None)
     d["simulation"]["start"] = start
     if noise:
-        d["noise"] = {**d.get("noise", {}), **noise}
+        kept = {k: v for k, v in d.get("noise", {}).items() if "length" not in v}
+        d["noise"] = {**kept, **noise}
+    for source, g, _ in paths:  # started at the stationary spread
+        if source.sigma:
+            d.setdefault("x0", {})[g.name] = {"dist": "normal", "mean": 0.0, "std": source.sigma}
     try:
         return closed, load_spec(d)
     except ModelError as exc:  # pragma: no cover - the closed model is checked above

@@ -23,6 +23,16 @@ stream (:func:`symdyn.numeric.streams.normals`) and ``dt`` the campaign's step:
   ``tau`` (s): ``d_0 = sigma z_0``, ``d_k = phi d_k-1 + sigma sqrt(1 - phi^2) z_k``,
   ``phi = exp(-dt / tau)``: the stationary Ornstein-Uhlenbeck process sampled exactly at
   ``t_k`` (``E[d_j d_k] = sigma^2 phi^|j - k|``), for wind gusts or a density perturbation.
+- ``gauss-markov`` with a correlation length ``length`` along a state ``along`` instead of
+  ``tau`` (a density perturbation correlated over altitude: ``along = "h"``, ``length`` in
+  its unit): correlated over the distance ``|along|`` moves, ``E[d(a) d(b)] = sigma^2
+  exp(-|a - b| / length)``. Its correlation time depends on the state's rate, so it is no
+  path drawn in advance: the campaign runs it as a state of its closed-loop model
+  (:mod:`symdyn.montecarlo.closed_loop`), ``d' = -(r / length) d + sigma sqrt(2 r /
+  length) w`` with ``r = |along'|`` and ``w`` white noise of unit density (a white source
+  ``<name>_w``), started at its stationary spread (``[x0] <name>_gm``). RK4 over a step
+  with ``w`` held gives the stationary variance ``sigma^2 (1 - (r dt / length)^2 / 12)``
+  at a constant rate: a bias below 1e-4 while a step moves less than 3 % of the length.
 - ``random-walk``, rate density ``psd`` (input units squared per second) and initial
   standard deviation ``sigma`` (default 0): ``d_0 = sigma z_0``,
   ``d_k = d_k-1 + sqrt(psd dt) z_k``: ``sigma z + sqrt(psd) W(t_k)`` exactly, variance
@@ -55,7 +65,7 @@ __all__ = ["PROCESSES", "NoiseSource", "NoiseSpec", "source_key"]
 #: The processes and the settings each takes (required, optional).
 PROCESSES: Mapping[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "white": (("psd",), ()),
-    "gauss-markov": (("sigma", "tau"), ()),
+    "gauss-markov": (("sigma",), ("tau", "length", "along")),
     "random-walk": (("psd",), ("sigma",)),
     "bias": (("sigma",), ()),
 }
@@ -100,8 +110,10 @@ class NoiseSource:
         The input it drives.
     process : str
         One of :data:`PROCESSES`.
-    psd, sigma, tau : float, optional
+    psd, sigma, tau, length : float, optional
         The process's settings.
+    along : str, optional
+        The state along whose path ``length`` is measured.
     """
 
     name: str
@@ -110,6 +122,13 @@ class NoiseSource:
     psd: float | None = None
     sigma: float | None = None
     tau: float | None = None
+    length: float | None = None
+    along: str | None = None
+
+    @property
+    def in_distance(self) -> bool:
+        """Whether the process is correlated over a distance (``length``), not a time."""
+        return self.length is not None
 
     def __post_init__(self) -> None:
         where = f"[noise] {self.name}"
@@ -119,7 +138,15 @@ class NoiseSource:
         if not isinstance(self.input, str) or not self.input:
             raise DispersionError(f"{where}: input must name an input, not {self.input!r}")
         required, optional = PROCESSES[self.process]
-        for key in ("psd", "sigma", "tau"):
+        if self.process == "gauss-markov" and (self.tau is None) == (self.length is None):
+            raise DispersionError(f"{where}: a gauss-markov process needs tau (a time) or "
+                                  "length and along (a distance along a state): one")  # fmt: skip
+        if (self.length is None) != (self.along is None):
+            raise DispersionError(f"{where}: length and along go together (along names the "
+                                  "state whose path length measures)")  # fmt: skip
+        if self.along is not None and (not isinstance(self.along, str) or not self.along):
+            raise DispersionError(f"{where}: along must name a state, not {self.along!r}")
+        for key in ("psd", "sigma", "tau", "length"):
             value = getattr(self, key)
             if key in required and value is None:
                 raise DispersionError(f"{where}: a {self.process} process needs {key}")
@@ -144,7 +171,10 @@ class NoiseSource:
         """``(phi, c)`` of the step ``d_k+1 = phi d_k + c z_k+1`` (see the module docstring):
         white ``(0, sqrt(psd / dt))``, Gauss-Markov ``(exp(-dt / tau), sigma sqrt(1 -
         phi^2))``, random walk ``(1, sqrt(psd dt))``, bias ``(1, 0)``. LinCov propagates the
-        same step."""
+        same step. A process over a distance has none (it runs as a state)."""
+        if self.in_distance:
+            raise DispersionError(f"[noise] {self.name} is correlated over a distance: it runs "
+                                  "as a state of the closed-loop model, not as a path")  # fmt: skip
         psd, sigma, tau = self.psd or 0.0, self.sigma or 0.0, self.tau or 1.0  # as checked
         if self.process == "white":
             return 0.0, math.sqrt(psd / dt)
@@ -173,8 +203,8 @@ class NoiseSource:
     def to_dict(self) -> dict[str, Any]:
         """The source as the spec file writes it."""
         d: dict[str, Any] = {"input": self.input, "process": self.process}
-        d.update({k: getattr(self, k) for k in ("psd", "sigma", "tau") if getattr(self, k)
-                  is not None})  # fmt: skip
+        d.update({k: getattr(self, k) for k in ("psd", "sigma", "tau", "length", "along")
+                  if getattr(self, k) is not None})  # fmt: skip
         return d
 
 
@@ -199,10 +229,12 @@ class NoiseSpec:
             if not isinstance(entry, Mapping):
                 raise DispersionError(f"[noise] {name} must be a table (input, process, ...), "
                                       f"got {entry!r}")  # fmt: skip
-            check_keys(entry, ("input", "process", "psd", "sigma", "tau"), f"[noise] {name}")
+            check_keys(entry, ("input", "process", "psd", "sigma", "tau", "length", "along"),
+                       f"[noise] {name}")  # fmt: skip
             sources.append(NoiseSource(str(name), entry.get("input", ""),
                                        entry.get("process", ""), entry.get("psd"),
-                                       entry.get("sigma"), entry.get("tau")))  # fmt: skip
+                                       entry.get("sigma"), entry.get("tau"),
+                                       entry.get("length"), entry.get("along")))  # fmt: skip
         return cls(tuple(sources))
 
     def to_dict(self) -> dict[str, Any]:
@@ -215,8 +247,14 @@ class NoiseSpec:
         return tuple(dict.fromkeys(s.input for s in self.sources))
 
     def validate(self, model: Model) -> None:
-        """Refuse a source that drives an input the model does not have."""
+        """Refuse a source that drives an input the model does not have, or is measured
+        along a state it does not have."""
         for s in self.sources:
+            if s.along is not None and s.along not in model.state_names:
+                raise DispersionError(
+                    f"[noise] {s.name}: along must name a state of model {model.name!r} "
+                    f"({', '.join(model.state_names)}), not {s.along!r}"
+                )
             if s.input not in model.input_names:
                 raise DispersionError(
                     f"[noise] {s.name}: model {model.name!r} has no input {s.input!r}; its "

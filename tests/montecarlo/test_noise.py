@@ -184,6 +184,13 @@ def test_noise_is_left_out_of_the_lqr_design_unless_commanded():
     ({"input": "u", "process": "bias", "sigma": float("nan")}, "sigma must be"),
     ({"input": "u", "process": "white", "psd": 1.0, "mean": 2.0}, "mean"),
     ({"input": "w", "process": "white", "psd": 1.0}, "has no input 'w'"),
+    ({"input": "u", "process": "gauss-markov", "sigma": 1.0}, "needs tau .* or length"),
+    ({"input": "u", "process": "gauss-markov", "sigma": 1.0, "tau": 1.0, "length": 2.0,
+      "along": "x"}, "needs tau .* or length"),
+    ({"input": "u", "process": "gauss-markov", "sigma": 1.0, "length": 2.0}, "go together"),
+    ({"input": "u", "process": "gauss-markov", "sigma": 1.0, "length": 2.0, "along": "h"},
+     "along must name a state"),
+    ({"input": "u", "process": "white", "psd": 1.0, "length": 2.0, "along": "x"}, "not length"),
 ])  # fmt: skip
 def test_bad_noise_is_refused_before_any_work(entry, match):
     spec = {**_white_spec(), "noise": {"src": entry}}
@@ -220,3 +227,57 @@ def test_a_density_perturbation_in_time_moves_the_deployment():
     assert np.all(kernel["status"] == 0) and np.array_equal(kernel["status"], numpy["status"])
     assert np.max(np.abs(kernel["t_end"] - numpy["t_end"])) < 1e-9
     assert np.ptp(kernel["s"]) > 1e3  # metres of downrange spread from the density alone
+
+
+def _mover():
+    """x' = v (v constant, 2 m/s), y' = w: a disturbance w correlated over the distance x is
+    a Gauss-Markov process in time with tau = length / v, which y integrates."""
+    import sympy as sp
+
+    from symdyn import Input, Model, OperatingPoint, State
+
+    v, w = sp.symbols("v w")
+    return Model("mover", (State("x", "m"), State("v", "m/s"), State("y", "m")),
+                 (Input("w", "m/s"),), (), sp.Matrix([v, 0, w]),
+                 operating_points=(OperatingPoint("go", x={"x": 0.0, "v": 2.0, "y": 0.0},
+                                                  u={"w": 0.0}),))  # fmt: skip
+
+
+def _along_x(seed=3):
+    return {"seed": seed, "simulation": {"dt": 0.01, "t_final": 2.0, "start": "go"},
+            "noise": {"gust": {"input": "w", "process": "gauss-markov", "sigma": 0.5,
+                               "length": 1.0, "along": "x"}}}  # fmt: skip
+
+
+@needs_cc
+def test_a_process_over_a_distance_is_the_gauss_markov_of_its_time_constant(tmp_path):
+    """sigma 0.5 over 1 m of x at 2 m/s: tau = 0.5 s. 2*10^4 samples at t = 2 s: the
+    process's variance is sigma^2 and its integral y has the integrated OU variance
+    2 sigma^2 tau^2 (T/tau - 1 + exp(-T/tau)), each within its 99.9 % chi-square interval.
+    (RK4 with the white input held biases the stationary variance by (r dt / L)^2 / 12 =
+    3e-5, far inside the interval's 3 %.) The engines agree to 1e-12."""
+    from symdyn.montecarlo.closed_loop import closed_loop
+
+    model, spec = _mover(), load_spec(_along_x())
+    closed, closed_spec = closed_loop(model, spec)
+    assert closed.state_names == ("x", "v", "y", "gust_gm")
+    assert [s.name for s in closed_spec.noise.sources] == ["gust_w"]
+    n, sigma, tau, T = 20_000, 0.5, 0.5, 2.0
+    run_campaign(model, spec, n, tmp_path / "mover", progress=False)
+    table = load_campaign(tmp_path / "mover").columns
+    assert _chi2_ok(np.asarray(table["gust_gm"]), sigma**2)
+    integrated = 2 * sigma**2 * tau**2 * (T / tau - 1 + np.exp(-T / tau))
+    assert _chi2_ok(np.asarray(table["y"]), integrated)  # y has mean 0: w's mean is 0
+    kernel = _ends(closed, closed_spec, select_engine(closed, "c"), 64)
+    numpy = _ends(closed, closed_spec, NumpyEngine(closed), 64)
+    assert np.max(np.abs(kernel["y"] - numpy["y"])) < 1e-12
+
+
+def test_a_process_over_a_distance_drives_no_command():
+    spec = {**_along_x(), "control": {"law": {"w": "-y"}}}
+    from symdyn.montecarlo.closed_loop import closed_loop
+
+    with pytest.raises(DispersionError, match="not a command"):
+        closed_loop(_mover(), load_spec(spec))
+    with pytest.raises(DispersionError, match="runs as a state"):
+        load_spec(_along_x()).noise.sources[0].recursion(0.01)
