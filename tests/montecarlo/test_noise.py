@@ -273,6 +273,20 @@ def test_a_process_over_a_distance_is_the_gauss_markov_of_its_time_constant(tmp_
     assert np.max(np.abs(kernel["y"] - numpy["y"])) < 1e-12
 
 
+def test_lincov_of_a_process_over_a_distance_is_its_closed_form():
+    """LinCov runs the same closed loop: the process's variance is sigma^2 (1 - (r dt /
+    L)^2 / 12) (the held white input's bias, r dt / L = 0.02) to 1e-6 (the next term is
+    (r dt / L)^4), and its integral's is the OU closed form to 1e-4 (y's own step error)."""
+    from symdyn.montecarlo import lincov
+
+    result = lincov(_mover(), load_spec(_along_x()))
+    variance = dict(zip(result.state_names, result.std[-1] ** 2))
+    sigma, tau, T, a_dt = 0.5, 0.5, 2.0, 0.02
+    assert variance["gust_gm"] == pytest.approx(sigma**2 * (1 - a_dt**2 / 12), rel=1e-6)
+    integrated = 2 * sigma**2 * tau**2 * (T / tau - 1 + np.exp(-T / tau))
+    assert variance["y"] == pytest.approx(integrated, rel=1e-4)
+
+
 def test_a_process_over_a_distance_drives_no_command():
     spec = {**_along_x(), "control": {"law": {"w": "-y"}}}
     from symdyn.montecarlo.closed_loop import closed_loop
