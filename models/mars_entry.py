@@ -13,7 +13,8 @@ The result is the textbook planar entry system (checked symbolically in the test
     s'     = R V cos(gamma) / (R + h)
 
 with ``rho = k_rho rho0 exp(-h/H)``, ``D/m = rho V^2 / (2 beta)``, ``L/m = LD D/m`` and
-``g = mu / (R + h)^2``.
+``g = mu / (R + h)^2``. The build option ``wind_input`` derives them again with a downrange
+wind ``w_d``: the aerodynamic forces then follow the air-relative velocity (``derive_rhs``).
 
 Sources (the values are representative of an MSL-class entry, not a flight reconstruction):
 
@@ -60,6 +61,12 @@ lift up); the out-of-plane part L sin(sigma), which would steer crossrange, is n
 sigma is the bank angle, bounded to [-pi, pi]. The equations are singular at V = 0 (gamma' has
 1/V). Values are representative of an MSL-class capsule (see the module docstring for the
 sources). The event "deploy" is the parachute deployment, h falling through h_deploy."""
+
+#: Added to the conventions by ``build(wind_input=True)``.
+WIND_CONVENTIONS = """ With the option wind_input, the air moves downrange at the input w_d
+(> 0: a tailwind): drag and lift act along and across the air-relative velocity
+v - w_d e_d, of speed V_a = sqrt(V^2 - 2 V w_d cos(gamma) + w_d^2), and scale with V_a^2; V
+and gamma stay relative to the planet, and V_a = 0 is a declared singularity."""
 
 PARAMS = (
     Parameter("beta", 146.0, "kg/m^2", "ballistic coefficient m/(C_D A)", r"\beta", positive=True),
@@ -230,7 +237,7 @@ def build(density_input: bool = False, wind_input: bool = False) -> Model:
         inputs=inputs,
         params=PARAMS,
         f=f,
-        conventions=CONVENTIONS,
+        conventions=CONVENTIONS + (WIND_CONVENTIONS if wind_input else ""),
         operating_points=(
             OperatingPoint(
                 "entry",
