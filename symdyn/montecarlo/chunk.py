@@ -24,6 +24,7 @@ from ..model.params import BoundParams
 from ..model.registry import load_model
 from ..simulation.simulate import time_grid
 from .closed_loop import closed_loop
+from .filter_updates import FilterUpdates, filter_updates
 from .control import campaign_law
 from .engines import AbstractEngine, Backend, LinearLaw, select_engine
 from .propagate import propagate
@@ -86,6 +87,7 @@ class ChunkContext:
     p0: np.ndarray
     outside_bounds: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
     law: LinearLaw | None = None
+    updates: FilterUpdates | None = None
 
     @classmethod
     def build(
@@ -94,11 +96,12 @@ class ChunkContext:
         """The context of a campaign at its nominal parameters ``params`` (bound): the nominal
         point, the bounds check and, under ``[control]``, the feedback (designed here). With
         ``[noise]`` and no ``[control]``, the law is the zero gain: ``u0`` plus the noise,
-        clipped to the input bounds, the same code in both engines."""
+        clipped to the input bounds, the same code in both engines. With ``[simulation]
+        updates``, the filter's update maps (:mod:`symdyn.montecarlo.filter_updates`)."""
         x0, u0 = spec.nominal(model, params)
         law, u0 = campaign_law(model, spec.control, spec.noise, params, u0)
         return cls(model, spec, engine, x0, u0, params.array.copy(), bounds_check(model, spec),
-                   law)  # fmt: skip
+                   law, filter_updates(model, spec.updates))  # fmt: skip
 
 
 # Per process: campaigns' contexts by ChunkTask.key (a worker serves many chunks of one run).
@@ -164,7 +167,7 @@ def compute_chunk(ctx: ChunkContext, task: ChunkTask) -> dict[str, np.ndarray]:
                                      model)  # fmt: skip
     outcome = propagate(ctx.engine, x0, u, p, dt=spec.dt, n_steps=n_steps, event=event,
                         rejected=rejected if rejected.any() else None, law=ctx.law,
-                        offsets=offsets)  # fmt: skip
+                        offsets=offsets, updates=ctx.updates)  # fmt: skip
     columns: dict[str, np.ndarray] = {
         "index": np.arange(task.start, task.stop, dtype=np.int64),
         "status": outcome.status,

@@ -20,7 +20,11 @@ the singularity guards and LinCov run it unchanged:
   ``[navigation]`` adds the input ``v_<r>``, its noise, driven by a white ``[noise]`` source
   ``<r>_noise`` of the reading's density;
 - its one operating point, named as the spec's start, holds the start values, zero errors
-  and the filter's initial covariance.
+  and the filter's initial covariance;
+- under ``[navigation] updates = "discrete"`` the filter's equations only predict, and the
+  closed spec's ``[simulation] updates`` schedules the readings' updates (the jump map of
+  :mod:`symdyn.montecarlo.filter_updates`); the closed model keeps the vehicle's
+  measurements, which that map reads.
 
 :func:`closed_loop` returns that model and the spec to run on it (``[control]`` and
 ``[navigation]`` compiled in, the readings' noise added to ``[noise]``). The campaign's
@@ -180,6 +184,7 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
         i.name: 0.0 if j in commands else float(u_ref[j]) for j, i in enumerate(model.inputs)
     }
     noise: dict[str, dict[str, object]] = {}
+    updates = None
     if nav is not None:
         from .filter_equations import filter_equations
 
@@ -189,7 +194,7 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
         inputs += eqs.inputs
         x_point |= eqs.start
         u_point |= {i.name: 0.0 for i in eqs.inputs}
-        noise = eqs.noise
+        noise, updates = eqs.noise, eqs.updates
     rows, more_states, more_inputs, path_noise = _path_equations(model, f, paths)
     rows_sat, sat_states = _saturation_equations(model, commands)
     f = sp.Matrix([*f, *rows, *rows_sat])  # after the filter's states
@@ -205,7 +210,7 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
         conventions=model.conventions,
         operating_points=(OperatingPoint(start, x=x_point, u=u_point,
                                          description="the campaign's start"),),
-        constraints=model.constraints,
+        constraints=model.constraints, measurements=model.measurements,
         singularities=tuple(replace(s, expr=sp.sympify(s.expr).xreplace(offsets))
                             for s in model.singularities),
         events=tuple(replace(e, expr=sp.sympify(e.expr).xreplace(offsets))
@@ -216,6 +221,8 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
     d.pop("control", None)
     d.pop("navigation", None)
     d["simulation"]["start"] = start
+    if updates:
+        d["simulation"]["updates"] = updates
     if noise:
         kept = {k: v for k, v in d.get("noise", {}).items() if "length" not in v}
         d["noise"] = {**kept, **noise}

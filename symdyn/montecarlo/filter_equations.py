@@ -3,7 +3,8 @@
 :func:`filter_equations` writes the continuous-time EKF (or its steady-state gain) of a model
 as right-hand sides of new states, symbolically: the estimate's ``f(xh, u_known) + K (y -
 h(xh))`` and the covariance's Riccati equation, with the model's exact Jacobians at the
-estimate.
+estimate; for discrete updates, the prediction alone (``K = 0`` between readings, and no
+``K Rc K'`` in ``P'``), the updates being :mod:`symdyn.montecarlo.filter_updates`.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ class FilterEquations:
     inputs: list[Input]
     start: dict[str, float]
     noise: dict[str, dict[str, object]] = field(default_factory=dict)
+    updates: dict[str, int] | None = None
 
 
 def _numeric(matrix: sp.Matrix, values: dict[sp.Symbol, float], what: str) -> np.ndarray:
@@ -99,17 +101,19 @@ def filter_equations(
     F0, H0 = _numeric(F.xreplace(point), point, "F"), _numeric(H.xreplace(point), point, "H")
     Q0 = _numeric(GQG.xreplace(point), point, "G Qc G'")
     P0 = np.diag([float(variances.get(e.name, 0.0)) for e in errors])
+    discrete = nav.updates == "discrete"
     if nav.filter == "steady":
         K = _steady_gain(F0, H0, Q0, Rc)
         _check_bandwidth(F0 - K @ H0, rates, "its steady gain")
         gain = sp.Matrix(K)
         rhs = list(model.f.xreplace(to_estimate) + gain * (y - h_hat) - truth)
         return FilterEquations(states, rhs, noise_in, start, _noise_sources(readings, Rc))
-    _check_bandwidth(F0 - P0 @ H0.T / Rc @ H0, rates, "its initial covariance")
-    try:
-        _check_bandwidth(F0 - _steady_gain(F0, H0, Q0, Rc) @ H0, rates, "its steady state")
-    except _NoSteadyGain:
-        pass  # the EKF need not settle (a state no reading sees): its start is checked
+    if not discrete:
+        _check_bandwidth(F0 - P0 @ H0.T / Rc @ H0, rates, "its initial covariance")
+        try:
+            _check_bandwidth(F0 - _steady_gain(F0, H0, Q0, Rc) @ H0, rates, "its steady state")
+        except _NoSteadyGain:
+            pass  # the EKF need not settle (a state no reading sees): its start is checked
     P = sp.zeros(n, n)
     for i in range(n):
         for j in range(i, n):
@@ -117,6 +121,13 @@ def filter_equations(
             states.append(State(f"P_{i}_{j}", description=f"filter covariance of {names[i]}, "
                                 f"{names[j]}"))  # fmt: skip
             start[f"P_{i}_{j}"] = float(variances.get(errors[i].name, 0.0)) if i == j else 0.0
+    if discrete:  # the prediction; each reading's noise has variance sigma^2 at its update
+        Pdot = F * P + P * F.T + GQG
+        rhs = list(model.f.xreplace(to_estimate) - truth)
+        rhs += [Pdot[i, j] for i in range(n) for j in range(i, n)]
+        every = dict(zip(nav.measurements, nav.every(spec.dt)))
+        return FilterEquations(states, rhs, noise_in, start,
+                               _noise_sources(readings, sigma**2 * spec.dt), every)  # fmt: skip
     K = P * H.T * Rinv
     Pdot = F * P + P * F.T + GQG - K * sp.diag(*[sp.Float(r) for r in Rc]) * K.T
     rhs = list(model.f.xreplace(to_estimate) + K * (y - h_hat) - truth)
@@ -125,7 +136,8 @@ def filter_equations(
 
 
 def _noise_sources(readings: list, Rc: np.ndarray) -> dict[str, dict[str, object]]:
-    """The ``[noise]`` sources of the readings: white, of density ``Rc``."""
+    """The ``[noise]`` sources of the readings: white, of density ``Rc`` (for discrete
+    updates ``sigma^2 dt``: held over a step, a draw of variance ``sigma^2``)."""
     return {f"{r.name}_noise": {"input": f"v_{r.name}", "process": "white", "psd": float(q)}
             for r, q in zip(readings, Rc)}  # fmt: skip
 

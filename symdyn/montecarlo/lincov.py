@@ -26,6 +26,11 @@ Gauss-Markov ``(exp(-dt / tau), sigma^2 (1 - phi^2))``, random walk ``(1, psd dt
 ``(1, 0)`` (``q^2`` the variance added), starting from the source's variance at step 0. So
 ``P_k+1 = T Phi P Phi' T' + Q``, the campaign's noise propagated to first order, exact for a
 linear model.
+
+With a filter's discrete updates (``[simulation] updates``, :mod:`symdyn.montecarlo.
+filter_updates`) the step that ends at a reading is followed by the update map, ``Phi <- J
+Phi`` with its exact Jacobian ``J`` (through the reading's noise, a white source held over
+that step, and the dispersed parameters): the nominal's own covariance ``P`` jumps with it.
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ from ..simulation.simulate import time_grid
 from .closed_loop import closed_loop, needs_closed_loop
 from .control import campaign_law
 from .engines import LinearLaw
+from .filter_updates import FilterUpdates, filter_updates
 from .footprint import Ellipse
 from .spec import Spec
 
@@ -248,6 +254,7 @@ def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCo
     x0, u0 = spec.nominal(model, bound)
     law, u0 = campaign_law(model, spec.control, spec.noise, bound, u0)
     aug = _augmented(model, spec, bound)
+    updates = filter_updates(model, spec.updates)
     z, mean0, var0 = _start(model, spec, bound, x0, u0, aug)
     T, Q = _noise_transition(spec, aug, len(z))
     event = None if spec.event is None else _event_of(model.event(spec.event), aug, len(z))
@@ -270,12 +277,36 @@ def lincov(model: Model, spec: Spec, params: BoundParams | None = None) -> LinCo
                 rows.append(row)
                 return _result(model, rows, t_std)
             g0 = g1
+        if updates is not None and updates.due(k + 1):
+            z_next, Phi = _updated(updates, k + 1, aug, law, u0, z_next, Phi, bound.array)
         Phi = T @ Phi
         z, P, d = z_next, Phi @ P @ Phi.T + Q, Phi @ d
     if event is not None:
         raise CampaignError(f"the nominal trajectory does not meet event {spec.event!r} before "
                             f"t_final = {spec.t_final}: LinCov has no event to map to")  # fmt: skip
     return _result(model, rows, None)
+
+
+def _updated(
+    updates: FilterUpdates, k: int, aug: _Augmented, law: LinearLaw | None, u0: np.ndarray,
+    z: np.ndarray, Phi: np.ndarray, p: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """``z`` after the filter's updates at grid point ``k``, and ``J Phi``: the update map's
+    exact Jacobian on ``z`` (the step's inputs, the readings' noise among them, and the
+    dispersed parameters, through ``z``) after the step's."""
+    n, size = aug.n, len(z)
+    u, du = _inputs(law, u0, z, aug, size)
+    p = np.array(p, dtype=float)
+    p[list(aug.params)] = z[n : n + len(aug.params)]
+    x, Jx, Ju, Jp = updates.jump(k, z[:n], u, p)
+    J = np.eye(size)
+    J[:n, :n] = Jx
+    J[:n] += Ju @ du
+    for c, j in enumerate(aug.params):
+        J[:n, n + c] += Jp[:, j]
+    z = z.copy()
+    z[:n] = x
+    return z, J @ Phi
 
 
 def _result(

@@ -53,6 +53,7 @@ from ..simulation.driver import (
 )
 from ..simulation.driver import SKIPPED as REJECTED
 from .engines import AbstractEngine, LinearLaw
+from .filter_updates import FilterUpdates
 
 __all__ = ["SEGMENT", "SINGULAR", "STATUS", "Outcome", "propagate"]
 
@@ -107,6 +108,7 @@ def propagate(
     rejected: np.ndarray | None = None,
     law: LinearLaw | None = None,
     offsets: np.ndarray | None = None,
+    updates: FilterUpdates | None = None,
 ) -> Outcome:
     """Advance every sample from ``t = 0`` to its event, ``n_steps dt``, or its divergence.
 
@@ -129,6 +131,12 @@ def propagate(
     offsets : ndarray, shape (N, n_steps, m), optional
         With ``law``: added to each sample's ``u0`` over each step (its noise,
         :mod:`symdyn.montecarlo.noise`); the event's inputs are those of the step.
+    updates : FilterUpdates, optional
+        The discrete updates of a closed-loop filter: the engine advances to each grid point
+        at which a reading is taken, and the update map jumps the filter's states there, with
+        the inputs of the step that ends there. The grid state there is the updated one (the
+        event is located on the steps' interpolants, of the updated end states: the truth
+        does not jump).
 
     Returns
     -------
@@ -136,7 +144,8 @@ def propagate(
     """
     if offsets is not None and law is None:
         raise CampaignError("offsets are offsets of a feedback law's u0: give law")
-    if event is not None and engine.events_in_kernel and event in engine.model.events:
+    in_kernel = engine.events_in_kernel and updates is None  # a jump between kernel steps
+    if event is not None and in_kernel and event in engine.model.events:
         return _in_kernel(engine, x0, u, p, dt, n_steps, event, rejected, law, offsets)
 
     def inputs(rows: np.ndarray, X: np.ndarray, step: np.ndarray | None = None) -> np.ndarray:
@@ -167,7 +176,7 @@ def propagate(
     singular = np.zeros(x0.shape[0], dtype=bool)
     clipped = np.zeros(x0.shape[0], dtype=bool)
     run = run_fixed_grid(
-        _engine_advance(engine, u, p, dt, singular, clipped, law, offsets), x0, dt=dt,
+        _engine_advance(engine, u, p, dt, singular, clipped, law, offsets, updates), x0, dt=dt,
         n_steps=n_steps,
         event=terminal, segment=SEGMENT, skip=rejected,
     )  # fmt: skip
@@ -220,15 +229,17 @@ def _in_kernel(
 def _engine_advance(
     engine: AbstractEngine, u: np.ndarray, p: np.ndarray, dt: float, singular: np.ndarray,
     clipped: np.ndarray, law: LinearLaw | None, offsets: np.ndarray | None,
+    updates: FilterUpdates | None = None,
 ) -> Advance:  # fmt: skip
-    """The driver's ``advance``: the engine on a segment, with the rows' inputs and parameters.
+    """The driver's ``advance``: the engine on a segment, with the rows' inputs and parameters
+    (and, with ``updates``, the filter's jumps at the readings inside it).
 
     A trajectory the engine froze at a singularity ends for the driver as a diverged one; it
     is marked in ``singular`` (N,), by batch row; one whose feedback was clipped in
     ``clipped``.
     """
 
-    def advance(
+    def piece(
         rows: np.ndarray, x: np.ndarray, k: int, steps: int, path: bool
     ) -> tuple[np.ndarray, np.ndarray]:
         segment = None if offsets is None else offsets[rows, k : k + steps]
@@ -237,6 +248,32 @@ def _engine_advance(
         singular[rows[seg.singular]] = True
         clipped[rows[seg.clipped]] = True
         return seg.states, seg.diverged | seg.singular
+
+    if updates is None:
+        return piece
+
+    def advance(
+        rows: np.ndarray, x: np.ndarray, k: int, steps: int, path: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        parts, bad, end = [], np.zeros(len(rows), dtype=bool), k + steps
+        while k < end:
+            stop = min(end, updates.next_after(k))
+            states, gone = piece(rows, x, k, stop - k, path)
+            bad |= gone
+            if updates.due(stop):
+                states = np.array(states)  # the engine's arrays may be views of its buffers
+                last = states[-1]
+                U = u[rows] if law is None else law.at(last, u[rows] + (
+                    0.0 if offsets is None else offsets[rows, stop - 1]))  # fmt: skip
+                states[-1] = updates.apply(stop, last, U, p[rows])
+                broken = ~np.isfinite(states[-1]).all(axis=1) & ~bad
+                states[-1, broken] = np.nan  # an update that is not finite: diverged there
+                bad |= broken
+            parts.append(states if not parts or not path else states[1:])
+            x, k = states[-1], stop
+        if not path:  # the last state only
+            return parts[-1], bad
+        return (np.concatenate(parts) if len(parts) > 1 else parts[0]), bad
 
     return advance
 

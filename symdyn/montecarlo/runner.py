@@ -296,7 +296,8 @@ def _settle(
     # segments of event detection (and on busy cores); parallelism comes from processes.
     engine = select_engine(model, backend, n_threads=1, params=params)
     if workers:  # the engine first: what a chunk holds depends on where the event is located
-        check_chunk_memory(model, spec, chunk, workers, in_kernel=engine.events_in_kernel)
+        in_kernel = engine.events_in_kernel and spec.updates is None  # see propagate
+        check_chunk_memory(model, spec, chunk, workers, in_kernel=in_kernel)
     return chunk, engine
 
 

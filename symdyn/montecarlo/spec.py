@@ -100,7 +100,7 @@ __all__ = [
     "load_spec",
 ]
 
-_SIMULATION_KEYS = ("dt", "t_final", "event", "start")
+_SIMULATION_KEYS = ("dt", "t_final", "event", "start", "updates")
 _REPORT_KEYS = ("footprint",)
 _TOP_KEYS = ("seed", "simulation", *SECTIONS, "control", "noise", "navigation", "report")
 
@@ -132,6 +132,11 @@ class Spec:
         :mod:`symdyn.montecarlo.noise`).
     navigation : NavigationSpec, optional
         A filter in the loop (``[navigation]``, :mod:`symdyn.montecarlo.navigation`).
+    updates : mapping of str to int, optional
+        ``[simulation] updates = { reading = k }``: the discrete updates of a closed-loop
+        model's filter, each reading's every ``k`` steps (what
+        :func:`~symdyn.montecarlo.closed_loop.closed_loop` writes for ``[navigation] updates
+        = "discrete"``; the map is :mod:`symdyn.montecarlo.filter_updates`).
 
     Raises
     ------
@@ -156,6 +161,7 @@ class Spec:
     control: ControlSpec | None = None
     noise: NoiseSpec | None = None
     navigation: NavigationSpec | None = None
+    updates: Mapping[str, int] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.dispersion, Dispersion):
@@ -195,6 +201,13 @@ class Spec:
             raise DispersionError(f"noise must be a NoiseSpec, not {self.noise!r}")
         if self.navigation is not None and not isinstance(self.navigation, NavigationSpec):
             raise DispersionError(f"navigation must be a NavigationSpec, not {self.navigation!r}")
+        if self.updates is not None:
+            ok = isinstance(self.updates, Mapping) and bool(self.updates)
+            if not ok or not all(isinstance(k, int) and not isinstance(k, bool) and k >= 1
+                                 for k in self.updates.values()):  # fmt: skip
+                raise DispersionError(f"simulation.updates must map readings to whole numbers "
+                                      f"of steps >= 1, not {self.updates!r}")  # fmt: skip
+            object.__setattr__(self, "updates", dict(self.updates))
 
     def validate(self, model: Model, params: BoundParams | None = None) -> None:
         """Check the spec against a model (at ``params``, bound by the caller; the defaults).
@@ -234,6 +247,10 @@ class Spec:
             self.noise.validate(model)
         if self.navigation is not None:
             self.navigation.validate(model)
+        if self.updates is not None:
+            from .filter_updates import check_updates
+
+            check_updates(model, self.updates)
         disturbances = self.noise.inputs if self.noise else ()
         if self.control is not None and self.control.law_text is not None:
             estimate = [x + sp.Symbol(f"{x}_err") if self.navigation else x for x in model.x]
@@ -304,6 +321,8 @@ class Spec:
         for what in ("event", "start"):
             if getattr(self, what) is not None:
                 simulation[what] = getattr(self, what)
+        if self.updates is not None:
+            simulation["updates"] = dict(self.updates)
         d = self.dispersion.to_dict()
         out = {"seed": d.pop("seed"), "simulation": simulation, **d}
         if self.control is not None:
@@ -352,6 +371,7 @@ class Spec:
             t_final=simulation["t_final"],
             event=simulation.get("event"),
             start=simulation.get("start"),
+            updates=simulation.get("updates"),
             footprint=None if footprint is None else tuple(footprint),
             control=None if d.get("control") is None else ControlSpec.from_dict(d["control"]),
             noise=None if d.get("noise") is None else NoiseSpec.from_dict(d["noise"]),
