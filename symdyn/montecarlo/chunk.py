@@ -24,9 +24,9 @@ from ..model.params import BoundParams
 from ..model.registry import load_model
 from ..simulation.simulate import time_grid
 from .closed_loop import closed_loop
-from .filter_updates import FilterUpdates, filter_updates
 from .control import campaign_law
 from .engines import AbstractEngine, Backend, LinearLaw, select_engine
+from .filter_updates import FilterUpdates, filter_updates
 from .propagate import propagate
 from .spec import Spec, load_spec
 
