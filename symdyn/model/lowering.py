@@ -34,6 +34,7 @@ from .passes import (
     ParameterTerms,
     collect_coefficients,
     free_prefix,
+    jacobian_entries,
     prepare,
     safe_names,
 )
@@ -243,7 +244,7 @@ class Lowered:
         # closed loop's filter equations takes seconds)
         key = tuple(wrt)
         if key not in self._derivatives:
-            self._derivatives[key] = list(sp.Matrix(self._f).jacobian(wrt)) if wrt else []
+            self._derivatives[key] = jacobian_entries(list(self._f), wrt)
         return self._derivatives[key]
 
     # ------------------------------------------------------------------ evaluation

@@ -27,7 +27,7 @@ from __future__ import annotations
 import builtins
 import keyword
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -38,7 +38,7 @@ if TYPE_CHECKING:  # the model imports the lowering, which imports this module
 
 __all__ = [
     "RESERVED_NAMES", "TIME", "FreeSymbols", "ParameterTerms", "bottom_up", "collect_coefficients",
-    "free_prefix", "prepare", "safe_names",
+    "free_prefix", "jacobian_entries", "prepare", "safe_names",
 ]  # fmt: skip
 
 #: The time symbol of every model (the same symbol as ``symdyn.model.model.TIME``).
@@ -253,6 +253,19 @@ class ParameterTerms:
                 fixed = [self._lift(e.func(*fixed))]
             return e.func(*fixed, *rest)
         return e.func(*(self(a) for a in e.args))
+
+
+def jacobian_entries(exprs: Sequence[sp.Expr], wrt: Sequence[sp.Symbol]) -> list[sp.Expr]:
+    """``d exprs / d wrt``, row-major: the entries of sympy's ``Matrix(exprs).jacobian(wrt)``,
+    the same expressions, with each row's free symbols found once (sympy's ``diff`` walks
+    the whole expression for every symbol, even one it does not contain: for a closed loop
+    of a hundred states that is most of the work)."""
+    out: list[sp.Expr] = []
+    for expr in exprs:
+        expr = sp.sympify(expr)
+        present = expr.free_symbols
+        out += [expr.diff(w) if w in present else sp.S.Zero for w in wrt]
+    return out
 
 
 def free_prefix(base: str, names: set[str]) -> str:

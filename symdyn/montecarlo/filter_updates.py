@@ -166,6 +166,7 @@ def filter_updates(model: Model, updates: Mapping[str, int] | None) -> FilterUpd
     if not updates:
         return None
     from ..model.lowering import lower
+    from ..model.passes import jacobian_entries
 
     check_updates(model, updates)
     truth, errors, P = _closed_parts(model)
@@ -179,6 +180,7 @@ def filter_updates(model: Model, updates: Mapping[str, int] | None) -> FilterUpd
     for name in updates:
         new = sp.Matrix(_update_map(by_name[name], sp.Symbol(f"v_{name}"), truth, errors, P))
         values.append(lowered.expression(f"update {name}", new))
-        jacobians.append(lowered.expression(f"update {name} jacobian", new.jacobian(wrt)))
+        D = sp.Matrix(len(new), len(wrt), jacobian_entries(list(new), list(wrt)))
+        jacobians.append(lowered.expression(f"update {name} jacobian", D))
     return FilterUpdates(tuple(updates), tuple(int(k) for k in updates.values()),
                          np.array(rows), lowered, tuple(values), tuple(jacobians))  # fmt: skip
