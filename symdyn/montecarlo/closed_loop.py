@@ -150,8 +150,6 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
     DispersionError
         A law or reading the model cannot give, a filter that cannot be designed.
     """
-    from .spec import load_spec
-
     bound = model.bind(params)
     start = _start(model, spec)
     spec.validate(model, bound)
@@ -217,6 +215,18 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
                      for e in model.events),
         options=model.options, source=model.source,
     )  # fmt: skip
+    return closed, _closed_spec(spec, start, noise, updates, paths)
+
+
+def _closed_spec(
+    spec: Spec, start: str, noise: dict[str, dict[str, object]], updates: dict[str, int] | None,
+    paths: list[tuple[NoiseSource, sp.Symbol, sp.Symbol]],
+) -> Spec:  # fmt: skip
+    """The spec that runs on the closed-loop model: ``[control]`` and ``[navigation]``
+    compiled in, the readings' and paths' noise in ``[noise]``, the filter's updates in
+    ``[simulation]``, each path process started at its stationary spread."""
+    from .spec import load_spec
+
     d = spec.to_dict()
     d.pop("control", None)
     d.pop("navigation", None)
@@ -226,10 +236,10 @@ def closed_loop(model: Model, spec: Spec, params: BoundParams | None = None) -> 
     if noise:
         kept = {k: v for k, v in d.get("noise", {}).items() if "length" not in v}
         d["noise"] = {**kept, **noise}
-    for source, g, _ in paths:  # started at the stationary spread
+    for source, g, _ in paths:
         if source.sigma:
             d.setdefault("x0", {})[g.name] = {"dist": "normal", "mean": 0.0, "std": source.sigma}
     try:
-        return closed, load_spec(d)
+        return load_spec(d)
     except ModelError as exc:  # pragma: no cover - the closed model is checked above
         raise DispersionError(f"the closed-loop spec does not fit: {exc}") from None

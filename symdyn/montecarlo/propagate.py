@@ -255,7 +255,8 @@ def _engine_advance(
     def advance(
         rows: np.ndarray, x: np.ndarray, k: int, steps: int, path: bool
     ) -> tuple[np.ndarray, np.ndarray]:
-        parts, bad, end = [], np.zeros(len(rows), dtype=bool), k + steps
+        parts: list[np.ndarray] = []
+        bad, end = np.zeros(len(rows), dtype=bool), k + steps
         while k < end:
             stop = min(end, updates.next_after(k))
             states, gone = piece(rows, x, k, stop - k, path)
