@@ -142,8 +142,10 @@ def test_sequential_updates_are_the_batch_update_of_independent_readings():
     rounding amplified by cond(H P H' + R) < 1e3 stays below 1e-12)."""
     quad = symdyn.load_model("quadrotor", wind=True)
     model, closed = closed_loop(quad, load_spec("quadrotor_hover_ekf"))
+    assert closed.updates == {"x_fix": 10, "y_fix": 10, "z_fix": 10, "p_gyro": 1, "q_gyro": 1,
+                              "r_gyro": 1}  # fmt: skip
     updates = filter_updates(model, closed.updates)
-    assert updates.due(10) == tuple(range(6))
+    assert updates.due(10) == tuple(range(6)) and updates.due(11) == (3, 4, 5)
     rng = np.random.default_rng(3)
     x, P, n = _point(model, rng)
     u = np.zeros(model.n_inputs)
