@@ -129,9 +129,11 @@ print("sigma =", guided.control.law_text["sigma"])
 # flight-path angle and speed, ballistic coefficient, L/D, density scale) plus two
 # processes in time, a 5 % density perturbation (Gauss-Markov, 20 s) and a 20 m/s downrange
 # wind (Gauss-Markov, 30 s), at the constant 60° bank. `mars_entry_guided` adds the law;
-# `mars_entry_guided_nav` makes it read the estimate of the model's EKF, which reads the
-# altitude (50 m) and the speed (1 m/s) once a second and starts with the entry state known
-# to 30 m, 1 km downrange, 0.5 m/s and 0.01°. The downrange is never measured.
+# `mars_entry_guided_nav` makes it read the estimate of the model's EKF. The filter takes
+# the altitude (50 m) and the speed (1 m/s) once a second, each as a discrete update, and
+# starts with the entry state known to 500 m, 1 km downrange, 1 m/s and 0.01°. The speed
+# is an inertial navigation's: it drifts as a random walk that the filter does not know
+# of. The downrange is never measured.
 
 # %%
 N = 400  # a notebook-sized campaign; the numbers at 10^4 samples are in the how-to

@@ -7,6 +7,7 @@
     jitter = { input = "w", process = "white", psd = 0.01 }
     drift = { input = "b", process = "random-walk", psd = 1e-4, sigma = 0.1 }
     offset = { input = "b", process = "bias", sigma = 0.05 }
+    drift = { reading = "V_nav", process = "random-walk", psd = 1e-3 }
 
 Each source adds a sampled path ``d_k`` to an input of the model over step ``k`` (held over the
 step, at all its stages: a zero-order hold), on top of the input's value (the start point,
@@ -38,6 +39,13 @@ stream (:func:`symdyn.numeric.streams.normals`) and ``dt`` the campaign's step:
   ``d_k = d_k-1 + sqrt(psd dt) z_k``: ``sigma z + sqrt(psd) W(t_k)`` exactly, variance
   ``sigma^2 + psd t_k`` (a gyro's bias instability, an accelerometer's drift).
 - ``bias``: ``d_k = sigma z_0``, a constant per sample (a calibration error).
+
+A source may add to a reading of ``[navigation]`` instead of an input (``reading = "V_nav"``):
+on top of the reading's white noise of its ``sigma``, what the filter assumes, it drives the
+closed-loop model's noise input ``v_<reading>`` (:mod:`symdyn.montecarlo.closed_loop`). A
+random walk there is the error of an inertial navigation's velocity, which builds up over
+the flight (velocity random walk, a drifting accelerometer bias) and which the filter,
+believing the reading white, follows.
 
 The streams come from a counter-based generator keyed by the campaign seed, the source's
 name, the sample and the step (:func:`source_key`), so a sample's noise is the same whatever
@@ -107,13 +115,16 @@ class NoiseSource:
     name : str
         The source's name (its stream's key).
     input : str
-        The input it drives.
+        The input it drives (``v_<reading>`` for a reading's).
     process : str
         One of :data:`PROCESSES`.
     psd, sigma, tau, length : float, optional
         The process's settings.
     along : str, optional
         The state along whose path ``length`` is measured.
+    reading : str, optional
+        The ``[navigation]`` reading whose noise it adds to (then ``input`` is
+        ``v_<reading>``, or empty to be set so).
     """
 
     name: str
@@ -124,6 +135,7 @@ class NoiseSource:
     tau: float | None = None
     length: float | None = None
     along: str | None = None
+    reading: str | None = None
 
     @property
     def in_distance(self) -> bool:
@@ -132,6 +144,15 @@ class NoiseSource:
 
     def __post_init__(self) -> None:
         where = f"[noise] {self.name}"
+        if self.reading is not None:
+            if not isinstance(self.reading, str) or not self.reading:
+                raise DispersionError(f"{where}: reading must name a reading, not "
+                                      f"{self.reading!r}")  # fmt: skip
+            if self.input not in ("", f"v_{self.reading}"):
+                raise DispersionError(f"{where}: give input or reading, not both")
+            if self.length is not None:
+                raise DispersionError(f"{where}: a reading's noise is correlated in time")
+            object.__setattr__(self, "input", f"v_{self.reading}")
         if self.process not in PROCESSES:
             raise DispersionError(f"{where}: process must be one of {', '.join(PROCESSES)}, "
                                   f"not {self.process!r}")  # fmt: skip
@@ -202,7 +223,8 @@ class NoiseSource:
 
     def to_dict(self) -> dict[str, Any]:
         """The source as the spec file writes it."""
-        d: dict[str, Any] = {"input": self.input, "process": self.process}
+        d: dict[str, Any] = ({"reading": self.reading} if self.reading is not None
+                             else {"input": self.input}) | {"process": self.process}  # fmt: skip
         d.update({k: getattr(self, k) for k in ("psd", "sigma", "tau", "length", "along")
                   if getattr(self, k) is not None})  # fmt: skip
         return d
@@ -229,12 +251,13 @@ class NoiseSpec:
             if not isinstance(entry, Mapping):
                 raise DispersionError(f"[noise] {name} must be a table (input, process, ...), "
                                       f"got {entry!r}")  # fmt: skip
-            check_keys(entry, ("input", "process", "psd", "sigma", "tau", "length", "along"),
-                       f"[noise] {name}")  # fmt: skip
+            check_keys(entry, ("input", "reading", "process", "psd", "sigma", "tau", "length",
+                               "along"), f"[noise] {name}")  # fmt: skip
             sources.append(NoiseSource(str(name), entry.get("input", ""),
                                        entry.get("process", ""), entry.get("psd"),
                                        entry.get("sigma"), entry.get("tau"),
-                                       entry.get("length"), entry.get("along")))  # fmt: skip
+                                       entry.get("length"), entry.get("along"),
+                                       entry.get("reading")))  # fmt: skip
         return cls(tuple(sources))
 
     def to_dict(self) -> dict[str, Any]:
@@ -247,9 +270,17 @@ class NoiseSpec:
         return tuple(dict.fromkeys(s.input for s in self.sources))
 
     def validate(self, model: Model) -> None:
-        """Refuse a source that drives an input the model does not have, or is measured
-        along a state it does not have."""
+        """Refuse a source that drives an input the model does not have, adds to a reading
+        it does not declare, or is measured along a state it does not have."""
+        readings = tuple(m.name for m in model.measurements)
         for s in self.sources:
+            if s.reading is not None:
+                if s.reading not in readings:
+                    raise DispersionError(
+                        f"[noise] {s.name}: model {model.name!r} has no reading {s.reading!r}; "
+                        f"its readings are {', '.join(readings) or 'none'}"
+                    )
+                continue
             if s.along is not None and s.along not in model.state_names:
                 raise DispersionError(
                     f"[noise] {s.name}: along must name a state of model {model.name!r} "

@@ -245,6 +245,15 @@ class Spec:
         points = tuple(op.name for op in model.operating_points)
         if self.noise is not None:
             self.noise.validate(model)
+            taken = self.navigation.measurements if self.navigation is not None else ()
+            for source in self.noise.sources:  # a reading's noise: a reading the filter takes
+                if source.reading is not None and not (
+                    source.reading in taken or source.input in model.input_names
+                ):
+                    raise DispersionError(
+                        f"[noise] {source.name}: reading {source.reading!r} is not one of "
+                        f"[navigation] measurements ({', '.join(taken) or 'none'})"
+                    )
         if self.navigation is not None:
             self.navigation.validate(model)
         if self.updates is not None:

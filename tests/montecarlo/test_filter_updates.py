@@ -272,3 +272,46 @@ def test_updates_on_a_model_without_a_filter_are_refused(updates, match):
     plain["simulation"] = {**NAV["simulation"], "updates": updates}
     with pytest.raises(DispersionError, match=match):
         load_spec(plain).validate(symdyn.load_model("double_integrator"))
+
+
+def test_a_drift_on_a_reading_builds_up_the_navigation_error(tmp_path):
+    """A random walk on x_fix (an inertial navigation's drift, 1e-4 m^2/s: 2.2 cm at 5 s,
+    twice the fix's sigma) that the filter takes for white noise: its P stays at 9.4 mm,
+    the error it makes grows to about the drift. LinCov (exact: a linear loop) against
+    4000 samples, 99.9 % chi-square intervals."""
+    di = symdyn.load_model("double_integrator")
+    drift = {"reading": "x_fix", "process": "random-walk", "psd": 1e-4}
+    spec = load_spec({**NAV, "noise": {**NAV["noise"], "drift": drift}})
+    assert load_spec(spec.to_dict()) == spec
+    model, closed = closed_loop(di, spec)
+    assert closed.noise.to_dict()["drift"] == drift
+    assert [s.input for s in closed.noise.sources] == ["u", "v_x_fix", "v_x_fix"]
+    n = 4000
+    run_campaign(di, spec, n, tmp_path / "drift", progress=False)
+    table = load_campaign(tmp_path / "drift").columns
+    result = lincov(di, spec)
+    low, high = stats.chi2.ppf([0.0005, 0.9995], n - 1) / (n - 1)
+    for column in ("x", "x_err", "v_err"):
+        i = result.state_names.index(column)
+        ratio = np.var(table[column], ddof=1) / result.cov[-1, i, i]
+        assert low < ratio < high, (column, ratio)
+    x_err = result.std[-1, result.state_names.index("x_err")]
+    assert x_err > 2 * np.sqrt(table["P_0_0"][0])  # the filter does not know of the drift
+
+
+@pytest.mark.parametrize("source, match", [
+    ({"reading": "gps", "process": "bias", "sigma": 1.0}, "no reading 'gps'"),
+    ({"reading": "x_fix", "input": "u", "process": "bias", "sigma": 1.0}, "not both"),
+])  # fmt: skip
+def test_bad_reading_noise_is_refused(source, match):
+    with pytest.raises(DispersionError, match=match):
+        spec = load_spec({**NAV, "noise": {**NAV["noise"], "bad": source}})
+        spec.validate(symdyn.load_model("double_integrator"))
+
+
+def test_a_reading_s_noise_needs_the_filter_to_take_it():
+    plain = {k: v for k, v in NAV.items() if k != "navigation"}
+    plain["x0"] = {k: v for k, v in NAV["x0"].items() if not k.endswith("_err")}
+    plain["noise"] = {"b": {"reading": "x_fix", "process": "bias", "sigma": 0.1}}
+    with pytest.raises(DispersionError, match="not one of \\[navigation\\] measurements"):
+        load_spec(plain).validate(symdyn.load_model("double_integrator"))

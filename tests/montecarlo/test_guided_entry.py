@@ -33,7 +33,9 @@ def model():
 
 
 def _plain(spec):
+    """What disperses the vehicle and its air (a reading's noise is the filter's)."""
     d = spec.to_dict()
+    d["noise"] = {k: v for k, v in d["noise"].items() if "reading" not in v}
     return {k: d.get(k) for k in ("seed", "simulation", "params", "noise", "report")}
 
 
