@@ -8,7 +8,8 @@ References:
 - the double integrator's covariance against scipy: the discrete Kalman filter with
   ``expm`` for the transition and Van Loan's method for the process noise;
 - LinCov against the Monte-Carlo campaign (chi-square intervals, a linear loop);
-- the engines against each other (1e-12) and the workers against one process (bit for bit).
+- the engines against each other (1e-12); the workers against one process, with discrete
+  updates, are in test_navigation.py.
 """
 
 from __future__ import annotations
@@ -238,16 +239,6 @@ def test_the_engines_agree_with_updates_and_an_event(drop):
         assert np.max(np.abs(kernel[name] - numpy[name])) < 1e-12, name
     # the filter took its readings: the altitude is known to about the fixes' sigma
     assert np.std(kernel["h_err"]) < 0.05
-
-
-def test_workers_run_the_updates_bit_for_bit(tmp_path):
-    di = symdyn.load_model("double_integrator")
-    spec = load_spec(NAV)
-    run_campaign(di, spec, 256, tmp_path / "one", progress=False, chunk=64)
-    run_campaign(di, spec, 256, tmp_path / "two", progress=False, chunk=64, workers=2)
-    one, two = load_campaign(tmp_path / "one").columns, load_campaign(tmp_path / "two").columns
-    for name in ("x", "v", "x_err", "v_err", "P_0_0"):
-        assert np.array_equal(one[name], two[name])
 
 
 @pytest.mark.parametrize("change, match", [

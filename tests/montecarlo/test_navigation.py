@@ -162,9 +162,12 @@ def test_the_closed_loop_campaign_is_lincov_s(tmp_path):
             assert low < ratio < high, (column, ratio)
 
 
-def test_workers_rebuild_the_closed_loop_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("updates", ["continuous", "discrete"])
+def test_workers_rebuild_the_closed_loop_bit_for_bit(tmp_path, updates):
+    """Also with discrete updates (tests/montecarlo/test_filter_updates.py), every other
+    step at 50 Hz: the workers rebuild the update maps from the closed-loop spec."""
     di = symdyn.load_model("double_integrator")
-    spec = load_spec(NAV)
+    spec = load_spec({**NAV, "navigation": {**NAV["navigation"], "updates": updates}})
     run_campaign(di, spec, 256, tmp_path / "one", progress=False, chunk=64)
     run_campaign(di, spec, 256, tmp_path / "two", progress=False, chunk=64, workers=2)
     one, two = load_campaign(tmp_path / "one").columns, load_campaign(tmp_path / "two").columns
