@@ -30,7 +30,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import DispersionError
-from ..model.model import Model
+from ..model.model import TIME, Model
 
 __all__ = ["FilterUpdates", "check_updates", "filter_updates"]
 
@@ -146,10 +146,10 @@ def check_updates(model: Model, updates: Mapping[str, int]) -> None:
                 f"simulation.updates: model {model.name!r} has no reading {name!r} with its "
                 f"noise input v_{name}; its readings are {', '.join(known) or 'none'}"
             )
-        if sp.sympify(known[name].expr).free_symbols & set(model.u):
+        if sp.sympify(known[name].expr).free_symbols & {*model.u, TIME}:
             raise DispersionError(
-                f"simulation.updates: reading {name!r} depends on the inputs; a discrete "
-                'update reads the states only (use updates = "continuous")'
+                f"simulation.updates: reading {name!r} depends on the inputs or t; a discrete "
+                'update reads the states and parameters only (use updates = "continuous")'
             )
 
 
@@ -161,7 +161,7 @@ def filter_updates(model: Model, updates: Mapping[str, int] | None) -> FilterUpd
     ------
     DispersionError
         A model that is not a closed loop with an EKF, a reading it does not declare, one
-        without its noise input ``v_<reading>``, or one that depends on the inputs.
+        without its noise input ``v_<reading>``, or one that depends on the inputs or ``t``.
     """
     if not updates:
         return None

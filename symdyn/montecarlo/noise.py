@@ -7,7 +7,7 @@
     jitter = { input = "w", process = "white", psd = 0.01 }
     drift = { input = "b", process = "random-walk", psd = 1e-4, sigma = 0.1 }
     offset = { input = "b", process = "bias", sigma = 0.05 }
-    drift = { reading = "V_nav", process = "random-walk", psd = 1e-3 }
+    imu = { reading = "V_nav", process = "random-walk", psd = 1e-3 }
 
 Each source adds a sampled path ``d_k`` to an input of the model over step ``k`` (held over the
 step, at all its stages: a zero-order hold), on top of the input's value (the start point,
