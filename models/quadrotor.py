@@ -31,6 +31,9 @@ Inertial frame: north-east-down (NED), z down, gravity +m g along z. Position (x
 velocity (vx, vy, vz) are inertial. Body frame: x_B forward, y_B right, z_B down. Attitude:
 3-2-1 Euler angles (yaw psi, pitch theta, roll phi); body = R1(phi) R2(theta) R3(psi) inertial.
 Body rates (p, q, r) about x_B, y_B, z_B. Euler-rate kinematics are singular at theta = +-pi/2.
+With attitude = "quaternion" the attitude is instead the unit quaternion (q0, q1, q2, q3),
+scalar first, rotating body coordinates into inertial ones (q0 = 1 level, heading north);
+q' = 1/2 q (x) (0, p, q, r), singular nowhere.
 Rotors thrust along -z of their rotor plane (up for an untilted rotor).
 Plus layout: rotor 1 on +x_B, 2 on +y_B, 3 on -x_B, 4 on -y_B, all at arm length l.
 X layout: the plus layout turned by 45 deg about z_B: rotor 1 front-right (+x_B +y_B),
@@ -173,7 +176,7 @@ def _sensors(states: Sequence[State]) -> tuple[Measurement, ...]:
 def build(
     layout: Literal["plus", "x"] = "plus",
     tilt: Sequence[float] | Sequence[Sequence[float]] | None = None,
-    attitude: Literal["exact", "small_angle"] = "exact",
+    attitude: Literal["exact", "small_angle", "quaternion"] = "exact",
     max_thrust: float | None = None,
     wind: bool = False,
 ) -> Model:
@@ -185,9 +188,10 @@ def build(
         Rotor arrangement (see CONVENTIONS).
     tilt : (tilt_roll, tilt_pitch) or four such pairs, optional
         Rotor-plane tilt in radians, for all rotors or per rotor.
-    attitude : {"exact", "small_angle"}
+    attitude : {"exact", "small_angle", "quaternion"}
         Euler-rate kinematics: exact ``W(phi, theta) omega``, or the lecture's small-angle
-        shortcut ``[phi, theta, psi]' = [p, q, r]``.
+        shortcut ``[phi, theta, psi]' = [p, q, r]``; or the attitude quaternion
+        ``q0, q1, q2, q3`` (13 states, no gimbal lock).
     max_thrust : float, optional
         Upper bound of each rotor thrust (N).
     wind : bool
@@ -218,15 +222,16 @@ def build(
     body = RigidBody(m, sp.diag(Ix, Iy, Iz))
     loads = [*rotors, *gusts, LinearDrag(D), Gravity(g)]
     eom = rigid_body_6dof(body, loads, kinematics=attitude)
-    states = [s.symbol for s in eom.states]
+    level = {s.name: 1 if s.name == "q0" else 0 for s in eom.states}  # q0 = 1: level
     calm = eom.f.xreplace({g.inputs[0].symbol: 0 for g in gusts})  # hover in still air
-    hover = _hover(calm, states, [r.inputs[0].symbol for r in rotors])
+    calm = calm.xreplace({s.symbol: v for s in eom.states if (v := level[s.name])})
+    hover = _hover(calm, [s.symbol for s in eom.states], [r.inputs[0].symbol for r in rotors])
     operating_points = ()
     if hover is not None:
         operating_points = (
             OperatingPoint(
                 "hover",
-                x={s.name: 0 for s in eom.states},
+                x=level,
                 u={**hover, **{g.name: 0 for g in gusts}},
                 description="level and at rest at the origin, thrusts balancing gravity",
             ),

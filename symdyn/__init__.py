@@ -128,6 +128,11 @@ if TYPE_CHECKING:
     from .physics.eom import point_mass as point_mass
     from .physics.eom import rigid_body_6dof as rigid_body_6dof
     from .physics.planar import rigid_body_3dof as rigid_body_3dof
+    from .physics.quaternions import dcm_from_quaternion as dcm_from_quaternion
+    from .physics.quaternions import euler_321_from_quaternion as euler_321_from_quaternion
+    from .physics.quaternions import quaternion_from_euler_321 as quaternion_from_euler_321
+    from .physics.quaternions import quaternion_product as quaternion_product
+    from .physics.quaternions import quaternion_rate as quaternion_rate
     from .physics.rigid_body import RigidBody as RigidBody
     from .physics.rigid_body import inertia_tensor as inertia_tensor
     from .physics.rigid_body import transport_theorem as transport_theorem
@@ -207,6 +212,10 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     ),
     ".physics.eom": ("EquationsOfMotion", "point_mass", "rigid_body_6dof"),
     ".physics.planar": ("rigid_body_3dof",),
+    ".physics.quaternions": (
+        "dcm_from_quaternion", "euler_321_from_quaternion", "quaternion_from_euler_321",
+        "quaternion_product", "quaternion_rate",
+    ),
     ".physics.rigid_body": ("RigidBody", "inertia_tensor", "transport_theorem"),
     ".physics.rotations": ("R1", "R2", "R3", "dcm_321", "euler_rate_matrix"),
     ".physics.steering": (
@@ -269,10 +278,11 @@ __all__ = [
     "BudgetError", "CampaignError", "CampaignInterrupted", "casadi_jacobians", "casadi_rhs",
     "casadi_symbols",
     "ClosedLoop", "compare", "Comparison", "Constraint", "curvature_to_steering",
-    "curvature_to_turn_rate", "dcm_321", "Discretization", "discretize",
+    "curvature_to_turn_rate", "dcm_321", "dcm_from_quaternion", "Discretization", "discretize",
     "discretize_linearization", "discretize_noise", "discretize_noise_linearization",
     "discretize_noise_symbolic", "discretize_symbolic", "DispersionError", "DivergenceError",
-    "dlqe", "dlqr", "Estimate", "EquationsOfMotion", "euler_rate_matrix", "Event", "EventError",
+    "dlqe", "dlqr", "Estimate", "EquationsOfMotion", "euler_321_from_quaternion",
+    "euler_rate_matrix", "Event", "EventError",
     "expm_numeric", "ExtendedKalmanFilter",
     "expm_plan", "expm_symbolic", "ExpmBlock", "ExpressionError", "ForceInput", "get_stepper",
     "GimbalLockError", "Gravity", "inertia_tensor", "InfeasiblePointError", "Input",
@@ -286,7 +296,8 @@ __all__ = [
     "NonEquilibriumWarning",
     "NonFiniteError", "numpy_rhs", "NumpyRHS", "Observability", "observability",
     "OpenLoop", "OperatingPoint", "Parameter", "ParameterError", "parametric_rhs",
-    "ParametricRHS", "parse_expression", "planar_velocity", "point_mass", "R1", "R2", "R3",
+    "ParametricRHS", "parse_expression", "planar_velocity", "point_mass",
+    "quaternion_from_euler_321", "quaternion_product", "quaternion_rate", "R1", "R2", "R3",
     "rigid_body_3dof", "rigid_body_6dof", "RigidBody", "Rotor", "rotor_orientation", "Sampled",
     "Saturated",
     "SaturationWarning", "ShapeError", "simulate", "Singularity", "SingularityError", "State",

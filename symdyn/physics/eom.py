@@ -8,6 +8,9 @@
     [phi, theta, psi]' = W(phi, theta) omega         (or omega, small-angle option)
     omega'     = I^-1 (N - omega x I omega)          (body)
 
+or, with ``kinematics="quaternion"``, the 13-state body whose attitude is the unit quaternion
+``[q0, q1, q2, q3]`` (:mod:`.quaternions`), ``q' = 1/2 q (x) [0, omega]``: no singularity.
+
 Both return :class:`EquationsOfMotion`, the states, inputs and right-hand side ``f`` that a
 :class:`~symdyn.model.model.Model` is made from, together with the conditions the assembly knows
 about (positive mass, physical inertia, gimbal lock).
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import sympy as sp
 
@@ -24,12 +28,14 @@ from ..errors import GimbalLockError, ModelError
 from ..model.constraints import Constraint, Singularity
 from ..model.variables import Input, State
 from .actuators import AbstractLoad, BodyKinematics, total_wrench
+from .quaternions import dcm_from_quaternion, quaternion_rate
 from .rigid_body import RigidBody
 from .rotations import GIMBAL_LOCK_TOLERANCE, EulerKinematics, dcm_321, euler_rate_matrix
 
 __all__ = [
     "EquationsOfMotion",
     "DEFAULT_6DOF_STATES",
+    "QUATERNION_6DOF_STATES",
     "point_mass",
     "rigid_body_6dof",
 ]
@@ -38,6 +44,18 @@ __all__ = [
 DEFAULT_6DOF_STATES: tuple[str, ...] = (
     "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
 )  # fmt: skip
+
+#: State names of :func:`rigid_body_6dof` with ``kinematics="quaternion"``, in order.
+QUATERNION_6DOF_STATES: tuple[str, ...] = (
+    "x", "y", "z", "vx", "vy", "vz", "q0", "q1", "q2", "q3", "p", "q", "r",
+)  # fmt: skip
+
+_QUATERNION_META: tuple[tuple[str, str, str | None], ...] = (
+    ("1", "attitude quaternion, scalar part", "q_0"),
+    ("1", "attitude quaternion, x part", "q_1"),
+    ("1", "attitude quaternion, y part", "q_2"),
+    ("1", "attitude quaternion, z part", "q_3"),
+)
 
 _6DOF_META: tuple[tuple[str, str, str | None], ...] = (
     ("m", "position, inertial x", None),
@@ -169,10 +187,11 @@ def rigid_body_6dof(
     body: RigidBody,
     loads: Sequence[AbstractLoad],
     *,
-    kinematics: EulerKinematics = "exact",
-    state_names: Sequence[str] = DEFAULT_6DOF_STATES,
+    kinematics: EulerKinematics | Literal["quaternion"] = "exact",
+    state_names: Sequence[str] | None = None,
 ) -> EquationsOfMotion:
-    """Newton-Euler equations of a rigid body with 3-2-1 Euler angles (12 states).
+    """Newton-Euler equations of a rigid body with 3-2-1 Euler angles (12 states), or with
+    an attitude quaternion (13 states).
 
     Parameters
     ----------
@@ -180,11 +199,15 @@ def rigid_body_6dof(
         Mass and body-frame inertia tensor (full symmetric or diagonal).
     loads : sequence of AbstractLoad
         Actuators and passive loads; their inputs become the model's inputs, in order.
-    kinematics : {"exact", "small_angle"}
+    kinematics : {"exact", "small_angle", "quaternion"}
         Euler-rate kinematics: the exact ``W(phi, theta) omega`` or the lecture's
-        small-angle shortcut ``[phi, theta, psi]' = omega``.
-    state_names : sequence of 12 str
-        Names of position (3), inertial velocity (3), Euler angles (3), body rates (3).
+        small-angle shortcut ``[phi, theta, psi]' = omega``; or the attitude quaternion's
+        ``q' = 1/2 q (x) [0, omega]`` (:mod:`symdyn.physics.quaternions`), with ``C_BI`` its
+        direction-cosine matrix.
+    state_names : sequence of str, optional
+        Names of position (3), inertial velocity (3), Euler angles (3) or quaternion (4),
+        body rates (3); :data:`DEFAULT_6DOF_STATES` or :data:`QUATERNION_6DOF_STATES` when
+        omitted.
 
     Returns
     -------
@@ -193,25 +216,33 @@ def rigid_body_6dof(
     """
     if body.inertia is None:
         raise ModelError("a 6-DOF rigid body needs an inertia tensor")
-    if len(state_names) != 12:
-        raise ModelError(f"state_names must have 12 entries, got {len(state_names)}")
+    quaternion = kinematics == "quaternion"
+    defaults, meta = DEFAULT_6DOF_STATES, _6DOF_META
+    if quaternion:
+        defaults, meta = QUATERNION_6DOF_STATES, (*_6DOF_META[:6], *_QUATERNION_META,
+                                                  *_6DOF_META[9:])  # fmt: skip
+    state_names = defaults if state_names is None else tuple(state_names)
+    if len(state_names) != len(defaults):
+        raise ModelError(f"state_names must have {len(defaults)} entries, got "
+                         f"{len(state_names)}")  # fmt: skip
     states = tuple(
         State(name, unit, desc, latex=latex if name == default else None)
-        for name, default, (unit, desc, latex) in zip(state_names, DEFAULT_6DOF_STATES, _6DOF_META)
+        for name, default, (unit, desc, latex) in zip(state_names, defaults, meta)
     )
     sym = [s.symbol for s in states]
     vel = sp.Matrix(sym[3:6])
-    phi, theta, psi = sym[6:9]
-    omega = sp.Matrix(sym[9:12])
-
-    C_BI = dcm_321(phi, theta, psi)
+    omega = sp.Matrix(sym[-3:])
+    if quaternion:
+        q = sp.Matrix(sym[6:10])
+        C_BI, attitude_rate = dcm_from_quaternion(q), quaternion_rate(q, omega)
+    else:
+        phi, theta, psi = sym[6:9]
+        C_BI = dcm_321(phi, theta, psi)
+        attitude_rate = euler_rate_matrix(phi, theta, kinematics) * omega  # type: ignore[arg-type]
     kin = BodyKinematics(velocity=vel, C_BI=C_BI, mass=sp.sympify(body.mass))
     force, moment = total_wrench(loads, kin)
     f = sp.Matrix.vstack(
-        vel,
-        body.acceleration(force),
-        euler_rate_matrix(phi, theta, kinematics) * omega,
-        body.angular_acceleration(moment, omega),
+        vel, body.acceleration(force), attitude_rate, body.angular_acceleration(moment, omega)
     )
     singularities: tuple[Singularity, ...] = ()
     if kinematics == "exact":
