@@ -71,6 +71,8 @@ if TYPE_CHECKING:
     from .linear.discretize import discretize as discretize
     from .linear.discretize import discretize_linearization as discretize_linearization
     from .linear.discretize import discretize_symbolic as discretize_symbolic
+    from .linear.error_state import attitude_error as attitude_error
+    from .linear.error_state import linearize_error_state as linearize_error_state
     from .linear.expm import ExpmBlock as ExpmBlock
     from .linear.expm import expm_numeric as expm_numeric
     from .linear.expm import expm_plan as expm_plan
@@ -189,6 +191,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     ".linear.noise": (
         "discretize_noise", "discretize_noise_linearization", "discretize_noise_symbolic",
     ),
+    ".linear.error_state": ("attitude_error", "linearize_error_state"),
     ".linear.linearize": (
         "Linearization", "NonEquilibriumWarning", "linearize", "linearize_symbolic",
     ),
@@ -289,7 +292,8 @@ __all__ = [
     "InputBoundsWarning", "InputSpecError", "integrate_fixed", "IntegratorError", "LinearDrag",
     "LinearFeedback", "Linearization", "linearize", "Measurement", "MeasurementSet",
     "measurement_set", "ProcessNoise", "process_noise",
-    "linearize_symbolic", "list_models", "load_model", "lqr", "lti_response", "lti_response_of",
+    "linearize_error_state", "linearize_symbolic", "attitude_error", "list_models",
+    "load_model", "lqr", "lti_response", "lti_response_of",
     "MissingFunctionError", "MissingJacobianError", "Model", "ModelError",
     "ModelFileNotFoundError", "KalmanFilter", "NewtonError", "NoClosedFormError",
     "NoStructuralRuleError",

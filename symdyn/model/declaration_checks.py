@@ -78,6 +78,14 @@ def check_declarations(model: Model) -> None:
             seen[d.name] = kind
     if not model.states:
         raise ModelError(f"model {model.name!r} has no states")
+    for group in model.quaternions:
+        unknown = [n for n in group if seen.get(n) != "state"]
+        if len(group) != 4 or len(set(group)) != 4 or unknown:
+            raise ModelError(
+                f"model {model.name!r}: a quaternion is four different state names (scalar "
+                f"first), not {group!r}" + (f"; {', '.join(map(repr, unknown))} not a state"
+                                            if unknown else "")
+            )  # fmt: skip
 
 
 def adopted_declarations(model: Model) -> dict[str, Any]:

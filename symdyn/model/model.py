@@ -27,7 +27,7 @@ import sympy as sp
 
 from ..errors import EventError, ModelError, ShapeError
 from ..suggest import with_hint
-from .bounds import numeric_bounds, warn_outside_bounds
+from .bounds import numeric_bounds
 from .constraints import Constraint, Singularity
 from .declaration_checks import (
     adopted_declarations,
@@ -36,14 +36,13 @@ from .declaration_checks import (
     check_expressions,
 )
 from .display import model_html, model_latex
+from .evaluation import evaluate_model
 from .events import Event
 from .expressions import parse_expression
-from .lowering import lower
 from .measurements import Measurement
 from .operating_point import OperatingPoint
-from .params import BoundParams, _real_number, bind
+from .params import BoundParams, bind
 from .path_guards import PointLike, check_point_singularities
-from .point_guards import check_finite, model_point_text, rate_labels
 from .variables import Input, Parameter, State
 from .vectors import VectorLike, as_vector
 
@@ -83,6 +82,9 @@ class Model:
         watches for (:mod:`symdyn.model.events`), with unique names.
     measurements : sequence of Measurement
         The readings its sensors may give, with their noise (:mod:`symdyn.model.measurements`).
+    quaternions : sequence of four state names
+        Groups of states that form a unit attitude quaternion, scalar first
+        (:mod:`symdyn.physics.quaternions`): linearised in its 3-dimensional error.
     options : mapping
         The build options the model was made with (for the record).
     source : str, optional
@@ -111,6 +113,7 @@ class Model:
     singularities: tuple[Singularity, ...] = ()
     events: tuple[Event, ...] = ()
     measurements: tuple[Measurement, ...] = ()
+    quaternions: tuple[tuple[str, str, str, str], ...] = ()
     options: Mapping[str, Any] = field(default_factory=dict)
     source: str | None = None
 
@@ -119,6 +122,7 @@ class Model:
         for attr in ("states", "inputs", "params", "operating_points", "constraints",
                      "singularities", "events", "measurements"):  # fmt: skip
             object.__setattr__(self, attr, tuple(getattr(self, attr)))
+        object.__setattr__(self, "quaternions", tuple(tuple(g) for g in self.quaternions))
         object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
         check_declarations(self)
         f = self.f if isinstance(self.f, sp.MatrixBase) else sp.Matrix(list(self.f))
@@ -183,6 +187,7 @@ class Model:
             singularities=(*eom.singularities, *singularities),
             events=tuple(events),
             measurements=tuple(measurements),
+            quaternions=eom.quaternions,
             options=dict(options or {}),
         )
 
@@ -470,21 +475,7 @@ class Model:
         InputBoundsWarning
             ``u`` outside the input bounds: evaluated as given (:mod:`symdyn.model.bounds`).
         """
-        xv = self.vector(x, "x")
-        if u is None and self.inputs:
-            raise ShapeError(f"model {self.name!r} has inputs {list(self.input_names)}: give u")
-        uv = self.vector([] if u is None else u, "u")
-        tv = _real_number(t, "t", ShapeError)
-        pv = self.bind(params).array.tolist()
-        self.check_singularities(xv, uv, pv)
-        warn_outside_bounds(self, uv, pv, "Model.evaluate")  # the rule: symdyn.model.bounds
-        lowered = lower(self)
-        f = lowered.point(lowered.f, "txup", [tv, *xv.tolist(), *uv.tolist(), *pv])
-        out = np.array(f)
-        if not np.all(np.isfinite(out)):  # the message is made only when it is needed
-            at = model_point_text(self, xv, uv, tv)
-            check_finite(self, "f", at, [(f, rate_labels(self))])
-        return out
+        return evaluate_model(self, x, u, params, t)
 
     # ------------------------------------------------------------------ printing
     _repr_html_, _repr_latex_ = model_html, model_latex  # Jupyter's (symdyn.model.display)

@@ -90,6 +90,8 @@ class EquationsOfMotion:
         symbolic ``max_thrust > 0``).
     singularities : tuple of Singularity
         Where ``f`` is singular (gimbal lock of the Euler-rate kinematics).
+    quaternions : tuple of four state names
+        The states that form a unit attitude quaternion (:attr:`symdyn.Model.quaternions`).
     """
 
     states: tuple[State, ...]
@@ -97,6 +99,7 @@ class EquationsOfMotion:
     f: sp.Matrix
     constraints: tuple[Constraint, ...] = ()
     singularities: tuple[Singularity, ...] = ()
+    quaternions: tuple[tuple[str, str, str, str], ...] = ()
 
 
 def _collect_inputs(loads: Sequence[AbstractLoad]) -> tuple[Input, ...]:
@@ -260,4 +263,5 @@ def rigid_body_6dof(
         f=f,
         constraints=(*body.constraints(), *_load_constraints(loads)),
         singularities=singularities,
+        quaternions=(tuple(state_names[6:10]),) if quaternion else (),  # type: ignore[arg-type]
     )
