@@ -1,8 +1,10 @@
 """The engines that advance a batch of trajectories for a campaign: the C batch kernel or NumPy.
 
 Both advance N trajectories, each with its own constant inputs and parameters, by the classical
-RK4 of :mod:`symdyn.simulation.integrators` on the grid ``t_k = k dt``, and return every state of a
-segment of steps (for event location) or only the last. A trajectory whose state becomes NaN
+RK4 of :mod:`symdyn.simulation.integrators` on the grid ``t_k = k dt`` (NumPy normalising a
+model's quaternions after each step, :mod:`symdyn.simulation.quaternion_norm`; the kernel
+refuses such a model for now), and return every state of a segment of steps (for event
+location) or only the last. A trajectory whose state becomes NaN
 or infinite is flagged and frozen at NaN, in both; so is one that reaches a singularity the
 model declares (gimbal lock: the lowering's guards, tested at the segment's start and at every
 new grid state), flagged ``singular`` instead of ``diverged``. Each trajectory's numbers depend
@@ -41,6 +43,7 @@ from ..model.params import BoundParams
 from ..numeric.numpy import ParametricRHS, parametric_rhs
 from ..numeric.streams import normals
 from ..simulation.integrators import get_stepper
+from ..simulation.quaternion_norm import normalize_quaternions, quaternion_indices
 from ..suggest import with_hint
 
 __all__ = [
@@ -181,6 +184,7 @@ class NumpyEngine(AbstractEngine):
             lowered.function(lowered.guards, "numpy", "xup") if model.singularities else None
         )
         self._tolerances = [s.tolerance for s in model.singularities]
+        self._quaternions = quaternion_indices(model)  # normalised after every step
 
     def normals(self, key: tuple[int, int], samples: np.ndarray, steps: int) -> np.ndarray:
         return normals(key, samples, steps)
@@ -216,6 +220,8 @@ class NumpyEngine(AbstractEngine):
                 U0 = step_u0(k)
                 # the grid time as simulate() forms it, k dt, not an accumulated sum
                 X, _ = self._rk4.step(f, t0 + k * dt, X, dt)
+                if self._quaternions:
+                    normalize_quaternions(X, self._quaternions, axis=0)
                 bad |= ~np.isfinite(X).all(axis=0)
                 X[:, bad] = np.nan
                 self._singular(X, U if law is None else law.soa(X, U0, scratch), P, bad, singular)
@@ -260,6 +266,11 @@ class KernelEngine(AbstractEngine):
             raise CampaignError(
                 f"model {model.name!r} depends on t; the batch kernel restarts its clock at "
                 "every call: use the numpy backend"
+            )
+        if model.quaternions:
+            raise CampaignError(
+                f"the batch kernel does not normalise the quaternions of model {model.name!r} "
+                "after each step yet: use the numpy backend"
             )
         self.model = model
         self.rhs = parametric_rhs(model)

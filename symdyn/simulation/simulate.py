@@ -53,6 +53,7 @@ from .driver import EVENT, GridRun, StepperAdvance, TerminalEvent, run_fixed_gri
 from .event_location import past_event
 from .inputs import AbstractInput, Saturated, as_input
 from .integrators import METHODS, get_stepper
+from .quaternion_norm import quaternion_projection
 from .recording import record_inputs
 from .step_check import GROWTH_LIMIT, check_step, first_growth, growth_guard, method_stepper
 from .trajectory import Trajectory
@@ -243,6 +244,8 @@ def simulate(
         :class:`SaturationWarning` when it happens).
     post_step : callable, optional
         ``x = post_step(t, x)`` after each step (e.g. angle wrapping); hand-written methods only.
+        Those also normalise the model's quaternions after each step, before ``post_step``
+        (:mod:`symdyn.simulation.quaternion_norm`).
     tolerance : float
         Relative and absolute tolerance of the adaptive CasADi methods (cvodes, idas).
     event : str, optional
@@ -340,7 +343,7 @@ def simulate(
 
     # numpy_rhs checks the declared singularities (gimbal lock) on every evaluation
     hint = _unstable_start(method, f, law, x_start, dt, allow_unstable)
-    hook = post_step
+    hook = quaternion_projection(model, post_step)  # |q| = 1 after each step
     if hint is not None:  # allowed to run: stop it once it has visibly diverged
         hook = growth_guard(hint, stepper.name, x_start, post_step, stepper.stability_limit)
     single = x_start.ndim == 1
