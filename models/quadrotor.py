@@ -31,9 +31,6 @@ Inertial frame: north-east-down (NED), z down, gravity +m g along z. Position (x
 velocity (vx, vy, vz) are inertial. Body frame: x_B forward, y_B right, z_B down. Attitude:
 3-2-1 Euler angles (yaw psi, pitch theta, roll phi); body = R1(phi) R2(theta) R3(psi) inertial.
 Body rates (p, q, r) about x_B, y_B, z_B. Euler-rate kinematics are singular at theta = +-pi/2.
-With attitude = "quaternion" the attitude is instead the unit quaternion (q0, q1, q2, q3),
-scalar first, rotating body coordinates into inertial ones (q0 = 1 level, heading north);
-q' = 1/2 q (x) (0, p, q, r), singular nowhere.
 Rotors thrust along -z of their rotor plane (up for an untilted rotor).
 Plus layout: rotor 1 on +x_B, 2 on +y_B, 3 on -x_B, 4 on -y_B, all at arm length l.
 X layout: the plus layout turned by 45 deg about z_B: rotor 1 front-right (+x_B +y_B),
@@ -42,6 +39,23 @@ Reaction torque: +k T_i about the rotor axis (z_B when untilted) for rotors 1 an
 rotors 2 and 4. Linear drag -D v on the inertial velocity.
 Rotor tilt (option): rotor plane turned by (tilt_roll, tilt_pitch) from the body, see
 symdyn.rotor_orientation."""
+
+#: The attitude of CONVENTIONS with attitude = "quaternion", in place of its Euler angles.
+QUATERNION_ATTITUDE = """\
+Attitude: the unit quaternion (q0, q1, q2, q3), scalar first, rotating body coordinates into
+inertial ones (q0 = 1: level, heading north); q' = 1/2 q (x) (0, p, q, r), singular nowhere;
+the 3-2-1 Euler angles are derived outputs (symdyn.euler_321_from_quaternion).
+Body rates (p, q, r) about x_B, y_B, z_B."""
+
+
+def _conventions(attitude: str) -> str:
+    """CONVENTIONS, its attitude sentences those of ``attitude``."""
+    if attitude != "quaternion":
+        return CONVENTIONS
+    start = CONVENTIONS.index("Attitude:")
+    end = CONVENTIONS.index("pi/2.") + len("pi/2.")
+    return CONVENTIONS[:start].rstrip() + "\n" + QUATERNION_ATTITUDE + CONVENTIONS[end:]
+
 
 PARAMS = (
     Parameter("m", 1.0, "kg", "mass", positive=True),
@@ -240,7 +254,7 @@ def build(
         "quadrotor",
         eom,
         PARAMS,
-        conventions=CONVENTIONS,
+        conventions=_conventions(attitude),
         operating_points=operating_points,
         constraints=(Constraint("drag coefficient D", D, "nonnegative"),),
         measurements=_sensors(eom.states),

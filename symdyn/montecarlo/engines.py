@@ -1,10 +1,9 @@
 """The engines that advance a batch of trajectories for a campaign: the C batch kernel or NumPy.
 
 Both advance N trajectories, each with its own constant inputs and parameters, by the classical
-RK4 of :mod:`symdyn.simulation.integrators` on the grid ``t_k = k dt`` (NumPy normalising a
-model's quaternions after each step, :mod:`symdyn.simulation.quaternion_norm`; the kernel
-refuses such a model for now), and return every state of a segment of steps (for event
-location) or only the last. A trajectory whose state becomes NaN
+RK4 of :mod:`symdyn.simulation.integrators` on the grid ``t_k = k dt`` (a model's quaternions
+normalised after each step, :mod:`symdyn.simulation.quaternion_norm`), and return every state
+of a segment of steps (for event location) or only the last. A trajectory whose state becomes NaN
 or infinite is flagged and frozen at NaN, in both; so is one that reaches a singularity the
 model declares (gimbal lock: the lowering's guards, tested at the segment's start and at every
 new grid state), flagged ``singular`` instead of ``diverged``. Each trajectory's numbers depend
@@ -266,11 +265,6 @@ class KernelEngine(AbstractEngine):
             raise CampaignError(
                 f"model {model.name!r} depends on t; the batch kernel restarts its clock at "
                 "every call: use the numpy backend"
-            )
-        if model.quaternions:
-            raise CampaignError(
-                f"the batch kernel does not normalise the quaternions of model {model.name!r} "
-                "after each step yet: use the numpy backend"
             )
         self.model = model
         self.rhs = parametric_rhs(model)

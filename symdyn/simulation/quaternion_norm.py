@@ -2,13 +2,15 @@
 
 The kinematics ``q' = 1/2 q (x) [0, omega]`` keep ``|q|`` constant exactly, a numerical
 integrator only to its own error (RK4 drifts by about 1e-11 in a tumbling 5 s flight at
-``dt = 0.01``). So the fixed-step methods of :func:`symdyn.simulate` and the NumPy engine of
-campaigns divide each declared quaternion (:attr:`symdyn.Model.quaternions`) by its norm
-after every step: the projection onto the unit sphere, which changes the state by the drift
-alone (of the order of the method's local error) and leaves ``|q| = 1`` to rounding. The
-order of the method is unchanged (the projection's correction is of the order of the error
-it removes). Where an engine cannot project (the C simulator and batch kernel, for now), it
-refuses such a model rather than let the norm drift.
+``dt = 0.01``). So the fixed-step methods of :func:`symdyn.simulate` and both engines of
+campaigns (NumPy here, the batch kernel in C, in the same order of operations) divide each
+declared quaternion (:attr:`symdyn.Model.quaternions`) by its norm after every step: the
+projection onto the unit sphere, which changes the state by the drift alone (of the order
+of the method's local error) and leaves ``|q| = 1`` to rounding. The order of the method is
+unchanged (the projection's correction is of the order of the error it removes). The C
+simulator (``simulate(..., backend="c")``) cannot project yet and refuses such a model
+rather than let the norm drift; CasADi's adaptive methods keep the norm to their own
+tolerance, unprojected.
 """
 
 from __future__ import annotations

@@ -16,9 +16,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import symdyn
-from symdyn.errors import CampaignError, ModelError
-from symdyn.montecarlo.engines import KernelEngine, select_engine
+from symdyn.compiled import has_compiler
+from symdyn.errors import ModelError
+from symdyn.montecarlo.engines import select_engine
 from symdyn.numeric import numpy_rhs
+
+needs_cc = pytest.mark.skipif(not has_compiler(), reason="no C compiler")
 
 RATE = 2.0  # rad/s of pitch: through 90 deg at 0.785 s, upside down at 1.57 s
 
@@ -76,20 +79,22 @@ def test_rk4_with_the_projection_keeps_its_order(quat):
     assert np.all(np.abs(slopes - 4) < 0.3), slopes
 
 
-def test_engines_that_cannot_normalise_refuse(quat):
+def test_the_c_simulator_refuses_what_it_cannot_normalise(quat):
     with pytest.raises(ModelError, match="does not normalise the quaternions"):
         symdyn.simulate(quat, at="hover", t_final=0.1, dt=0.01, method="rk4", backend="c")
     auto = symdyn.simulate(quat, at="hover", t_final=0.1, dt=0.01, method="rk4", backend="auto")
     assert any("normalise the quaternions" in note for note in auto.notes)
-    with pytest.raises(CampaignError, match="does not normalise the quaternions"):
-        KernelEngine(quat)
-    assert select_engine(quat, "auto").name == "numpy"
 
 
-def test_the_campaign_engine_normalises_after_every_step(quat):
-    engine = select_engine(quat, "numpy")
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("c", marks=needs_cc)])
+def test_the_campaign_engines_normalise_after_every_step(quat, backend):
+    """The flip in both engines: |q| = 1 to rounding (4e-16: two ulps) at every step, and
+    the kernel's states the NumPy engine's to 1e-12."""
     x = np.array([[*[0.0] * 6, 1.0, 0.0, 0.0, 0.0, 0.0, RATE, 0.0]])
     u = np.full((1, 4), 9.81 / 4)
-    seg = engine.advance(x, u, quat.bind().array[None], 0.0, 0.01, 200, path=True)
+    p = quat.bind().array[None]
+    seg = select_engine(quat, backend).advance(x, u, p, 0.0, 0.01, 200, path=True)
     norms = np.linalg.norm(seg.states[:, 0, 6:10], axis=1)
     assert np.max(np.abs(norms - 1)) < 4e-16
+    reference = select_engine(quat, "numpy").advance(x, u, p, 0.0, 0.01, 200, path=True)
+    assert np.max(np.abs(seg.states - reference.states)) < 1e-12

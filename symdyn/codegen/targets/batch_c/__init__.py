@@ -5,9 +5,11 @@ Two rendered files, ``<model>_batch.c`` and ``<model>_batch.h``, hold the functi
 ``x' = f(t, x, u, p)`` by the classical fixed-step RK4 of :mod:`symdyn.simulation.integrators`
 (the same tableau, the same order of operations), every parameter a per-trajectory runtime
 value, and ``<model>_batch_f``, the right-hand side its stages evaluate (the same code), for N
-trajectories at one time, and, for a model with events, ``<model>_batch_rk4_events``, the same
-steps with each trajectory stopped at its first crossing of a terminal event, located in C on
-the step's cubic Hermite interpolant by the method of
+trajectories at one time (a model's declared quaternions divided by their norm after each
+step, as :mod:`symdyn.simulation.quaternion_norm` does), and, for a model with events,
+``<model>_batch_rk4_events``, the same steps with each trajectory stopped at its first
+crossing of a terminal event, located in C on the step's cubic Hermite interpolant by the
+method of
 :func:`symdyn.simulation.event_location.locate_crossings`. The layout is structure of arrays
 (component ``j`` of trajectory ``i`` at ``[j*N + i]``); blocks of :data:`BLOCK` trajectories
 are the unit of vectorisation and of work per thread.
@@ -199,6 +201,10 @@ def build(
         "term_reads": term_reads,
         "unused_args": (["t"] if not rhs.uses_time else []) + unused,
         "stages": _stages(RK4),
+        "quaternions": [
+            {"names": ", ".join(g), "index": [model.state_names.index(c) for c in g]}
+            for g in model.quaternions
+        ],
         "streams": c_constants(),
         "calls": calls,
         "defaults": {name: repr(float(v)) for name, v in values.items()},
