@@ -99,11 +99,6 @@ def _refusal(run: BackendRun, method: str) -> Exception | None:
         )
     if run.post_step is not None:
         return ModelError("post_step hooks run on backend='numpy' only")
-    if run.model.quaternions:
-        return ModelError(
-            f"backend 'c' does not normalise the quaternions of model "
-            f"{run.model.name!r} after each step yet: use backend='numpy'"
-        )
     if run.x0.ndim != 1:
         return ModelError("backend 'c' runs one trajectory; for batches use BatchKernel or "
                           "backend='numpy'")  # fmt: skip

@@ -8,9 +8,8 @@ declared quaternion (:attr:`symdyn.Model.quaternions`) by its norm after every s
 projection onto the unit sphere, which changes the state by the drift alone (of the order
 of the method's local error) and leaves ``|q| = 1`` to rounding. The order of the method is
 unchanged (the projection's correction is of the order of the error it removes). The C
-simulator (``simulate(..., backend="c")``) cannot project yet and refuses such a model
-rather than let the norm drift; CasADi's adaptive methods keep the norm to their own
-tolerance, unprojected.
+simulator (``simulate(..., backend="c")``, the ``sim-c`` target) projects in the same order
+of operations. CasADi's adaptive methods keep the norm to their own tolerance, unprojected.
 """
 
 from __future__ import annotations

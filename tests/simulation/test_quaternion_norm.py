@@ -79,11 +79,14 @@ def test_rk4_with_the_projection_keeps_its_order(quat):
     assert np.all(np.abs(slopes - 4) < 0.3), slopes
 
 
-def test_the_c_simulator_refuses_what_it_cannot_normalise(quat):
-    with pytest.raises(ModelError, match="does not normalise the quaternions"):
-        symdyn.simulate(quat, at="hover", t_final=0.1, dt=0.01, method="rk4", backend="c")
-    auto = symdyn.simulate(quat, at="hover", t_final=0.1, dt=0.01, method="rk4", backend="auto")
-    assert any("normalise the quaternions" in note for note in auto.notes)
+@needs_cc
+def test_the_c_simulator_normalises_as_numpy_does(quat):
+    """The flip by the sim-c target: |q| = 1 to rounding, NumPy's trajectory to 1e-12."""
+    u = {name: 9.81 / 4 for name in quat.input_names}
+    runs = [symdyn.simulate(quat, x0=_flip_start(quat), u=u, t_final=2.0, dt=0.01,
+                            method="rk4", backend=b) for b in ("c", "numpy")]  # fmt: skip
+    assert np.max(np.abs(np.linalg.norm(runs[0].x[:, 6:10], axis=1) - 1)) < 4e-16
+    assert np.max(np.abs(runs[0].x - runs[1].x)) < 1e-12
 
 
 @pytest.mark.parametrize("backend", ["numpy", pytest.param("c", marks=needs_cc)])

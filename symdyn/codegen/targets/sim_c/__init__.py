@@ -9,9 +9,11 @@ lowering, printed by the batch kernel's printer (:mod:`symdyn.codegen.targets.ba
 CSE, ``sin`` and ``cos`` of each angle once per stage, parameter terms once per call).
 Inputs are a table indexed by step and stage (a held table, a constant, or a law sampled at
 every stage time) or linear feedback on every stage state, clipped to bounds; states are
-written every ``every`` steps into caller-owned memory; a non-finite state or a declared
-singularity stops the loop with a status, and so does the step across which a terminal event's
-function (:func:`symdyn.codegen.targets.batch_c.printer.event_code`) crosses zero.
+written every ``every`` steps into caller-owned memory (a model's declared quaternions divided
+by their norm after each step, :mod:`symdyn.simulation.quaternion_norm`); a non-finite state
+or a declared singularity stops the loop with a status, and so does the step across which a
+terminal event's function (:func:`symdyn.codegen.targets.batch_c.printer.event_code`) crosses
+zero.
 :mod:`symdyn.compiled.simulator` compiles and runs it.
 
 Build flags (after :data:`symdyn.codegen.build_flags.WARNING_FLAGS`):
@@ -176,6 +178,10 @@ def build(
             for name in model.input_names
         ],
         "calls": ", ".join(f"{fn} {len(rhs.calls(fn))}" for fn in sorted(rhs.functions)),
+        "quaternions": [
+            {"names": ", ".join(g), "index": [model.state_names.index(c) for c in g]}
+            for g in model.quaternions
+        ],
     }
     return [GeneratedFile(file_name(model), render(TEMPLATES, "simulator.c.j2", **context))]
 
