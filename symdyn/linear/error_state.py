@@ -31,7 +31,10 @@ from ..model.model import Model
 from ..model.params import BoundParams
 from .linearize import Linearization, PointValues, linearize
 
-__all__ = ["attitude_error", "error_state", "linearize_error_state", "quaternion_left_matrix"]
+__all__ = [
+    "attitude_error", "error_maps", "error_state", "linearize_error_state",
+    "quaternion_left_matrix",
+]  # fmt: skip
 
 #: How far from 1 the reference quaternion's norm may be (it is then a unit quaternion to
 #: rounding; the chart assumes one).
@@ -92,6 +95,23 @@ def _maps(names: Sequence[str], x0: np.ndarray, quaternions: Sequence[Sequence[s
     if len(set(out)) != len(out):
         raise ModelError(f"the error state's names {out} clash with the model's states")
     return E, S, out, attitude
+
+
+def error_maps(
+    state_names: Sequence[str], x0: np.ndarray, quaternions: Sequence[Sequence[str]]
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """``(E, S, names)``: the error state ``E (x - x0)`` of a state near ``x0`` (to first
+    order; exactly, for the attitude, ``2 vec(q0^-1 (x) q)``), the tangent map ``S`` back
+    (``E S = I``) and the error state's names. A gain ``K`` designed on the error state is
+    the gain ``K E`` on the full state.
+
+    Raises
+    ------
+    ModelError
+        As :func:`error_state`.
+    """
+    E, S, names, _ = _maps(list(state_names), np.asarray(x0, dtype=float), quaternions)
+    return E, S, tuple(names)
 
 
 def error_state(lin: Linearization, quaternions: Sequence[Sequence[str]]) -> Linearization:

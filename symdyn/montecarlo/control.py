@@ -14,7 +14,11 @@ engines (:class:`~symdyn.montecarlo.engines.LinearLaw`). ``lqr`` designs ``K`` o
 :func:`symdyn.lqr` on the linearisation at ``at`` at the nominal parameters; its weights are
 the diagonal (a list of n or m numbers, or a table of names; a state a table leaves out
 weighs 0, an input must be given) or the whole matrix (a list of rows). The table of the
-campaign gains a column ``clipped``: whether a sample's feedback met its bounds.
+campaign gains a column ``clipped``: whether a sample's feedback met its bounds. For a model
+with attitude quaternions (:attr:`symdyn.Model.quaternions`) LQR designs on the
+multiplicative error state (:func:`symdyn.linearize_error_state`: ``Q`` weighs ``dtheta_x``,
+``dtheta_y``, ``dtheta_z`` in place of ``q0..q3``, n - 1 numbers per quaternion), and runs
+as ``K E`` on the full state, ``E`` the error state's map (linear in ``q``).
 
 With ``[noise]`` (:mod:`symdyn.montecarlo.noise`), an input a noise source drives is a
 disturbance the controller does not command (a wind, a density multiplier): LQR leaves it
@@ -288,7 +292,6 @@ class ControlSpec:
     def _lqr(self, model: Model, bound: BoundParams, disturbances: Sequence[str]) -> np.ndarray:
         """The LQR gain (m, n), zero rows for the ``disturbances``."""
         from ..interop.control.regulator import lqr
-        from ..linear.linearize import linearize
 
         names = model.input_names
         if self.commands is not None:
@@ -306,7 +309,8 @@ class ControlSpec:
                 "commanded inputs in commands = [...]"
             )
         sub = tuple(names[j] for j in commanded)
-        Q = _weights(self.Q, model.state_names, "Q", every=False)
+        lin, E = _linearization(model, self.at, bound)
+        Q = _weights(self.Q, lin.state_names, "Q", every=False)
         R_value = self.R
         if (
             len(commanded) < len(names)
@@ -318,7 +322,6 @@ class ControlSpec:
         elif isinstance(R_value, Mapping):
             R_value = {k: v for k, v in R_value.items() if k not in disturbances}
         R = _weights(R_value, sub, "R", every=True)
-        lin = linearize(model, self.at, params=bound)
         if len(commanded) < len(names):
             lin = replace(
                 lin,
@@ -331,8 +334,23 @@ class ControlSpec:
         except ModelError as exc:
             raise DispersionError(f"[control] lqr: {exc}") from None
         K = np.zeros((len(names), model.n_states))
-        K[commanded] = gain
+        K[commanded] = gain @ E
         return K
+
+
+def _linearization(model: Model, at: str, bound: BoundParams) -> tuple[Any, np.ndarray]:
+    """The linearisation LQR designs on, and the map ``E`` from the full state to its state:
+    the identity; for a model with quaternions, the multiplicative error state
+    (:mod:`symdyn.linear.error_state`), where ``K E`` runs the error-state gain on ``x - x0``
+    (the attitude error ``2 vec(q0^-1 (x) q)`` is linear in ``q``)."""
+    from ..linear.error_state import error_maps, error_state
+    from ..linear.linearize import linearize
+
+    lin = linearize(model, at, params=bound)
+    if not model.quaternions:
+        return lin, np.eye(model.n_states)
+    E, _, _ = error_maps(lin.state_names, np.asarray(lin.x0, dtype=float), model.quaternions)
+    return error_state(lin, model.quaternions), E
 
 
 def campaign_law(

@@ -17,7 +17,6 @@ from scipy.integrate import solve_ivp
 
 import symdyn
 from symdyn.compiled import has_compiler
-from symdyn.errors import ModelError
 from symdyn.montecarlo.engines import select_engine
 from symdyn.numeric import numpy_rhs
 
