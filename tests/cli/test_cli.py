@@ -15,7 +15,8 @@ import symdyn
 from symdyn import load_model
 from symdyn.cli import main
 
-BUILTIN = ["bicycle", "double_integrator", "mars_entry", "point_mass_spacecraft", "quadrotor"]
+BUILTIN = ["bicycle", "double_integrator", "mars_entry", "point_mass_spacecraft", "quadrotor",
+           "reaction_wheel_spacecraft"]  # fmt: skip
 
 MODEL_FILE = '''\
 """Torsion spring with inertia I and stiffness E (names that sympy reads as constants)."""
@@ -62,7 +63,7 @@ def test_models_json_lists_the_builtin_models() -> None:
 def test_models_table_aligns_names_and_descriptions() -> None:
     lines = run("models").output.splitlines()
     assert [line.split()[0] for line in lines] == BUILTIN
-    column = len("point_mass_spacecraft  ")
+    column = max(len(name) for name in BUILTIN) + 2
     assert all(line[column - 2 : column] == "  " and line[column] != " " for line in lines)
 
 

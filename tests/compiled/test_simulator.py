@@ -115,6 +115,10 @@ def scenarios():
         "point_mass_spacecraft": (craft, xc + 0.1, LinearFeedback(uc, np.eye(6), xc), 1e-2),
         "quadrotor": (quad, x_quad, uh * np.array([1.001, 0.999, 1.0005, 0.9995]), 1e-3),
         "quadrotor-feedback": (quad, x_quad, _quadrotor_feedback(quad), 1e-3),
+        # tumbling, wheels spun, motors driving: the quaternion normalised after each step
+        "reaction_wheel_spacecraft": (symdyn.load_model("reaction_wheel_spacecraft"),
+                                      [1.0, 0.0, 0.0, 0.0, 0.3, -0.2, 0.5, 0.5, 1.0, -0.3],
+                                      [0.05, -0.02, 0.01, 0.0, 0.1, 0.0], 1e-2),
     }  # fmt: skip
 
 

@@ -25,7 +25,8 @@ from symdyn.cli import main
 from symdyn.model.registry import builtin_models_dir
 
 ROOT = Path(__file__).resolve().parents[2]
-BUILTIN = {"bicycle", "double_integrator", "mars_entry", "point_mass_spacecraft", "quadrotor"}
+BUILTIN = {"bicycle", "double_integrator", "mars_entry", "point_mass_spacecraft", "quadrotor",
+           "reaction_wheel_spacecraft"}  # fmt: skip
 
 
 def test_builtin_models_are_listed_with_descriptions():
