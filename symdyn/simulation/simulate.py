@@ -243,9 +243,8 @@ def simulate(
         Clip inputs to the model's bounds (recorded in the result, and a
         :class:`SaturationWarning` when it happens).
     post_step : callable, optional
-        ``x = post_step(t, x)`` after each step (e.g. angle wrapping); hand-written methods only.
-        Those also normalise the model's quaternions after each step, before ``post_step``
-        (:mod:`symdyn.simulation.quaternion_norm`).
+        ``x = post_step(t, x)`` after each step (e.g. angle wrapping); hand-written methods only
+        (which first normalise quaternions: :mod:`symdyn.simulation.quaternion_norm`).
     tolerance : float
         Relative and absolute tolerance of the adaptive CasADi methods (cvodes, idas).
     event : str, optional
