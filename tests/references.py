@@ -1,5 +1,8 @@
 """Reference values shared by several test files, each derived by hand (not by symdyn).
 
+:func:`tumbling_thrusts`: rotor thrusts of the quadrotor (plus layout) that tumble it in 5 s,
+the manoeuvre both quaternion test files fly.
+
 :func:`hover_jacobians`: the quadrotor (plus layout) linearised at hover, from its equations
 by small perturbations of the 3-2-1 DCM and Euler's equation. States [x y z vx vy vz phi
 theta psi p q r], inputs T1..T4:
@@ -14,9 +17,10 @@ theta psi p q r], inputs T1..T4:
 
 from __future__ import annotations
 
+import numpy as np
 import sympy as sp
 
-__all__ = ["hover_jacobians"]
+__all__ = ["hover_jacobians", "tumbling_thrusts"]
 
 
 def hover_jacobians(m, g, l, k, Ix, Iy, Iz, D) -> tuple[sp.Matrix, sp.Matrix]:
@@ -33,3 +37,12 @@ def hover_jacobians(m, g, l, k, Ix, Iy, Iz, D) -> tuple[sp.Matrix, sp.Matrix]:
     B[10, :] = sp.Matrix([[l / Iy, 0, -l / Iy, 0]])
     B[11, :] = sp.Matrix([[k / Iz, -k / Iz, k / Iz, -k / Iz]])
     return A, B
+
+
+def tumbling_thrusts(t: float) -> np.ndarray:
+    """Hover thrusts (9.81 / 4 N each) with a differential part that tumbles the quadrotor in
+    5 s: roll and yaw through about 160 deg, pitch to about 79 deg (|cos theta| > 0.19,
+    still clear of gimbal lock, where the Euler model could not follow)."""
+    hover = 9.81 / 4
+    return hover + np.array([0.02 * np.sin(2 * t), 0.015 * np.cos(3 * t),
+                             -0.02 * np.sin(2 * t), -0.015 * np.cos(1.5 * t)])  # fmt: skip

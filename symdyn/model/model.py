@@ -83,8 +83,9 @@ class Model:
     measurements : sequence of Measurement
         The readings its sensors may give, with their noise (:mod:`symdyn.model.measurements`).
     quaternions : sequence of four state names
-        Groups of states that form a unit attitude quaternion, scalar first
-        (:mod:`symdyn.physics.quaternions`): linearised in its 3-dimensional error.
+        Groups of states that form a unit attitude quaternion, scalar first: normalised after
+        each step (:mod:`symdyn.simulation.quaternion_norm`), linearised in their error
+        (:func:`symdyn.linearize_error_state`).
     options : mapping
         The build options the model was made with (for the record).
     source : str, optional

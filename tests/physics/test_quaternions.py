@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
+from references import tumbling_thrusts
 from scipy.integrate import solve_ivp
 
 import symdyn
@@ -83,15 +84,6 @@ def test_bad_shapes_are_refused():
         quaternion_rate([1, 0, 0, 0], [1, 0])
 
 
-def _manoeuvre(t: float) -> np.ndarray:
-    """Hover thrusts (2.4525 N each) with a differential part that tumbles the vehicle in
-    5 s: roll and yaw through about 160 deg, pitch to about 79 deg (|cos theta| > 0.19,
-    still clear of gimbal lock, where the Euler model could not follow)."""
-    hover = 9.81 / 4
-    return hover + np.array([0.02 * np.sin(2 * t), 0.015 * np.cos(3 * t),
-                             -0.02 * np.sin(2 * t), -0.015 * np.cos(1.5 * t)])  # fmt: skip
-
-
 def test_the_quaternion_quadrotor_flies_as_the_euler_one():
     """Both models through the same 5 s manoeuvre by DOP853 (rtol 1e-12, atol 1e-12: each
     trajectory to about 1e-10): the states they share, and the Euler angles derived from q,
@@ -106,7 +98,7 @@ def test_the_quaternion_quadrotor_flies_as_the_euler_one():
     x_q[6] = 1.0
     runs = [
         solve_ivp(
-            lambda s, x, f=f: f(s, x, _manoeuvre(s)),
+            lambda s, x, f=f: f(s, x, tumbling_thrusts(s)),
             (0.0, 5.0),
             x0,
             method="DOP853",

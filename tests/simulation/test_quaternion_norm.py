@@ -8,11 +8,9 @@ with the projection on a tumbling flight.
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
+from references import tumbling_thrusts
 from scipy.integrate import solve_ivp
 
 import symdyn
@@ -50,19 +48,11 @@ def test_the_quaternion_quadrotor_flips_through_90_deg_of_pitch(quat):
     assert np.unwrap(turned)[-1] > 3.9
 
 
-def _manoeuvre():
-    path = Path(__file__).resolve().parents[1] / "physics" / "test_quaternions.py"
-    spec = importlib.util.spec_from_file_location("test_quaternions_manoeuvre", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module._manoeuvre
-
-
 def test_rk4_with_the_projection_keeps_its_order(quat):
-    """The tumbling flight of tests/physics/test_quaternions.py for 2 s, RK4 with the
+    """The tumbling flight of references.tumbling_thrusts for 2 s, RK4 with the
     projection at dt = 0.02, 0.01, 0.005 against DOP853 (rtol 1e-13): the error's slope
     in dt is 4 (within 0.3: the asymptotic range of a smooth problem)."""
-    manoeuvre = _manoeuvre()
+    manoeuvre = tumbling_thrusts
     f = numpy_rhs(quat)
     x0 = np.zeros(13)
     x0[6] = 1.0
