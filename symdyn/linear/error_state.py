@@ -61,7 +61,8 @@ def _maps(names: Sequence[str], x0: np.ndarray, quaternions: Sequence[Sequence[s
     """``E`` (n_err, n), ``S`` (n, n_err), the error state's names and where its attitude
     errors are."""
     rows: dict[int, int] = {}  # first index of each quaternion -> its group number
-    taken = {names.index(c) for group in quaternions for c in group}
+    if len({c for group in quaternions for c in group}) != 4 * len(quaternions):
+        raise ModelError(f"the quaternions {list(map(tuple, quaternions))} share states")
     for g, group in enumerate(quaternions):
         idx = [names.index(c) for c in group]
         if idx != list(range(idx[0], idx[0] + 4)):
@@ -88,9 +89,8 @@ def _maps(names: Sequence[str], x0: np.ndarray, quaternions: Sequence[Sequence[s
             attitude += [r, r + 1, r + 2]
             i += 4
         else:
-            if i not in taken:
-                E[r, i] = S[i, r] = 1.0
-                out.append(names[i])
+            E[r, i] = S[i, r] = 1.0
+            out.append(names[i])
             i += 1
     if len(set(out)) != len(out):
         raise ModelError(f"the error state's names {out} clash with the model's states")

@@ -56,6 +56,7 @@ class FilterUpdates:
     lowered: Any
     values: tuple[Any, ...]
     jacobians: tuple[Any, ...]
+    batched: tuple[Any, ...]  # each reading's map as NumPy code, compiled once
 
     def due(self, k: int) -> tuple[int, ...]:
         """The readings (their indices) taken at grid point ``k``, in order."""
@@ -72,8 +73,7 @@ class FilterUpdates:
         X = np.array(X, dtype=float)
         with np.errstate(all="ignore"):
             for i in self.due(k):
-                fn = self.lowered.function(self.values[i], "numpy", "xup")
-                out = fn(*X.T, *U.T, *P.T)
+                out = self.batched[i](*X.T, *U.T, *P.T)
                 for row, value in zip(self.rows, out):
                     X[:, row] = value
         return X
@@ -182,5 +182,7 @@ def filter_updates(model: Model, updates: Mapping[str, int] | None) -> FilterUpd
         values.append(lowered.expression(f"update {name}", new))
         D = sp.Matrix(len(new), len(wrt), jacobian_entries(list(new), list(wrt)))
         jacobians.append(lowered.expression(f"update {name} jacobian", D))
+    batched = tuple(lowered.function(v, "numpy", "xup") for v in values)
     return FilterUpdates(tuple(updates), tuple(int(k) for k in updates.values()),
-                         np.array(rows), lowered, tuple(values), tuple(jacobians))  # fmt: skip
+                         np.array(rows), lowered, tuple(values), tuple(jacobians),
+                         batched)  # fmt: skip
